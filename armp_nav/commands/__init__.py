@@ -1,0 +1,1 @@
+"""Subcommands of ``armp-nav``; see :mod:`armp_nav.cli`."""
