@@ -33,3 +33,29 @@ __all__ = [
     "InvalidCommandError",
     "NavMeshError",
 ]
+
+
+class UnreachableTargetError(ArmpNavError, ValueError):
+    """A leg IK target lies outside the leg's workspace or joint limits."""
+
+
+class LibraryFileError(ArmpNavError, ValueError):
+    """A motion-library file is missing, unreadable, or of an unknown version."""
+
+
+__all__ += ["UnreachableTargetError", "LibraryFileError"]
+
+
+class PlanningError(ArmpNavError):
+    """Base class of the global planner's (``armp_nav.planning``) errors."""
+
+
+class InvalidPlanningQueryError(PlanningError, ValueError):
+    """A start, goal, or budget argument has the wrong shape, holds NaN / inf, or is not a valid state."""
+
+
+class DifferentIslandsError(PlanningError, ValueError):
+    """Start and goal lie on disconnected parts of the free space: no path can exist."""
+
+
+__all__ += ["PlanningError", "InvalidPlanningQueryError", "DifferentIslandsError"]
