@@ -1,0 +1,458 @@
+"""Motion-library builder: randomised tasks -> stitched SRBD windows -> one npz file.
+
+File format (``format_version`` 1, numpy ``.npz``, all frames at ``fps`` = 30)::
+
+    format_version  ()        int   1
+    fps             ()        float 30
+    traj_id         (N,)      int   trajectory of each frame (0..n_traj-1, frames contiguous)
+    base_pos        (N, 3)    world, trunk-frame origin, m
+    base_quat       (N, 4)    world, (x, y, z, w)
+    base_vel        (N, 3)    world, trunk origin velocity, m/s
+    base_angvel     (N, 3)    world, rad/s
+    feet_pos        (N, 4, 3) world, toe-sphere centres (FR, FL, RR, RL), m
+    feet_vel        (N, 4, 3) world, m/s (forward differences, last frame repeated)
+    feet_force      (N, 4, 3) world, ground reaction on each foot, N
+    contacts        (N, 4)    bool
+    phase           (N,)      gait phase in [0, 1)
+    gait            (N,)      int index into ``gait_names``
+    terrain_heights (N, S)    terrain height minus the base's ground height at the
+                              ``terrain_offsets (S, 2)`` points of the robot's local
+                              frame (x along heading, y left), m
+    command         (N, 3)    the window's command (vx, vy, yaw rate), local frame
+    gait_names      (G,)      str
+    meta_json       ()        str, JSON list, one dict per trajectory: gait(s),
+                              terrain (kind, edges, rises, slope), seed, windows,
+                              frames, solve statistics
+    build_json      ()        str, JSON: LibraryConfig, TrajOptConfig, totals
+
+Trajectories are lists of windows (``window_s`` seconds each) solved in order,
+each starting from the previous window's final knot (position, velocity,
+orientation, angular velocity, feet and swing-foot velocity), so stitched motion is
+continuous; the shared knot is kept once. A window whose solve fails or whose
+frames fail :func:`armp_nav.trajopt.check.check_motion` is retried once with half
+the command and otherwise ends its trajectory there (its prefix is kept if at
+least ``min_traj_s`` long). Solved windows are cached under ``<out>.cache/`` keyed
+by a hash of everything that determines them, so an interrupted build resumes.
+The same seed and settings give the same file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from armp_nav.errors import InvalidConfigError, LibraryFileError
+from armp_nav.robot import aliengo
+from armp_nav.trajopt.check import CheckLimits, check_motion
+from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
+from armp_nav.trajopt.srbd import StartState, TrajOptConfig, rotation_zyx, solve_window
+from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
+
+FORMAT_VERSION = 1
+TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
+TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
+
+# command ranges (vx max, vy max, yaw-rate max) and gait-frequency ranges per gait
+_GAIT_RANGES = {
+    "stand": ((0.0, 0.0, 0.0), (1.0, 1.0)),
+    "walk": ((0.4, 0.15, 0.5), (1.0, 1.4)),
+    "trot": ((0.8, 0.25, 0.8), (1.8, 2.5)),
+    "pace": ((0.4, 0.1, 0.4), (2.0, 2.5)),
+    "bound": ((0.5, 0.0, 0.3), (2.0, 2.5)),
+    "pronk": ((0.4, 0.1, 0.3), (2.0, 2.5)),
+}
+
+
+@dataclass(frozen=True)
+class LibraryConfig:
+    """What to build. ``minutes`` of planned motion over randomised trajectories."""
+
+    minutes: float = 45.0
+    seed: int = 0
+    traj_s: tuple[float, float] = (20.0, 60.0)  # planned trajectory length range, s
+    window_s: float = 2.0
+    min_traj_s: float = 2.0
+    task_weights: tuple[float, ...] = (0.35, 0.1, 0.1, 0.15, 0.15, 0.15)  # TASK_KINDS order
+    workers: int = 1
+    executor: str = "process"
+    address: str | None = None
+    mirror: bool = False  # reserved: left/right mirroring is not implemented yet
+
+    def __post_init__(self) -> None:
+        def need(cond: bool, name: str, what: str) -> None:
+            if not cond:
+                raise InvalidConfigError(f"LibraryConfig.{name} must be {what}, got {getattr(self, name)!r}")
+
+        need(self.minutes > 0, "minutes", "> 0")
+        need(isinstance(self.seed, int) and self.seed >= 0, "seed", "an int >= 0")
+        need(len(self.traj_s) == 2 and 0 < self.traj_s[0] <= self.traj_s[1], "traj_s",
+             "(lo, hi) with 0 < lo <= hi seconds")
+        need(1.0 <= self.window_s <= 6.0 and abs(self.window_s * 2 - round(self.window_s * 2)) < 1e-9,
+             "window_s", "a multiple of 0.5 s in [1, 6]")
+        need(len(self.task_weights) == len(TASK_KINDS) and all(w >= 0 for w in self.task_weights)
+             and sum(self.task_weights) > 0, "task_weights",
+             f"{len(TASK_KINDS)} non-negative weights for {TASK_KINDS}")
+        need(isinstance(self.workers, int) and self.workers >= 1, "workers", "an int >= 1")
+        need(self.executor in ("process", "ray"), "executor", "'process' or 'ray'")
+        need(self.address is None or self.executor == "ray", "address", "None unless executor is 'ray'")
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    gait: str
+    freq: float
+    command: tuple[float, float, float]  # vx, vy (local), yaw rate
+    duration: float
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    index: int
+    kind: str
+    seed: int
+    terrain: Terrain
+    windows: tuple[WindowSpec, ...]
+    jump_window: int = -1  # index of the jump window, -1 if none
+
+
+def plan_trajectories(cfg: LibraryConfig) -> list[TrajectorySpec]:
+    """Deterministic list of trajectory specs totalling at least ``cfg.minutes``."""
+    rng = np.random.default_rng(cfg.seed)
+    weights = np.asarray(cfg.task_weights, dtype=float) / sum(cfg.task_weights)
+    specs: list[TrajectorySpec] = []
+    total = 0.0
+    while total < cfg.minutes * 60.0 - 1e-9:
+        i = len(specs)
+        kind = str(rng.choice(TASK_KINDS, p=weights))
+        budget = min(float(rng.uniform(*cfg.traj_s)), cfg.minutes * 60.0 - total)
+        n_win = max(1, int(round(budget / cfg.window_s)))
+        specs.append(_plan_one(i, kind, n_win, cfg, rng))
+        total += sum(w.duration for w in specs[-1].windows)
+    return specs
+
+
+def _plan_one(i: int, kind: str, n_win: int, cfg: LibraryConfig, rng: np.random.Generator) -> TrajectorySpec:
+    seed = int(rng.integers(2**31))
+    W = cfg.window_s
+    if kind in ("locomotion", "turn"):
+        gait = "trot" if kind == "turn" else str(rng.choice(["walk", "trot", "trot", "pace", "bound", "pronk", "stand"]))
+        (vx, vy, wz), fr = _GAIT_RANGES[gait]
+        freq = float(rng.uniform(*fr)) if gait != "stand" else 1.0
+        wins = []
+        for _ in range(n_win):
+            if kind == "turn":
+                cmd = (0.0, 0.0, float(rng.choice([-1, 1]) * rng.uniform(0.3, wz)))
+            else:
+                cmd = (float(rng.uniform(-0.3 * vx, vx)), float(rng.uniform(-vy, vy)), float(rng.uniform(-wz, wz)))
+            wins.append(WindowSpec(gait, freq, cmd, W))
+        return TrajectorySpec(i, kind, seed, make_terrain("flat"), tuple(wins))
+    if kind == "slope":
+        deg = float(rng.choice([-1, 1]) * rng.uniform(5.0, 12.0))
+        freq = float(rng.uniform(1.8, 2.3))
+        wins = tuple(WindowSpec("trot", freq, (float(rng.uniform(0.1, 0.4)), 0.0, 0.0), W) for _ in range(n_win))
+        return TrajectorySpec(i, kind, seed, make_terrain("slope", slope_deg=deg), wins)
+    if kind in ("stairs_up", "stairs_down"):
+        # approach, then one window per step, then walk off; steps start 0.5 m ahead
+        n_steps = int(np.clip(n_win - 2, 1, 8))
+        freq = float(rng.uniform(1.6, 2.0))
+        wins = [WindowSpec("trot", freq, (0.25, 0.0, 0.0), W)]
+        wins += [WindowSpec("trot", freq, (0.15, 0.0, 0.0), W) for _ in range(n_steps)]
+        wins += [WindowSpec("trot", freq, (0.25, 0.0, 0.0), W)]
+        return TrajectorySpec(i, kind, seed, make_terrain(kind, x0=0.75, n_steps=n_steps), tuple(wins))
+    # jump: trot towards the box from a random distance, two-hop over it, trot on
+    freq = 2.0
+    approach = float(rng.uniform(0.25, 0.6))
+    n_before = max(1, min(n_win - 2, int(rng.integers(1, 3))))
+    speed = approach / (n_before * W)
+    wins = [WindowSpec("trot", freq, (speed, 0.0, 0.0), W) for _ in range(n_before)]
+    wins.append(WindowSpec("jump", freq, (0.0, 0.0, 0.0), 1.5))
+    wins += [WindowSpec("trot", freq, (float(rng.uniform(0.1, 0.4)), 0.0, 0.0), W)
+             for _ in range(max(1, n_win - n_before - 1))]
+    x_box = approach + 0.45
+    return TrajectorySpec(i, kind, seed, make_terrain("box", x0=x_box), tuple(wins), jump_window=n_before)
+
+
+def initial_state() -> StartState:
+    """Standing at the origin, heading +x, feet at the nominal stance on z = 0."""
+    rob = aliengo()
+    base = np.array([0.0, 0.0, rob.standing_height + rob.foot_radius])
+    return StartState(com=base + rob.com_offset, vel=np.zeros(3), euler=np.zeros(3), omega=np.zeros(3),
+                      feet=base + rob.nominal_feet, feet_vel=np.zeros((4, 3)))
+
+
+def window_target(start: StartState, w: WindowSpec, spec: TrajectorySpec, k: int) -> np.ndarray:
+    """(3,) target base (x, y, yaw) of window k."""
+    rob = aliengo()
+    base = start.com - rotation_zyx(start.euler) @ rob.com_offset
+    yaw = start.euler[2]
+    if w.gait == "jump":
+        x_box = spec.terrain.edges[0]
+        return np.array([x_box + BOX_DEPTH / 2 + 0.65, base[1], 0.0])
+    vx, vy, wz = w.command
+    # integrate the unicycle command over the window (midpoint heading)
+    yaw_end = yaw + wz * w.duration
+    mid = yaw + 0.5 * wz * w.duration
+    d = np.array([np.cos(mid) * vx - np.sin(mid) * vy, np.sin(mid) * vx + np.cos(mid) * vy]) * w.duration
+    return np.array([base[0] + d[0], base[1] + d[1], yaw_end])
+
+
+def window_schedule(w: WindowSpec, phase0: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    if w.gait == "jump":
+        return jump_schedule(dt)
+    n = int(round(w.duration / dt)) + 1
+    return periodic_schedule(w.gait, w.freq, n, dt, phase0)
+
+
+def _frames_from(res, phase: np.ndarray, terrain: Terrain, gait_idx: int, command) -> dict[str, np.ndarray]:
+    rob = aliengo()
+    R = rotation_zyx(res.euler)
+    base = res.com - R @ rob.com_offset
+    w_world = np.einsum("tij,tj->ti", R, res.omega)
+    base_vel = res.vel - np.cross(w_world, R @ rob.com_offset)
+    quat = _matrix_to_quat(R)
+    T = base.shape[0]
+    yaw = res.euler[:, 2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    pts = base[:, None, :2] + np.stack([c[:, None] * TERRAIN_OFFSETS[:, 0] - s[:, None] * TERRAIN_OFFSETS[:, 1],
+                                        s[:, None] * TERRAIN_OFFSETS[:, 0] + c[:, None] * TERRAIN_OFFSETS[:, 1]], -1)
+    heights = terrain.height(pts) - terrain.height(base[:, :2])[:, None]
+    return dict(base_pos=base, base_quat=quat, base_vel=base_vel, base_angvel=w_world,
+                feet_pos=res.feet, feet_force=res.forces, contacts=res.contacts, phase=phase,
+                gait=np.full(T, gait_idx), terrain_heights=heights,
+                command=np.tile(np.asarray(command, dtype=float), (T, 1)),
+                _com=res.com, _vel=res.vel, _euler=res.euler, _omega=res.omega)
+
+
+def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) -> (T, 4) (x, y, z, w), w >= 0."""
+    from scipy.spatial.transform import Rotation
+
+    q = Rotation.from_matrix(R).as_quat()
+    return q * np.where(q[:, 3:4] < 0, -1.0, 1.0)
+
+
+def _cache_key(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(repr(p).encode() if not isinstance(p, np.ndarray) else np.ascontiguousarray(p).tobytes())
+    return h.hexdigest()[:24]
+
+
+def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):
+    rob = aliengo()
+    return check_motion(frames, terrain, fps=1.0 / tcfg.dt, mu=tcfg.mu,
+                        max_force=tcfg.max_force_factor * rob.mass * 9.81,
+                        foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=CheckLimits())
+
+
+def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str | None = None) -> dict:
+    """Solve one trajectory's windows in order. Returns frames + metadata (+ stats)."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    start = initial_state()
+    phase0 = 0.0
+    chunks: list[dict] = []
+    stats = dict(solves=0, failed=0, solve_time=0.0, build_time=0.0, statuses=[], cached=0)
+    gait_of = {g: i for i, g in enumerate(GAIT_NAMES)}
+    for k, w in enumerate(spec.windows):
+        done = False
+        for attempt in range(2):
+            ws = w if attempt == 0 else dataclasses.replace(w, command=tuple(0.5 * c for c in w.command))
+            contacts, phase = window_schedule(ws, phase0, tcfg.dt)
+            target = window_target(start, ws, spec, k)
+            key = _cache_key(FORMAT_VERSION, asdict(tcfg), spec.terrain, ws, phase0, contacts,
+                             start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel)
+            path = os.path.join(cache_dir, key + ".npz") if cache_dir else None
+            frames = None
+            if path and os.path.exists(path):
+                with np.load(path) as z:
+                    if bool(z["ok"]):
+                        frames = {n: z[n] for n in z.files if n not in ("ok", "status")}
+                    status = str(z["status"])
+                stats["cached"] += 1
+            else:
+                res = solve_window(contacts, start, target, spec.terrain, tcfg)
+                stats["solves"] += 1
+                stats["solve_time"] += res.solve_time
+                stats["build_time"] += res.build_time
+                status = res.status
+                if res.success:
+                    frames = _frames_from(res, phase, spec.terrain, gait_of[ws.gait], ws.command)
+                    rep = check_frames(frames, spec.terrain, tcfg)
+                    if not rep.ok:
+                        status = "check_failed: " + "; ".join(rep.violations)
+                        frames = None
+                if frames is None:
+                    stats["failed"] += 1
+                if path:
+                    tmp = path + ".tmp.npz"
+                    np.savez(tmp, ok=frames is not None, status=status, **(frames or {}))
+                    os.replace(tmp, path)
+            stats["statuses"].append(status)
+            if frames is not None:
+                done = True
+                break
+        if not done:
+            break
+        chunks.append(frames)
+        fv = (frames["feet_pos"][-1] - frames["feet_pos"][-2]) / tcfg.dt
+        fv = fv * (~frames["contacts"][-1])[:, None]
+        start = StartState(com=frames["_com"][-1], vel=frames["_vel"][-1], euler=frames["_euler"][-1],
+                           omega=frames["_omega"][-1], feet=frames["feet_pos"][-1], feet_vel=fv)
+        phase0 = float(frames["phase"][-1]) if ws.gait != "jump" else 0.0
+    out: dict = {"spec_index": spec.index, "stats": stats, "frames": None}
+    if chunks:
+        merged = {n: np.concatenate([c[n] if i == len(chunks) - 1 else c[n][:-1] for i, c in enumerate(chunks)])
+                  for n in chunks[0] if not n.startswith("_")}
+        out["frames"] = merged
+    out["meta"] = dict(kind=spec.kind, seed=spec.seed, gaits=sorted({w.gait for w in spec.windows}),
+                       terrain=dict(kind=spec.terrain.kind, edges=list(spec.terrain.edges),
+                                    rises=list(spec.terrain.rises), slope=list(spec.terrain.slope)),
+                       commands=[list(w.command) for w in spec.windows[:len(chunks)]],
+                       windows_planned=len(spec.windows), windows_solved=len(chunks),
+                       jump_window=spec.jump_window,
+                       frames=0 if not chunks else int(out["frames"]["base_pos"].shape[0]))
+    return out
+
+
+def _ray_map(specs, tcfg, cache_dir, cfg: LibraryConfig):
+    try:
+        import ray
+    except ImportError as exc:  # pragma: no cover - depends on the optional extra
+        raise InvalidConfigError("executor 'ray' needs the ray extra: pip install 'armp_nav[ray]'") from exc
+    started = False
+    if not ray.is_initialized():
+        kw = {"address": cfg.address} if cfg.address else {"num_cpus": cfg.workers, "include_dashboard": False}
+        ray.init(runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}}, log_to_driver=False, **kw)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(build_trajectory)
+        refs = [remote.remote(s, tcfg, cache_dir) for s in specs]
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(ready[0])
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _process_map(specs, tcfg, cache_dir, workers: int):
+    if workers == 1:
+        for s in specs:
+            yield build_trajectory(s, tcfg, cache_dir)
+        return
+    import multiprocessing as mp
+
+    os.environ["OMP_NUM_THREADS"] = "1"
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+        futs = [ex.submit(build_trajectory, s, tcfg, cache_dir) for s in specs]
+        for f in as_completed(futs):
+            yield f.result()
+
+
+def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = None,
+                  progress: bool = True) -> dict:
+    """Build the library file at ``out``; returns the build summary (also stored)."""
+    tcfg = tcfg or TrajOptConfig()
+    specs = plan_trajectories(cfg)
+    cache_dir = out + ".cache"
+    os.makedirs(cache_dir, exist_ok=True)
+    t0 = time.perf_counter()
+    from tqdm import tqdm
+
+    results: dict[int, dict] = {}
+    tot = dict(solves=0, failed=0, cached=0, motion_s=0.0)
+    mapper = (_ray_map(specs, tcfg, cache_dir, cfg) if cfg.executor == "ray"
+              else _process_map(specs, tcfg, cache_dir, cfg.workers))
+    with tqdm(total=len(specs), desc="trajectories", disable=not progress, unit="traj") as bar:
+        for r in mapper:
+            results[r["spec_index"]] = r
+            for n in ("solves", "failed", "cached"):
+                tot[n] += r["stats"][n]
+            tot["motion_s"] += r["meta"]["frames"] * tcfg.dt
+            bar.set_postfix(solves=tot["solves"], failed=tot["failed"], motion_s=f"{tot['motion_s']:.0f}")
+            bar.update(1)
+    wall = time.perf_counter() - t0
+    arrays: dict[str, list] = {}
+    meta = []
+    for i in range(len(specs)):
+        r = results[i]
+        fr = r["frames"]
+        if fr is None or fr["base_pos"].shape[0] * tcfg.dt < cfg.min_traj_s:
+            continue
+        tid = len(meta)
+        m = dict(r["meta"], traj_id=tid, stats={k: v for k, v in r["stats"].items()})
+        meta.append(m)
+        arrays.setdefault("traj_id", []).append(np.full(fr["base_pos"].shape[0], tid))
+        for n, v in fr.items():
+            arrays.setdefault(n, []).append(v)
+    if not meta:
+        raise LibraryFileError("no trajectory survived the solves and checks; nothing to write")
+    data = {n: np.concatenate(v) for n, v in arrays.items()}
+    data["feet_vel"] = _feet_vel(data["feet_pos"], data["traj_id"], tcfg.dt)
+    data["contacts"] = data["contacts"].astype(bool)
+    summary = dict(library=asdict(cfg), trajopt=asdict(tcfg), wall_s=wall, n_traj=len(meta),
+                   n_frames=int(data["traj_id"].shape[0]), motion_s=float(data["traj_id"].shape[0] * tcfg.dt),
+                   **{k: tot[k] for k in ("solves", "failed", "cached")})
+    tmp = out + ".tmp.npz"
+    np.savez_compressed(tmp, format_version=np.int64(FORMAT_VERSION), fps=np.float64(1.0 / tcfg.dt),
+                        gait_names=np.array(GAIT_NAMES), terrain_offsets=TERRAIN_OFFSETS,
+                        meta_json=np.array(json.dumps(meta)), build_json=np.array(json.dumps(summary)),
+                        **data)
+    os.replace(tmp, out if out.endswith(".npz") else out)
+    return summary
+
+
+def _feet_vel(feet: np.ndarray, tid: np.ndarray, dt: float) -> np.ndarray:
+    v = np.zeros_like(feet)
+    v[:-1] = (feet[1:] - feet[:-1]) / dt
+    last = np.r_[tid[1:] != tid[:-1], True]
+    idx = np.where(last)[0]
+    v[idx] = v[np.maximum(idx - 1, 0)]
+    return v
+
+
+@dataclass
+class Library:
+    """A loaded library file; ``trajectory(i)`` returns one trajectory's frames."""
+
+    arrays: dict[str, np.ndarray]
+    meta: list[dict]
+    build: dict
+
+    @property
+    def fps(self) -> float:
+        return float(self.arrays["fps"])
+
+    def trajectory(self, i: int) -> dict[str, np.ndarray]:
+        if not 0 <= i < len(self.meta):
+            raise LibraryFileError(f"trajectory id must be in [0, {len(self.meta) - 1}], got {i}")
+        sel = self.arrays["traj_id"] == i
+        n = sel.shape[0]
+        return {k: v[sel] for k, v in self.arrays.items() if v.ndim >= 1 and v.shape[0] == n}
+
+    def terrain(self, i: int) -> Terrain:
+        t = self.meta[i]["terrain"]
+        forbidden = ((t["edges"][0], t["edges"][1]),) if t["kind"] == "box" else ()
+        return Terrain(t["kind"], tuple(t["slope"]), tuple(t["edges"]), tuple(t["rises"]), forbidden)
+
+
+def load_library(path: str) -> Library:
+    if not os.path.exists(path):
+        raise LibraryFileError(f"library file {path!r} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {n: z[n] for n in z.files}
+    except (OSError, ValueError) as exc:
+        raise LibraryFileError(f"{path!r} is not a readable npz library: {exc}") from exc
+    v = int(arrays.get("format_version", -1))
+    if v != FORMAT_VERSION:
+        raise LibraryFileError(f"{path!r} has format_version {v}, this code reads {FORMAT_VERSION}")
+    return Library(arrays, json.loads(str(arrays["meta_json"])), json.loads(str(arrays["build_json"])))

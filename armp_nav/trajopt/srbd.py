@@ -1,0 +1,453 @@
+"""Single-rigid-body trajectory optimization (casadi + IPOPT), TOWR-style.
+
+Model: M c'' = sum_j f_j - M g ;  I w_b' + w_b x I w_b = R^T sum_j (p_j - c) x f_j,
+with c the whole-body COM (world), R the trunk orientation, w_b the body-frame
+angular velocity, I the composite inertia at the nominal stance (body frame, about
+the COM) and M the whole-body mass, all from :mod:`armp_nav.robot`. The torque is
+written about the COM, in the world frame, then rotated into the body frame.
+
+Parameterisation (our choice, equivalent to TOWR's phase-based Hermite splines at
+the knot level): a direct transcription on knots ``k = 0..N`` at ``dt`` (1/30 s by
+default, so knots *are* the library's 30 fps frames):
+
+* state per knot: COM position ``c`` (3), velocity ``v`` (3), ZYX Euler angles
+  ``(roll, pitch, yaw)`` (3), body angular velocity ``w_b`` (3);
+* feet, phase-based as in TOWR: one constant xyz per *stance phase* (a stance
+  foot cannot slip by construction) and one xyz per knot of a *swing phase*;
+* forces: one xyz per knot; swing knots are bounded to zero.
+
+Dynamics are symplectic Euler: ``v[k+1] = v[k] + dt a[k]``, ``c[k+1] = c[k] + dt
+v[k+1]`` (so the central second difference of c equals a[k] exactly, which the
+independent check in :mod:`armp_nav.trajopt.check` evaluates), ``w[k+1] = w[k] +
+dt I^-1 (tau[k] - w[k] x I w[k])`` and ``E(theta[k]) (theta[k+1] - theta[k]) / dt
+= w[k+1]`` (Euler-rate map, no division).
+
+Constraints: feet in a box around their nominal body-frame position; stance feet
+on their phase's fixed terrain level (kept ``edge_margin`` from edges, the zone is
+chosen before solving); swing feet above a padded, smoothed terrain envelope plus
+a clearance bump; friction pyramid in the terrain frame, pushing-only normal force
+below ``max_force``; the window's first knot equal to the given state; final base
+xy / yaw within ``goal_tol`` of the target. Costs: base-height tracking, a weak
+reference-path pull, roll/pitch, angular rate, base acceleration, force rate and
+swing-foot acceleration.
+
+One casadi solver is built per (schedule, horizon, dt, terrain kind, number of
+edges, config) and reused; terrain, zones, references and the start state enter
+as parameters or bounds. IPOPT is capped by ``max_iter`` and ``max_wall_time``; a
+failed solve returns a :class:`SolveResult` with ``success=False`` and IPOPT's
+status, never an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from armp_nav.errors import InvalidConfigError
+from armp_nav.robot import aliengo
+from armp_nav.trajopt.gaits import phases_of
+from armp_nav.trajopt.terrain import Terrain
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class TrajOptConfig:
+    """Settings of one SRBD solve (defaults in one place)."""
+
+    dt: float = 1.0 / 30.0
+    mu: float = 0.6
+    max_force_factor: float = 3.0  # per-foot normal force bound, in body weights
+    foot_box: tuple[float, float, float] = (0.15, 0.10, 0.08)  # half sizes, body frame, m
+    swing_clearance: float = 0.05  # m, peak of the minimum-height bump of a swing
+    edge_margin: float = 0.04  # m, stance feet distance from step edges
+    edge_pad: float = 0.05  # m, swing envelope steps moved outward by this
+    edge_width: float = 0.01  # m, smoothing width of the swing envelope
+    goal_tol: float = 0.02  # m and rad
+    max_iter: int = 150
+    max_wall_time: float = 20.0  # s per solve
+    w_height: float = 20.0
+    w_track: float = 0.5
+    w_rp: float = 1.0
+    w_omega: float = 0.02
+    w_acc: float = 0.002
+    w_force_rate: float = 2.0
+    w_swing_acc: float = 200.0
+
+    def __post_init__(self) -> None:
+        def need(cond: bool, name: str, what: str) -> None:
+            if not cond:
+                raise InvalidConfigError(f"TrajOptConfig.{name} must be {what}, got {getattr(self, name)!r}")
+
+        need(0 < self.dt <= 1.0 / 30.0 + 1e-12, "dt", "in (0, 1/30] s (coarser knots clip obstacles)")
+        need(0 < self.mu <= 2.0, "mu", "in (0, 2]")
+        need(self.max_force_factor > 0.5, "max_force_factor", "> 0.5 body weights")
+        need(len(self.foot_box) == 3 and all(0 < b <= 0.3 for b in self.foot_box), "foot_box",
+             "three half sizes in (0, 0.3] m")
+        need(0 <= self.swing_clearance <= 0.3, "swing_clearance", "in [0, 0.3] m")
+        need(0 <= self.edge_margin <= 0.1, "edge_margin", "in [0, 0.1] m")
+        need(0 <= self.edge_pad <= 0.2, "edge_pad", "in [0, 0.2] m")
+        need(0 < self.edge_width <= 0.1, "edge_width", "in (0, 0.1] m")
+        need(self.goal_tol > 0, "goal_tol", "> 0")
+        need(isinstance(self.max_iter, int) and self.max_iter >= 1, "max_iter", "an int >= 1")
+        need(self.max_wall_time > 0, "max_wall_time", "> 0 s")
+        for name in ("w_height", "w_track", "w_rp", "w_omega", "w_acc", "w_force_rate", "w_swing_acc"):
+            need(getattr(self, name) >= 0, name, ">= 0")
+
+
+@dataclass(frozen=True)
+class StartState:
+    """Window start: COM pos/vel (3,) world, euler (roll, pitch, yaw), w_b (3,) body,
+    feet (4,3) world toe centres, feet_vel (4,3) world."""
+
+    com: np.ndarray
+    vel: np.ndarray
+    euler: np.ndarray
+    omega: np.ndarray
+    feet: np.ndarray
+    feet_vel: np.ndarray
+
+
+@dataclass
+class SolveResult:
+    """Per knot (K = N+1): com, vel, euler, omega (K,3); feet (K,4,3); forces (K,4,3)
+    (the last knot's force is the zero-order hold of the previous one); contacts (K,4)."""
+
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    build_time: float
+    com: np.ndarray | None = None
+    vel: np.ndarray | None = None
+    euler: np.ndarray | None = None
+    omega: np.ndarray | None = None
+    feet: np.ndarray | None = None
+    forces: np.ndarray | None = None
+    contacts: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+
+def rotation_zyx(euler: np.ndarray) -> np.ndarray:
+    """(..., 3) (roll, pitch, yaw) -> (..., 3, 3) R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = np.moveaxis(np.asarray(euler, dtype=float), -1, 0)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+        np.stack([-sp, cp * sr, cp * cr], -1)], -2)
+
+
+def _ca_rotation(ca, e):
+    r, p, y = e[0], e[1], e[2]
+    cr, sr, cp, sp, cy, sy = ca.cos(r), ca.sin(r), ca.cos(p), ca.sin(p), ca.cos(y), ca.sin(y)
+    return ca.vertcat(
+        ca.horzcat(cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        ca.horzcat(sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        ca.horzcat(-sp, cp * sr, cp * cr))
+
+
+def _ca_euler_rate_map(ca, e):
+    """E with w_b = E(theta) theta' for ZYX Euler angles."""
+    r, p = e[0], e[1]
+    return ca.vertcat(
+        ca.horzcat(1, 0, -ca.sin(p)),
+        ca.horzcat(0, ca.cos(r), ca.sin(r) * ca.cos(p)),
+        ca.horzcat(0, -ca.sin(r), ca.cos(r) * ca.cos(p)))
+
+
+class _Layout:
+    """Variable indexing of one (schedule, config, terrain-shape) problem."""
+
+    def __init__(self, contacts: np.ndarray):
+        self.K = contacts.shape[0]
+        self.contacts = contacts
+        self.runs = phases_of(contacts)
+        off = 0
+        self.state = off
+        off += 12 * self.K
+        self.force = off
+        off += 12 * self.K
+        # feet: per leg per run, stance -> 3 vars, swing -> 3 per knot
+        self.foot_index = np.zeros((self.K, 4), dtype=int)  # start of xyz for (knot, leg)
+        self.stance_phases: list[tuple[int, int, int, int]] = []  # (leg, start, stop, var)
+        for j, runs in enumerate(self.runs):
+            for start, stop, stance in runs:
+                if stance:
+                    self.stance_phases.append((j, start, stop, off))
+                    self.foot_index[start:stop, j] = off
+                    off += 3
+                else:
+                    self.foot_index[start:stop, j] = off + 3 * np.arange(stop - start)
+                    off += 3 * (stop - start)
+        self.n = off
+
+    def s(self, k: int, part: str) -> slice:
+        base = self.state + 12 * k + {"com": 0, "vel": 3, "euler": 6, "omega": 9}[part]
+        return slice(base, base + 3)
+
+    def f(self, k: int, j: int) -> slice:
+        b = self.force + 12 * k + 3 * j
+        return slice(b, b + 3)
+
+    def p(self, k: int, j: int) -> slice:
+        b = int(self.foot_index[k, j])
+        return slice(b, b + 3)
+
+
+_SOLVERS: dict[tuple, tuple] = {}
+
+
+def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
+    import casadi as ca
+
+    rob = aliengo()
+    lay = _Layout(contacts)
+    K, dt, M = lay.K, cfg.dt, rob.mass
+    x = ca.SX.sym("x", lay.n)
+    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 4 * K + 12
+    P = ca.SX.sym("p", n_par)
+    nt1t2 = ca.reshape(P[0:9], 3, 3).T  # rows n, t1, t2
+    a_s, b_s = P[9], P[10]
+    o = 11
+    edges = P[o:o + n_edges]
+    rises = P[o + n_edges:o + 2 * n_edges]
+    o += 2 * n_edges
+    levels = P[o:o + len(lay.stance_phases)]
+    o += len(lay.stance_phases)
+    zref, xref, yref, yawref = (P[o + i * K:o + (i + 1) * K] for i in range(4))
+    o += 4 * K
+    v0 = ca.reshape(P[o:o + 12], 3, 4)
+
+    def V(sl):
+        return x[sl]
+
+    I = ca.DM(rob.inertia)
+    I_inv = ca.DM(np.linalg.inv(rob.inertia))
+    c_off = ca.DM(rob.com_offset)
+    nominal = rob.nominal_feet
+    box = np.asarray(cfg.foot_box)
+    g, lbg, ubg = [], [], []
+
+    def add(expr, lo, hi):
+        g.append(expr)
+        n = expr.shape[0]
+        lbg.extend(np.broadcast_to(lo, (n,)).tolist())
+        ubg.extend(np.broadcast_to(hi, (n,)).tolist())
+
+    def envelope(px):
+        h = 0
+        for i in range(n_edges):
+            h = h + rises[i] * 0.5 * (1 + ca.tanh((px - edges[i]) / (2 * cfg.edge_width)))
+        return h
+
+    J = 0
+    Rs = [_ca_rotation(ca, V(lay.s(k, "euler"))) for k in range(K)]
+    for k in range(K):
+        com, vel, eul, om = (V(lay.s(k, p)) for p in ("com", "vel", "euler", "omega"))
+        R = Rs[k]
+        base = com - R @ c_off
+        # kinematic box, body frame relative to the trunk origin
+        for j in range(4):
+            pj = V(lay.p(k, j))
+            rel = R.T @ (pj - base) - nominal[j]
+            add(rel, -box, box)
+        if k < K - 1:
+            ftot = 0
+            tau = 0
+            for j in range(4):
+                fj = V(lay.f(k, j))
+                ftot = ftot + fj
+                tau = tau + ca.cross(V(lay.p(k, j)) - com, fj)
+            acc = ftot / M - ca.DM([0, 0, GRAVITY])
+            com1, vel1, eul1, om1 = (V(lay.s(k + 1, p)) for p in ("com", "vel", "euler", "omega"))
+            add(vel1 - vel - dt * acc, 0, 0)
+            add(com1 - com - dt * vel1, 0, 0)
+            add(om1 - om - dt * (I_inv @ (R.T @ tau - ca.cross(om, I @ om))), 0, 0)
+            add(_ca_euler_rate_map(ca, eul) @ (eul1 - eul) / dt - om1, 0, 0)
+            J += cfg.w_acc * ca.sumsqr(acc)
+        # friction pyramid on every knot's force (swing forces are bounded to zero)
+        for j in range(4):
+            if contacts[k, j]:
+                fj = V(lay.f(k, j))
+                fn, ft1, ft2 = (ca.dot(nt1t2[i, :].T, fj) for i in range(3))
+                add(ca.vertcat(fn), 0, cfg.max_force_factor * M * GRAVITY)
+                add(ca.vertcat(cfg.mu * fn - ft1, cfg.mu * fn + ft1, cfg.mu * fn - ft2,
+                               cfg.mu * fn + ft2), 0, np.inf)
+        J += cfg.w_height * (com[2] - zref[k]) ** 2
+        J += cfg.w_track * ((com[0] - xref[k]) ** 2 + (com[1] - yref[k]) ** 2 + 0.1 * (eul[2] - yawref[k]) ** 2)
+        J += cfg.w_rp * (eul[0] ** 2 + 0.3 * eul[1] ** 2) + cfg.w_omega * ca.sumsqr(om)
+        if k < K - 2:
+            df = V(slice(lay.force + 12 * (k + 1), lay.force + 12 * (k + 2))) - \
+                V(slice(lay.force + 12 * k, lay.force + 12 * (k + 1)))
+            J += cfg.w_force_rate * ca.sumsqr(df / (M * GRAVITY))
+    # stance feet on their phase's level
+    for i, (j, start, stop, var) in enumerate(lay.stance_phases):
+        if start == 0:
+            continue  # fixed to the start state by bounds
+        p = x[var:var + 3]
+        add(ca.vertcat(p[2] - (levels[i] + a_s * p[0] + b_s * p[1] + rob.foot_radius)), 0, 0)
+    # swing feet: above the envelope with a clearance bump; smooth
+    for j, runs in enumerate(lay.runs):
+        for start, stop, stance in runs:
+            if stance:
+                continue
+            L = stop - start
+            for i, k in enumerate(range(start, stop)):
+                s = (i + 1) / (L + 1)
+                if k == 0:
+                    continue
+                p = V(lay.p(k, j))
+                bump = cfg.swing_clearance * 4 * s * (1 - s) if (start > 0 and stop < K) else 0.0
+                add(ca.vertcat(p[2] - (a_s * p[0] + b_s * p[1] + envelope(p[0]) + rob.foot_radius + bump)),
+                    0, np.inf)
+            if start == 0 and L >= 2:
+                add(V(lay.p(1, j)) - V(lay.p(0, j)) - dt * v0[:, j], 0, 0)
+    for j in range(4):
+        for k in range(1, K - 1):
+            if not (lay.contacts[k - 1:k + 2, j].all()):
+                acc = V(lay.p(k + 1, j)) - 2 * V(lay.p(k, j)) + V(lay.p(k - 1, j))
+                J += cfg.w_swing_acc * ca.sumsqr(acc)
+    nlp = {"x": x, "p": P, "f": J, "g": ca.vertcat(*g)}
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": cfg.max_iter,
+            "ipopt.max_wall_time": cfg.max_wall_time, "ipopt.tol": 1e-6,
+            "ipopt.constr_viol_tol": 1e-6, "ipopt.acceptable_iter": 0,
+            "ipopt.mu_strategy": "adaptive", "ipopt.sb": "yes"}
+    solver = ca.nlpsol("srbd", "ipopt", nlp, opts)
+    return solver, lay, np.array(lbg), np.array(ubg), n_par
+
+
+def get_solver(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
+    """(solver, layout, lbg, ubg, n_par, build_time) from the per-process cache."""
+    key = (contacts.shape, contacts.tobytes(), n_edges, tuple(sorted(asdict(cfg).items())))
+    if key not in _SOLVERS:
+        t0 = time.perf_counter()
+        built = _build(contacts, n_edges, cfg)
+        _SOLVERS[key] = (*built, time.perf_counter() - t0)
+        return _SOLVERS[key]
+    return (*_SOLVERS[key][:5], 0.0)
+
+
+def reference_path(start: StartState, target: np.ndarray, K: int, terrain: Terrain,
+                   height: float) -> np.ndarray:
+    """(K, 4) base reference (x, y, com z, yaw): straight line, height over a wide-smoothed terrain."""
+    s = np.linspace(0.0, 1.0, K)
+    xy = (1 - s)[:, None] * start.com[:2] + s[:, None] * np.asarray(target[:2])
+    yaw = start.euler[2] + s * np.angle(np.exp(1j * (target[2] - start.euler[2])))
+    ground = np.mean([terrain.envelope(xy + d, 0.0, 0.12) for d in (-0.24, 0.0, 0.24)], axis=0) \
+        if terrain.n_edges else terrain.height(xy)
+    z0 = start.com[2]
+    zt = ground + height
+    # blend from the start height to the terrain-relative height over the first 0.3 s
+    w = np.clip(np.arange(K) / 9.0, 0.0, 1.0)
+    z = (1 - w) * (z0 + (ground - ground[0])) + w * zt
+    return np.stack([xy[:, 0], xy[:, 1], z, yaw], axis=1)
+
+
+def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
+                 cfg: TrajOptConfig | None = None) -> SolveResult:
+    """Solve one window.
+
+    contacts : (K, 4) bool schedule; start : the knot-0 state; target : (3,) final base
+    (x, y, yaw), world. Returns a :class:`SolveResult`; failure is reported, not raised.
+    """
+    cfg = cfg or TrajOptConfig()
+    rob = aliengo()
+    contacts = np.asarray(contacts, dtype=bool)
+    solver, lay, lbg, ubg, n_par, build_time = get_solver(contacts, terrain.n_edges, cfg)
+    K = lay.K
+    com_h = rob.standing_height + rob.foot_radius + rob.com_offset[2]
+    ref = reference_path(start, target, K, terrain, com_h)
+    lbx = np.full(lay.n, -np.inf)
+    ubx = np.full(lay.n, np.inf)
+    x0 = np.zeros(lay.n)
+    # state guess and start
+    for k in range(K):
+        x0[lay.s(k, "com")] = ref[k, :3]
+        x0[lay.s(k, "euler")] = [0.0, 0.0, ref[k, 3]]
+        if k + 1 < K:
+            x0[lay.s(k, "vel")] = (ref[k + 1, :3] - ref[k, :3]) / cfg.dt
+    for part, val in (("com", start.com), ("vel", start.vel), ("euler", start.euler), ("omega", start.omega)):
+        lbx[lay.s(0, part)] = ubx[lay.s(0, part)] = x0[lay.s(0, part)] = val
+    for i, val in enumerate(target[:2]):
+        sl = lay.s(K - 1, "com")
+        # the target is the base origin's xy; the COM offset is small, so bound the COM
+        lbx[sl.start + i] = val - cfg.goal_tol
+        ubx[sl.start + i] = val + cfg.goal_tol
+    sl = lay.s(K - 1, "euler")
+    yaw_t = start.euler[2] + np.angle(np.exp(1j * (target[2] - start.euler[2])))
+    lbx[sl.start + 2], ubx[sl.start + 2] = yaw_t - cfg.goal_tol, yaw_t + cfg.goal_tol
+    # forces
+    n_down = np.maximum(contacts.sum(1), 1)
+    for k in range(K):
+        for j in range(4):
+            f = lay.f(k, j)
+            if contacts[k, j]:
+                x0[f.start + 2] = rob.mass * GRAVITY / n_down[k]
+            else:
+                lbx[f] = ubx[f] = 0.0
+    # feet guess, stance zones and levels
+    levels = []
+    nominal = rob.nominal_feet
+    for (j, start_k, stop, var) in lay.stance_phases:
+        mid = (start_k + stop - 1) // 2
+        R = rotation_zyx([0.0, 0.0, ref[mid, 3]])
+        guess = np.r_[ref[mid, :2], 0.0] + R @ nominal[j]
+        if start_k == 0:
+            lbx[var:var + 3] = ubx[var:var + 3] = x0[var:var + 3] = start.feet[j]
+            levels.append(terrain.level_at(start.feet[j][0]))
+            continue
+        lo, hi, level = terrain.segment(guess[0], cfg.edge_margin)
+        gx = float(np.clip(guess[0], lo, hi))
+        lbx[var], ubx[var] = lo, hi
+        levels.append(level)
+        x0[var:var + 3] = [gx, guess[1],
+                           level + terrain.slope[0] * gx + terrain.slope[1] * guess[1] + rob.foot_radius]
+    for j, runs in enumerate(lay.runs):
+        for start_k, stop, stance in runs:
+            if stance:
+                continue
+            a = x0[lay.p(start_k - 1, j)] if start_k > 0 else start.feet[j]
+            if stop < K:
+                b = x0[lay.p(stop, j)]
+            else:  # swing runs past the window: follow the reference's displacement
+                b = np.asarray(a, dtype=float) + np.r_[ref[-1, :2] - ref[max(start_k - 1, 0), :2], 0.0]
+            L = stop - start_k
+            for i, k in enumerate(range(start_k, stop)):
+                s = (i + 1) / (L + 1)
+                p = (1 - s) * np.asarray(a) + s * np.asarray(b)
+                p[2] = max(p[2], terrain.envelope(p[:2], cfg.edge_pad, cfg.edge_width) + rob.foot_radius) \
+                    + 1.5 * cfg.swing_clearance * 4 * s * (1 - s)
+                x0[lay.p(k, j)] = p
+            if start_k == 0:
+                lbx[lay.p(0, j)] = ubx[lay.p(0, j)] = x0[lay.p(0, j)] = start.feet[j]
+    params = np.concatenate([
+        terrain.normal_frame().reshape(-1), terrain.slope,
+        terrain.padded_edges(cfg.edge_pad), np.asarray(terrain.rises, dtype=float),
+        np.asarray(levels, dtype=float), ref[:, 2], ref[:, 0], ref[:, 1], ref[:, 3],
+        np.asarray(start.feet_vel, dtype=float).T.reshape(-1)])
+    if params.shape != (n_par,):  # internal invariant
+        raise RuntimeError(f"SRBD parameter vector has {params.shape[0]} entries, expected {n_par}")
+    t0 = time.perf_counter()
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params)
+    solve_time = time.perf_counter() - t0
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    ok = bool(stats.get("success", False))
+    res = SolveResult(success=ok, status=status, iterations=int(stats.get("iter_count", -1)),
+                      solve_time=solve_time, build_time=build_time, contacts=contacts)
+    xs = np.asarray(sol["x"]).reshape(-1)
+    if not np.all(np.isfinite(xs)):
+        res.success = False
+        return res
+    res.com = np.array([xs[lay.s(k, "com")] for k in range(K)])
+    res.vel = np.array([xs[lay.s(k, "vel")] for k in range(K)])
+    res.euler = np.array([xs[lay.s(k, "euler")] for k in range(K)])
+    res.omega = np.array([xs[lay.s(k, "omega")] for k in range(K)])
+    res.feet = np.array([[xs[lay.p(k, j)] for j in range(4)] for k in range(K)])
+    forces = np.array([[xs[lay.f(k, j)] for j in range(4)] for k in range(K)])
+    forces[-1] = forces[-2] * contacts[-1][:, None]
+    res.forces = forces
+    return res

@@ -1,0 +1,465 @@
+"""The :class:`NavMesh` facade: queries named after habitat-sim's ``PathFinder``.
+
+Coordinates are z-up world metres.  Points are ``(3,)`` or ``(n, 3)``; vectorised
+queries return ``(n,)`` answers for ``(n, 3)`` input and scalars for ``(3,)``.
+The heavy lifting lives in topic modules: :mod:`navmesh.heightfield` (bake),
+:mod:`navmesh.stepping` (try_step), :mod:`navmesh.pathfind` (find_path),
+:mod:`navmesh.fileio` (save / load).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from navmesh import pathfind
+from navmesh.errors import InvalidPointError
+from navmesh.heightfield import Grid, boundary_edges, Spans
+from navmesh.settings import NavMeshSettings
+from navmesh.stepping import move_along_surface
+
+#: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
+DEFAULT_MAX_Y_DELTA = 0.5
+
+
+@dataclass(frozen=True)
+class ShortestPath:
+    """Result of :meth:`NavMesh.find_path`.
+
+    points : (m, 3) float world, start to goal on the surface (empty when unreachable);
+    geodesic_distance : sum of the 3D segment lengths of ``points``, inf when unreachable.
+    """
+
+    requested_start: np.ndarray
+    requested_end: np.ndarray
+    points: np.ndarray
+    geodesic_distance: float
+
+    @property
+    def found(self) -> bool:
+        return bool(np.isfinite(self.geodesic_distance))
+
+
+def as_points(p, name: str = "point") -> tuple[np.ndarray, bool]:
+    """Validate a ``(3,)`` or ``(n, 3)`` point argument -> ((n, 3) float64, was_single)."""
+    try:
+        arr = np.asarray(p, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPointError(f"{name} must be numbers of shape (3,) or (n, 3); could not convert: {exc}") from exc
+    single = arr.ndim == 1
+    if single:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
+    if not np.isfinite(arr).all():
+        bad = np.nonzero(~np.isfinite(arr).all(axis=1))[0][:5].tolist()
+        raise InvalidPointError(f"{name} holds NaN or inf (rows {bad}); expected finite coordinates")
+    return arr, single
+
+
+class NavMesh:
+    """A baked navigation mesh (multi-layer heightfield + polygon corridor index).
+
+    Build with :func:`navmesh.bake`; read with :meth:`NavMesh.load`.
+    """
+
+    def __init__(self, grid: Grid, spans: Spans, island: np.ndarray, settings: NavMeshSettings, source: str = ""):
+        self.grid = grid
+        self._spans = spans
+        self._island = np.asarray(island, dtype=np.int64)
+        self.settings = settings
+        self.source = source
+        self._max_per_col = int(np.diff(spans.col_start).max()) if len(spans.col) else 0
+
+    # ------------------------------------------------------------------ basics
+    def __repr__(self) -> str:
+        return (
+            f"NavMesh(cells={self.num_cells}, area={self.navigable_area:.2f} m^2, islands={self.num_islands}, "
+            f"cell_size={self.grid.cell_size})"
+        )
+
+    @property
+    def num_cells(self) -> int:
+        return len(self._spans.col)
+
+    @property
+    def cell_size(self) -> float:
+        return self.grid.cell_size
+
+    @property
+    def navigable_area(self) -> float:
+        """Navigable area in m^2 (xy projection)."""
+        return self.num_cells * self.grid.cell_size**2
+
+    @property
+    def num_islands(self) -> int:
+        return int(self._island.max()) + 1 if len(self._island) else 0
+
+    @property
+    def is_loaded(self) -> bool:
+        return self.num_cells > 0
+
+    @cached_property
+    def _centers(self) -> np.ndarray:
+        c = self.grid.centers(self._spans.col)
+        return np.column_stack([c, self._spans.z])
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) min and max corner of the navigable surface, world."""
+        c = self._centers
+        h = 0.5 * self.grid.cell_size
+        return np.array([c.min(axis=0) - [h, h, 0], c.max(axis=0) + [h, h, 0]])
+
+    def cell_centers(self) -> np.ndarray:
+        """(S, 3) centre of every navigable cell on its surface, world."""
+        return self._centers.copy()
+
+    def cell_islands(self) -> np.ndarray:
+        """(S,) island of every navigable cell (same order as :meth:`cell_centers`)."""
+        return self._island.copy()
+
+    # ------------------------------------------------------------------ locating
+    def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
+        """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
+        n = len(pts)
+        out = np.full(n, -1, dtype=np.int64)
+        if self.num_cells == 0 or n == 0:
+            return out
+        ix, iy, inside = self.grid.cell_of(pts[:, :2])
+        colid = np.where(inside, iy * self.grid.nx + ix, 0)
+        base = self._spans.col_start[colid]
+        cnt = np.where(inside, self._spans.col_start[colid + 1] - base, 0)
+        best_dz = np.full(n, np.inf)
+        for j in range(self._max_per_col):
+            has = j < cnt
+            cand = np.where(has, base + j, 0)
+            dz = np.abs(self._spans.z[cand] - pts[:, 2])
+            good = has & (dz <= max_dz) & (dz < best_dz)
+            out = np.where(good, cand, out)
+            best_dz = np.where(good, dz, best_dz)
+        return out
+
+    def is_navigable(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
+        """Whether each point lies over a navigable cell with the surface within
+        ``max_y_delta`` m vertically.  (3,) -> bool; (n, 3) -> (n,) bool."""
+        pts, single = as_points(p, "p")
+        res = self._locate(pts, max_y_delta) >= 0
+        return bool(res[0]) if single else res
+
+    def height_at(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
+        """Surface height under each point (the navigable surface nearest its z within
+        ``max_y_delta``); NaN where there is none.  (3,) -> float; (n, 3) -> (n,)."""
+        pts, single = as_points(p, "p")
+        s = self._locate(pts, max_y_delta)
+        h = np.where(s >= 0, self._spans.z[np.maximum(s, 0)], np.nan)
+        return float(h[0]) if single else h
+
+    @cached_property
+    def _center_tree(self) -> cKDTree:
+        return cKDTree(self._centers)
+
+    def _snap(self, pts: np.ndarray, max_search_radius: float) -> tuple[np.ndarray, np.ndarray]:
+        span = self._locate(pts, DEFAULT_MAX_Y_DELTA)
+        out = np.full_like(pts, np.nan)
+        on = span >= 0
+        out[on, :2] = pts[on, :2]
+        out[on, 2] = self._spans.z[span[on]]
+        off = np.nonzero(~on)[0]
+        if off.size and self.num_cells:
+            k = min(8, self.num_cells)
+            h = 0.5 * self.grid.cell_size
+            d, idx = self._center_tree.query(pts[off], k=k, distance_upper_bound=max_search_radius + 2 * h)
+            d = d.reshape(len(off), k)
+            idx = idx.reshape(len(off), k)
+            valid = np.isfinite(d)
+            idx_c = np.where(valid, idx, 0)
+            c = self._centers[idx_c]
+            eps = 1e-6 * self.grid.cell_size
+            q = np.clip(pts[off, None, :2], c[..., :2] - h + eps, c[..., :2] + h - eps)
+            qd = np.sqrt(((q - pts[off, None, :2]) ** 2).sum(-1) + (c[..., 2] - pts[off, None, 2]) ** 2)
+            qd = np.where(valid, qd, np.inf)
+            best = np.argmin(qd, axis=1)
+            r = np.arange(len(off))
+            ok = qd[r, best] <= max_search_radius
+            sel = off[ok]
+            out[sel, :2] = q[r, best][ok]
+            out[sel, 2] = c[r, best, 2][ok]
+            span[sel] = idx_c[r, best][ok]
+        return out, span
+
+    def snap_point(self, p, max_search_radius: float = 2.0):
+        """Nearest navigable point (its surface height), NaN where nothing is within
+        ``max_search_radius`` m.  A point over a navigable cell keeps its xy."""
+        pts, single = as_points(p, "p")
+        out, _ = self._snap(pts, max_search_radius)
+        return out[0] if single else out
+
+    def get_island(self, p):
+        """Island id of the cell under each point, -1 off the navmesh."""
+        pts, single = as_points(p, "p")
+        s = self._locate(pts, DEFAULT_MAX_Y_DELTA)
+        isl = np.where(s >= 0, self._island[np.maximum(s, 0)], -1)
+        return int(isl[0]) if single else isl
+
+    # ------------------------------------------------------------------ sampling
+    def sample_points(self, n: int, rng: np.random.Generator, island: int | None = None) -> np.ndarray:
+        """(n, 3) points uniform by navigable area (all islands, or one island)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise InvalidPointError(f"n must be a non-negative int, got {n!r}")
+        if not isinstance(rng, np.random.Generator):
+            raise InvalidPointError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if island is None:
+            pool = np.arange(self.num_cells)
+        else:
+            if not (isinstance(island, (int, np.integer)) and 0 <= island < self.num_islands):
+                raise InvalidPointError(f"island must be an int in [0, {self.num_islands}), got {island!r}")
+            pool = np.nonzero(self._island == island)[0]
+        if len(pool) == 0:
+            raise InvalidPointError("the navmesh has no navigable cell to sample from")
+        pick = pool[rng.integers(0, len(pool), size=n)]
+        c = self._centers[pick]
+        jitter = (rng.random((n, 2)) - 0.5) * self.grid.cell_size * (1 - 1e-6)
+        return np.column_stack([c[:, :2] + jitter, c[:, 2]])
+
+    def get_random_navigable_point(self, rng: np.random.Generator, island: int | None = None) -> np.ndarray:
+        """(3,) one point uniform by navigable area."""
+        return self.sample_points(1, rng, island)[0]
+
+    # ------------------------------------------------------------------ stepping
+    def _try_step(self, a, b, slide: bool):
+        pa, single_a = as_points(a, "start")
+        pb, single_b = as_points(b, "end")
+        if len(pa) != len(pb):
+            raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
+        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
+        out = pa.copy()
+        on = np.nonzero(span >= 0)[0]
+        if on.size:
+            xy, end_span = move_along_surface(
+                self.grid, self._spans.col, self._spans.z, self._spans.links, span[on], pa[on, :2], pb[on, :2], slide
+            )
+            out[on, :2] = xy
+            out[on, 2] = self._spans.z[end_span]
+        return out[0] if (single_a and single_b) else out
+
+    def try_step(self, start, end):
+        """Move from ``start`` toward ``end`` along the surface, sliding along the
+        boundary (habitat-sim ``try_step``).  A start off the navmesh is returned unchanged."""
+        return self._try_step(start, end, slide=True)
+
+    def try_step_no_sliding(self, start, end):
+        """Like :meth:`try_step` but stop where the segment meets the boundary."""
+        return self._try_step(start, end, slide=False)
+
+    # ------------------------------------------------------------------ paths
+    @cached_property
+    def _rects(self) -> pathfind.Rects:
+        return pathfind.decompose(
+            self.grid, self._spans.col, self._spans.z, self._spans.links, 0.5 * self.settings.cell_height
+        )
+
+    def find_path(self, start, end) -> ShortestPath:
+        """Geodesic shortest path across floors, stairs and ramps, string-pulled."""
+        a, _ = as_points(start, "start")
+        b, _ = as_points(end, "end")
+        if len(a) != 1 or len(b) != 1:
+            raise InvalidPointError("find_path takes one start and one end point, each of shape (3,)")
+        snapped, span = self._snap(np.vstack([a, b]), 2.0)
+        none = ShortestPath(a[0], b[0], np.zeros((0, 3)), float("inf"))
+        if (span < 0).any():
+            return none
+        sa, sb = int(span[0]), int(span[1])
+        if self._island[sa] != self._island[sb]:
+            return none
+        pa, pb = snapped[0], snapped[1]
+        rects = self._rects
+        ra, rb = int(rects.rect[sa]), int(rects.rect[sb])
+        if ra == rb:
+            pts = np.vstack([pa, pb])
+        else:
+            found = pathfind.corridor(rects, pa, pb, ra, rb)
+            if found is None:
+                return none
+            seq, _ = found
+            pts = self._pull(pa, pb, ra, seq)
+        length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+        return ShortestPath(a[0], b[0], pts, length)
+
+    def _pull(self, pa: np.ndarray, pb: np.ndarray, ra: int, seq: list[int]) -> np.ndarray:
+        por = self._rects.portals
+        lefts, rights, crossing = [], [], []
+        current = ra
+        for p in seq:
+            forward = current == por.rect_a[p]  # travelling toward +axis
+            axis = por.axis[p]
+            lo, hi = por.p0[p], por.p1[p]
+            # left of travel: +x travel -> higher y is left; +y travel -> lower x is left
+            if axis == 0:
+                left, right = (hi, lo) if forward else (lo, hi)
+            else:
+                left, right = (lo, hi) if forward else (hi, lo)
+            lefts.append(left)
+            rights.append(right)
+            crossing.append(p)
+            current = por.rect_b[p] if forward else por.rect_a[p]
+        corners = pathfind.funnel(pa, pb, lefts, rights)
+        # add the points where each straight piece crosses the corridor's portals
+        pts = [corners[0]]
+        for c0, c1 in zip(corners[:-1], corners[1:]):
+            d = c1[:2] - c0[:2]
+            found = []
+            for p in crossing:
+                axis = por.axis[p]
+                line = por.p0[p][axis]
+                if abs(d[axis]) < 1e-12:
+                    continue
+                t = (line - c0[axis]) / d[axis]
+                if 1e-9 < t < 1 - 1e-9:
+                    other = 1 - axis
+                    u = c0[other] + t * d[other]
+                    lo, hi = por.p0[p][other], por.p1[p][other]
+                    if lo - 1e-9 <= u <= hi + 1e-9:
+                        f = (u - lo) / max(hi - lo, 1e-12)
+                        zz = por.p0[p][2] + f * (por.p1[p][2] - por.p0[p][2])
+                        q = np.array([c0[0] + t * d[0], c0[1] + t * d[1], zz])
+                        found.append((t, q))
+            found.sort(key=lambda x: x[0])
+            pts.extend(q for _, q in found)
+            pts.append(c1)
+        return np.array(pts, dtype=np.float64)
+
+    def geodesic_distance(self, start, end) -> float:
+        """Length of :meth:`find_path`'s path; inf when unreachable."""
+        return self.find_path(start, end).geodesic_distance
+
+    # ------------------------------------------------------------------ obstacles, islands
+    @cached_property
+    def _boundary(self) -> tuple[cKDTree, np.ndarray, np.ndarray, np.ndarray]:
+        es, ea, eb = boundary_edges(self._spans, self.grid)
+        z = self._spans.z[es]
+        mid = np.column_stack([0.5 * (ea + eb), z])
+        return cKDTree(mid), ea, eb, z
+
+    def distance_to_closest_obstacle(self, p, max_search_radius: float = 2.0):
+        """Horizontal distance from each point to the navmesh boundary (walls, drops and
+        other non-navigable area are ``agent_radius`` beyond it), capped at
+        ``max_search_radius``.  (3,) -> float; (n, 3) -> (n,)."""
+        pts, single = as_points(p, "p")
+        tree, ea, eb, ez = self._boundary
+        if len(ea) == 0:
+            res = np.full(len(pts), max_search_radius)
+        else:
+            k = min(6, len(ea))
+            _, idx = tree.query(pts, k=k)
+            idx = idx.reshape(len(pts), k)
+            a, b = ea[idx], eb[idx]
+            ab = b - a
+            t = np.clip(((pts[:, None, :2] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0, 1)
+            q = a + t[..., None] * ab
+            d = np.linalg.norm(q - pts[:, None, :2], axis=-1)
+            d = np.where(np.abs(ez[idx] - pts[:, None, 2]) <= self.settings.agent_height, d, np.inf)
+            res = np.minimum(d.min(axis=1), max_search_radius)
+        return float(res[0]) if single else res
+
+    @cached_property
+    def _island_radii(self) -> np.ndarray:
+        c = self._centers
+        out = np.zeros(self.num_islands)
+        for i in range(self.num_islands):
+            m = c[self._island == i]
+            center = m.mean(axis=0)
+            out[i] = np.linalg.norm(m - center, axis=1).max() + 0.5 * self.grid.cell_size * np.sqrt(2)
+        return out
+
+    def island_radius(self, p):
+        """Radius (m) of the island under each point: the largest distance of its cells
+        from the island's centroid; 0 off the navmesh."""
+        isl = self.get_island(p)
+        radii = self._island_radii
+        isl_a = np.atleast_1d(isl)
+        r = np.where(isl_a >= 0, radii[np.maximum(isl_a, 0)] if len(radii) else 0.0, 0.0)
+        return float(r[0]) if np.ndim(isl) == 0 else r
+
+    # ------------------------------------------------------------------ pictures & geometry
+    def get_topdown_view(self, meters_per_pixel: float, height: float, eps: float = DEFAULT_MAX_Y_DELTA) -> np.ndarray:
+        """Bool image of navigability at a floor height: ``[row, col]`` with row 0 at the
+        navmesh's min y and col 0 at its min x (show with ``imshow(origin="lower",
+        extent=nm.topdown_extent(meters_per_pixel))``)."""
+        if not (isinstance(meters_per_pixel, (int, float)) and np.isfinite(meters_per_pixel) and meters_per_pixel > 0):
+            raise InvalidPointError(f"meters_per_pixel must be a positive number, got {meters_per_pixel!r}")
+        if not (isinstance(height, (int, float, np.floating)) and np.isfinite(height)):
+            raise InvalidPointError(f"height must be a finite number, got {height!r}")
+        (x0, y0, _), (x1, y1, _) = self.bounds
+        nxp = max(1, int(np.ceil((x1 - x0) / meters_per_pixel)))
+        nyp = max(1, int(np.ceil((y1 - y0) / meters_per_pixel)))
+        xs = x0 + (np.arange(nxp) + 0.5) * meters_per_pixel
+        ys = y0 + (np.arange(nyp) + 0.5) * meters_per_pixel
+        gx, gy = np.meshgrid(xs, ys)
+        pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, float(height))])
+        return (self._locate(pts, eps) >= 0).reshape(nyp, nxp)
+
+    def topdown_extent(self, meters_per_pixel: float) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of :meth:`get_topdown_view`'s image, for imshow."""
+        (x0, y0, _), (x1, y1, _) = self.bounds
+        nxp = max(1, int(np.ceil((x1 - x0) / meters_per_pixel)))
+        nyp = max(1, int(np.ceil((y1 - y0) / meters_per_pixel)))
+        return (x0, x0 + nxp * meters_per_pixel, y0, y0 + nyp * meters_per_pixel)
+
+    def floor_heights(self, min_area: float = 1.0) -> np.ndarray:
+        """Heights (sorted) of the flat levels holding at least ``min_area`` m^2 of cells."""
+        zq = np.round(self._spans.z / self.settings.cell_height).astype(np.int64)
+        vals, counts = np.unique(zq, return_counts=True)
+        keep = counts * self.grid.cell_size**2 >= min_area
+        return vals[keep] * self.settings.cell_height
+
+    @cached_property
+    def mesh(self) -> trimesh.Trimesh:
+        """The navigable surface as a triangle mesh: one flat quad per rectangle of
+        equal-height cells (ramps become 1-cell strips)."""
+        s = self._spans
+        rect = pathfind.rectangles(self.grid, s.col, pathfind.level_links(s.z, s.links, 1e-6))
+        nrect = int(rect.max()) + 1 if len(rect) else 0
+        ix = s.col % self.grid.nx
+        iy = s.col // self.grid.nx
+        x0 = np.full(nrect, np.iinfo(np.int64).max)
+        y0 = np.full(nrect, np.iinfo(np.int64).max)
+        x1 = np.full(nrect, -1)
+        y1 = np.full(nrect, -1)
+        np.minimum.at(x0, rect, ix)
+        np.minimum.at(y0, rect, iy)
+        np.maximum.at(x1, rect, ix)
+        np.maximum.at(y1, rect, iy)
+        zr = np.zeros(nrect)
+        zr[rect] = s.z
+        cs = self.grid.cell_size
+        ox, oy = self.grid.origin
+        X0, X1 = ox + x0 * cs, ox + (x1 + 1) * cs
+        Y0, Y1 = oy + y0 * cs, oy + (y1 + 1) * cs
+        v = np.stack(
+            [np.stack([X0, Y0, zr], 1), np.stack([X1, Y0, zr], 1), np.stack([X1, Y1, zr], 1), np.stack([X0, Y1, zr], 1)],
+            axis=1,
+        ).reshape(-1, 3)
+        base = 4 * np.arange(nrect)[:, None]
+        f = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+        return trimesh.Trimesh(vertices=v, faces=f, process=False)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write the navmesh to a versioned ``.npz`` file (settings included)."""
+        from navmesh.fileio import save
+
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "NavMesh":
+        """Read a file written by :meth:`save`; a foreign or corrupt file raises
+        :class:`~navmesh.errors.NavMeshFileError`."""
+        from navmesh.fileio import load
+
+        return load(path)

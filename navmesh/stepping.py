@@ -1,0 +1,153 @@
+"""Moving along the navmesh surface: Habitat's ``try_step`` (slide along the boundary)
+and ``try_step_no_sliding`` (stop at the boundary), batched.
+
+A move from ``a`` to ``b`` is walked in sub-steps shorter than half a cell, so each
+sub-step crosses at most one cell edge per axis.  Crossing an edge is allowed only
+through a span link (the same links the bake made: climbable rise, enough head
+room), so a result can never pass through a wall or drop off a ledge.  Where a
+sub-step is blocked:
+
+* sliding: the blocked axis is clamped to the cell edge and the free axis keeps its
+  motion, so against a wall the tangential component survives (Detour's
+  ``moveAlongSurface`` on an axis-aligned boundary gives the same point);
+* no sliding: the point stops where the segment meets the boundary.
+
+An unblocked move ends exactly at ``b``'s xy.  The returned z is the surface height
+of the span the point ends on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navmesh.heightfield import Grid
+
+_EDGE_EPS = 1e-7  # how far inside a cell a clamped point is kept, in cells
+
+
+def _edge_crossing(cur: np.ndarray, step: np.ndarray, cell_lo: np.ndarray, cs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For a sub-step ``cur -> cur + step`` starting inside the cell with lower corner
+    ``cell_lo``: (crosses_x, crosses_y, t_x, t_y) with the fraction of the step at
+    which each edge is met (inf when not crossed)."""
+    nxt = cur + step
+    rel = (nxt - cell_lo) / cs
+    cross_x = (rel[:, 0] < 0) | (rel[:, 0] >= 1)
+    cross_y = (rel[:, 1] < 0) | (rel[:, 1] >= 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ex = np.where(step[:, 0] > 0, cell_lo[:, 0] + cs, cell_lo[:, 0])
+        ey = np.where(step[:, 1] > 0, cell_lo[:, 1] + cs, cell_lo[:, 1])
+        tx = np.where(cross_x, (ex - cur[:, 0]) / step[:, 0], np.inf)
+        ty = np.where(cross_y, (ey - cur[:, 1]) / step[:, 1], np.inf)
+    return cross_x, cross_y, tx, ty
+
+
+def move_along_surface(
+    grid: Grid,
+    col: np.ndarray,
+    z: np.ndarray,
+    links: np.ndarray,
+    start_span: np.ndarray,
+    a_xy: np.ndarray,
+    b_xy: np.ndarray,
+    slide: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Walk each query from ``a_xy`` (inside span ``start_span``) toward ``b_xy``.
+
+    grid, col, z, links : the navmesh's spans (see :mod:`navmesh.heightfield`).
+    start_span : (n,) int, span containing each start (must be >= 0).
+    a_xy, b_xy : (n, 2) float world xy.
+    Returns (end xy (n, 2), end span (n,)).
+    """
+    cs = grid.cell_size
+    origin = np.asarray(grid.origin)
+    nx = grid.nx
+    n = len(start_span)
+    delta = b_xy - a_xy
+    length = np.abs(delta).max(axis=1) if n else np.zeros(0)
+    h = 0.45 * cs
+    nsteps = np.maximum(1, np.ceil(length / h).astype(np.int64))
+    step = delta / nsteps[:, None]
+    cur = a_xy.astype(np.float64).copy()
+    span = start_span.astype(np.int64).copy()
+    blocked = np.zeros(n, dtype=bool)
+    stopped = np.zeros(n, dtype=bool)
+    remaining = nsteps.copy()
+    active = np.nonzero(remaining > 0)[0]
+    lo_eps = _EDGE_EPS * cs
+    while active.size:
+        c = cur[active]
+        sp = span[active]
+        st = step[active].copy()
+        cl = col[sp]
+        cell_lo = np.stack([origin[0] + (cl % nx) * cs, origin[1] + (cl // nx) * cs], axis=1)
+        cross_x, cross_y, tx, ty = _edge_crossing(c, st, cell_lo, cs)
+        dir_x = np.where(st[:, 0] > 0, 0, 2)
+        dir_y = np.where(st[:, 1] > 0, 1, 3)
+        lx = links[sp, dir_x]
+        ly = links[sp, dir_y]
+        # full move: through x then y, or y then x, in the order the edges are met
+        x_first = tx <= ty
+        via_x = np.where(lx >= 0, links[np.maximum(lx, 0), dir_y], -1)
+        via_y = np.where(ly >= 0, links[np.maximum(ly, 0), dir_x], -1)
+        both = cross_x & cross_y
+        target = np.where(
+            both,
+            np.where(x_first, via_x, via_y),
+            np.where(cross_x, lx, np.where(cross_y, ly, sp)),
+        )
+        ok = target >= 0
+        new_c = c + st
+        new_sp = np.where(ok, target, sp)
+        bad = ~ok
+        if bad.any():
+            bi = np.nonzero(bad)[0]
+            blocked[active[bi]] = True
+            cb = c[bi]
+            sb = st[bi]
+            lo = cell_lo[bi]
+            if slide:
+                # x-only move, then y-only move from wherever x left us
+                px = cb.copy()
+                spx = sp[bi].copy()
+                mx = cross_x[bi]
+                lxb = lx[bi]
+                can_x = ~mx | (lxb >= 0)
+                px[:, 0] = np.where(
+                    can_x,
+                    cb[:, 0] + sb[:, 0],
+                    np.clip(cb[:, 0] + sb[:, 0], lo[:, 0] + lo_eps, lo[:, 0] + cs - lo_eps),
+                )
+                spx = np.where(mx & can_x, lxb, spx)
+                clx = col[spx]
+                lo2 = np.stack([origin[0] + (clx % nx) * cs, origin[1] + (clx // nx) * cs], axis=1)
+                ny_ = cb[:, 1] + sb[:, 1]
+                rel_y = (ny_ - lo2[:, 1]) / cs
+                my = (rel_y < 0) | (rel_y >= 1)
+                dy = np.where(sb[:, 1] > 0, 1, 3)
+                lyb = links[spx, dy]
+                can_y = ~my | (lyb >= 0)
+                px[:, 1] = np.where(can_y, ny_, np.clip(ny_, lo2[:, 1] + lo_eps, lo2[:, 1] + cs - lo_eps))
+                spx = np.where(my & can_y, lyb, spx)
+                new_c[bi] = px
+                new_sp[bi] = spx
+            else:
+                t_hit = np.minimum(tx[bi], ty[bi])
+                # the first edge met may itself be passable (diagonal case): walk to the
+                # second edge then; otherwise stop at the first
+                first_ok = np.where(tx[bi] <= ty[bi], lx[bi] >= 0, ly[bi] >= 0) & cross_x[bi] & cross_y[bi]
+                t_stop = np.where(first_ok, np.maximum(tx[bi], ty[bi]), t_hit)
+                p = cb + np.clip(t_stop, 0.0, 1.0)[:, None] * sb
+                sp_stop = np.where(first_ok, np.where(tx[bi] <= ty[bi], lx[bi], ly[bi]), sp[bi])
+                cl2 = col[sp_stop]
+                lo2 = np.stack([origin[0] + (cl2 % nx) * cs, origin[1] + (cl2 // nx) * cs], axis=1)
+                p = np.clip(p, lo2 + lo_eps, lo2 + cs - lo_eps)
+                new_c[bi] = p
+                new_sp[bi] = sp_stop
+                stopped[active[bi]] = True
+        cur[active] = new_c
+        span[active] = new_sp
+        remaining[active] -= 1
+        active = active[(remaining[active] > 0) & ~stopped[active]]
+    clean = ~blocked
+    cur[clean] = b_xy[clean]
+    return cur, span
