@@ -43,8 +43,10 @@ class RRTStarConfig:
         Multiplies the Karaman-Frazzoli lower bound of gamma (> 1 for asymptotic optimality).
     goal_bias : float
         Probability that a sample is the goal itself, in [0, 1).
-    batch_size : int
-        Samples expanded per iteration of the outer loop.
+    batch_size : int or None
+        Samples expanded per iteration of the outer loop; ``None``: the space's
+        ``preferred_batch_size`` if it has one, else 32 (a navmesh, whose segment
+        check costs about the same for one segment as for hundreds, prefers more).
     max_neighbors : int
         Cap on the near set of one sample (the KD-tree query's ``k``).
     informed : bool
@@ -52,7 +54,12 @@ class RRTStarConfig:
     smooth : bool
         Shortcut the returned path (greedy vertex shortcuts, then random ones).
     smoothing_rounds : int
-        Random-shortcut rounds, each one batched validity call.
+        Most random-shortcut rounds, each one batched validity call.
+    smoothing_candidates : int
+        Random shortcut pairs tried per round.
+    smoothing_share : float
+        With a ``time_budget``, the search stops at ``(1 - smoothing_share)`` of it
+        and smoothing may use the rest (its first, vertex pass always runs).
     default_max_iterations : int
         Sample budget when ``plan`` is given neither budget.
     """
@@ -61,11 +68,13 @@ class RRTStarConfig:
     step_fraction: float = 0.15
     gamma_factor: float = 1.5
     goal_bias: float = 0.05
-    batch_size: int = 32
+    batch_size: int | None = None
     max_neighbors: int = 48
     informed: bool = True
     smooth: bool = True
-    smoothing_rounds: int = 60
+    smoothing_rounds: int = 12
+    smoothing_candidates: int = 256
+    smoothing_share: float = 0.1
     default_max_iterations: int = 5000
 
     def __post_init__(self) -> None:
@@ -77,7 +86,13 @@ class RRTStarConfig:
             raise InvalidConfigError(f"gamma_factor must be > 0, got {self.gamma_factor!r}")
         if not (0 <= self.goal_bias < 1):
             raise InvalidConfigError(f"goal_bias must be in [0, 1), got {self.goal_bias!r}")
-        for name in ("batch_size", "max_neighbors", "default_max_iterations"):
+        if not (0 <= self.smoothing_share < 1):
+            raise InvalidConfigError(f"smoothing_share must be in [0, 1), got {self.smoothing_share!r}")
+        if self.batch_size is not None and (
+            not isinstance(self.batch_size, (int, np.integer)) or isinstance(self.batch_size, bool) or self.batch_size < 1
+        ):
+            raise InvalidConfigError(f"batch_size must be an int >= 1 or None, got {self.batch_size!r}")
+        for name in ("max_neighbors", "default_max_iterations", "smoothing_candidates"):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
                 raise InvalidConfigError(f"{name} must be an int >= 1, got {v!r}")
@@ -260,6 +275,7 @@ class RRTStar:
         self.config = cfg
         lo, hi = np.asarray(space.bounds, float)
         self._diag = float(np.linalg.norm(hi - lo))
+        self.batch_size = int(cfg.batch_size or getattr(space, "preferred_batch_size", 32))
         self.max_step = cfg.max_step if cfg.max_step is not None else cfg.step_fraction * self._diag
         d = space.manifold_dim
         zeta = math.pi ** (d / 2) / math.gamma(d / 2 + 1)  # volume of the unit d-ball
@@ -375,7 +391,9 @@ class RRTStar:
             )
         if time_budget is None and max_iterations is None:
             max_iterations = cfg.default_max_iterations
-        deadline = t0 + float(time_budget) if time_budget is not None else math.inf
+        share = cfg.smoothing_share if cfg.smooth else 0.0
+        deadline = t0 + (1 - share) * float(time_budget) if time_budget is not None else math.inf
+        smooth_deadline = t0 + float(time_budget) if time_budget is not None else math.inf
         iter_cap = int(max_iterations) if max_iterations is not None else None
 
         tree = _Tree(start)
@@ -397,7 +415,10 @@ class RRTStar:
                 break
             if time.perf_counter() >= deadline:
                 break
-            k = cfg.batch_size if iter_cap is None else min(cfg.batch_size, iter_cap - iterations)
+            # small batches while the tree is small (they would all hang off the root), then full ones
+            k = min(self.batch_size, max(8, tree.n // 2))
+            if iter_cap is not None:
+                k = min(k, iter_cap - iterations)
             iterations += k
             n_goal = int((rng.random(k) < cfg.goal_bias).sum())
             x_rand = self._sample(k - n_goal, rng, start, goal, best)
@@ -423,7 +444,14 @@ class RRTStar:
             _, idx, dist = tree.near(x_new, r, cfg.max_neighbors)
             rows, cols = np.nonzero(idx >= 0)
             nbr = idx[rows, cols]
-            seg_ok = sp.segments_valid(tree.nodes[nbr], x_new[rows])
+            # the goal edges of the new points go into the same batched call
+            gd_all = sp.distance(x_new, goal[None])
+            g_rows = np.nonzero(gd_all <= max(r, 1e-9))[0]
+            all_ok = sp.segments_valid(
+                np.concatenate([tree.nodes[nbr], x_new[g_rows]]),
+                np.concatenate([x_new[rows], np.repeat(goal[None], len(g_rows), axis=0)]),
+            )
+            seg_ok, goal_ok = all_ok[: len(rows)], all_ok[len(rows) :]
             edge_d = dist[rows, cols]
             via = np.full(idx.shape, np.inf)
             via[rows[seg_ok], cols[seg_ok]] = tree.cost[nbr[seg_ok]] + edge_d[seg_ok]
@@ -454,13 +482,10 @@ class RRTStar:
                 tree.edge[jj[first]] = dd[first]
                 tree.refresh_costs()
             # goal connections of the new nodes
-            gd = sp.distance(tree.nodes[new_idx], goal[None])
-            close = gd <= max(r, 1e-9)
-            if close.any():
-                cidx = new_idx[close]
-                gok = sp.segments_valid(tree.nodes[cidx], np.repeat(goal[None], len(cidx), axis=0))
-                goal_nodes = np.concatenate([goal_nodes, cidx[gok]])
-                goal_edges = np.concatenate([goal_edges, gd[close][gok]])
+            g_sel = g_rows[goal_ok & has_parent[g_rows]]
+            if len(g_sel):
+                goal_nodes = np.concatenate([goal_nodes, row_node[g_sel]])
+                goal_edges = np.concatenate([goal_edges, gd_all[g_sel]])
             if len(goal_nodes):
                 best = float(np.min(tree.cost[goal_nodes] + goal_edges))
                 if not math.isfinite(t_first):
@@ -475,65 +500,114 @@ class RRTStar:
         tree.refresh_costs()
         gi = int(np.argmin(tree.cost[goal_nodes] + goal_edges))
         raw = np.concatenate([tree.path_to(int(goal_nodes[gi])), goal[None]])
-        pts = self.smooth(raw, rng) if cfg.smooth else raw
+        pts = self.smooth(raw, rng, smooth_deadline) if cfg.smooth else raw
         return PlanResult(pts, path_cost(pts), path_cost(raw), True, iterations, t_first,
                           time.perf_counter() - t0, nodes, parents)
 
     # ------------------------------------------------------------------ smoothing
 
-    def smooth(self, points: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Shortcut a valid path: greedy longest-visible-vertex jumps, then random arc shortcuts.
+    def smooth(self, points: np.ndarray, rng: np.random.Generator, deadline: float = math.inf) -> np.ndarray:
+        """Shortcut a valid path; the result is never longer and every segment is re-checked.
 
-        Every round is one batched ``segments_valid`` call; the result is never longer.
+        1. Shortest path over the visibility DAG of the path's vertices: every pair
+           ``(i, j), i < j`` is checked in one batched call.
+        2. Random shortcuts between points anywhere along the path: each round checks
+           ``smoothing_candidates`` pairs in one call and applies every non-overlapping
+           improving one, best first.  Stops after ``smoothing_rounds``, when a round
+           gains (almost) nothing, or at ``deadline`` (``time.perf_counter`` seconds).
         """
         sp = self.space
+        cfg = self.config
         p = np.asarray(points, float)
-        # 1) greedy: from each kept vertex jump to the farthest vertex it sees
-        out = [p[0]]
-        i = 0
-        while i < len(p) - 1:
-            js = np.arange(i + 1, len(p))
-            ok = sp.segments_valid(np.repeat(p[i][None], len(js), axis=0), p[js])
-            ok[0] = True  # the tree edge itself is valid
-            i = int(js[np.nonzero(ok)[0][-1]])
-            out.append(p[i])
-        p = np.asarray(out)
-        # 2) random shortcuts between points anywhere along the path
-        for _ in range(self.config.smoothing_rounds):
-            if len(p) < 3:
+        m = len(p)
+        if m > 2:
+            if m <= 120:
+                ii, jj = np.triu_indices(m, 1)
+            else:  # long raw paths: only jumps of up to 120 vertices
+                ii, jj = np.nonzero(np.triu(np.ones((m, m), bool), 1) & ~np.triu(np.ones((m, m), bool), 121))
+            ok = sp.segments_valid(p[ii], p[jj])
+            ok |= jj == ii + 1  # tree edges are valid
+            w = sp.distance(p[ii], p[jj])
+            dist = np.full(m, np.inf)
+            prev = np.zeros(m, np.int64)
+            dist[0] = 0.0
+            for j in range(1, m):  # DAG shortest path: m small numpy reductions
+                sel = (jj == j) & ok
+                c = dist[ii[sel]] + w[sel]
+                k = int(np.argmin(c))
+                dist[j] = c[k]
+                prev[j] = ii[sel][k]
+            chain = [m - 1]
+            while chain[-1] != 0:
+                chain.append(int(prev[chain[-1]]))
+            p = p[chain[::-1]]
+        stall = 0
+        for _ in range(cfg.smoothing_rounds):
+            if len(p) < 3 or time.perf_counter() >= deadline:
                 break
             seg = np.sqrt(np.sum(np.diff(p, axis=0) ** 2, axis=1))
             s = np.concatenate([[0.0], np.cumsum(seg)])
             total = s[-1]
-            m = 32
-            u = np.sort(rng.random((m, 2)) * total, axis=1)
+            u = np.sort(rng.random((cfg.smoothing_candidates, 2)) * total, axis=1)
             ia = np.clip(np.searchsorted(s, u[:, 0], side="right") - 1, 0, len(seg) - 1)
             ib = np.clip(np.searchsorted(s, u[:, 1], side="right") - 1, 0, len(seg) - 1)
-            keep = ib > ia  # a shortcut inside one segment gains nothing
-            if not keep.any():
-                continue
-            u, ia, ib = u[keep], ia[keep], ib[keep]
             ta = (u[:, 0] - s[ia]) / np.maximum(seg[ia], 1e-12)
             tb = (u[:, 1] - s[ib]) / np.maximum(seg[ib], 1e-12)
             pa = p[ia] + ta[:, None] * (p[ia + 1] - p[ia])
             pb = p[ib] + tb[:, None] * (p[ib + 1] - p[ib])
             gain = (u[:, 1] - u[:, 0]) - sp.distance(pa, pb)
-            cand = gain > 1e-9
-            if not cand.any():
+            ci = np.nonzero((ib > ia) & (gain > 1e-9))[0]  # inside one segment nothing is gained
+            if len(ci) == 0:
+                stall += 1
+                if stall >= 2:
+                    break
                 continue
-            ci = np.nonzero(cand)[0]
-            valid = sp.is_valid(np.concatenate([pa[ci], pb[ci]]))
+            if hasattr(sp, "project") and not sp.ambient:
+                pa[ci] = sp.project(pa[ci])
+                pb[ci] = sp.project(pb[ci])
             nc = len(ci)
+            valid = sp.is_valid(np.concatenate([pa[ci], pb[ci]]))
             segs = sp.segments_valid(
                 np.concatenate([p[ia[ci]], pb[ci], pa[ci]]), np.concatenate([pa[ci], p[ib[ci] + 1], pb[ci]])
             )
             v = valid[:nc] & valid[nc:] & segs[:nc] & segs[nc : 2 * nc] & segs[2 * nc :]
-            if not v.any():
+            ci = ci[v]
+            # real gain after projection
+            g = (s[ib[ci] + 1] - s[ia[ci]]) - (
+                sp.distance(p[ia[ci]], pa[ci]) + sp.distance(pa[ci], pb[ci]) + sp.distance(pb[ci], p[ib[ci] + 1])
+            )
+            good = g > 1e-9
+            ci, g = ci[good], g[good]
+            if len(ci) == 0:
+                stall += 1
+                if stall >= 2:
+                    break
                 continue
-            k = ci[np.nonzero(v)[0][np.argmax(gain[ci][v])]]
-            p = np.concatenate([p[: ia[k] + 1], pa[k][None], pb[k][None], p[ib[k] + 1 :]])
-            # drop duplicated points (t = 0 or 1)
-            keep_pt = np.ones(len(p), bool)
-            keep_pt[1:] = np.sqrt(np.sum(np.diff(p, axis=0) ** 2, axis=1)) > 1e-12
-            p = p[keep_pt]
+            # accept non-overlapping shortcuts, best first (intervals in vertex-segment units)
+            taken: list[int] = []
+            used = np.zeros(len(seg), bool)
+            for k in ci[np.argsort(-g)]:
+                if not used[ia[k] : ib[k] + 1].any():
+                    used[ia[k] : ib[k] + 1] = True
+                    taken.append(int(k))
+            before = total
+            out = [p[0]]
+            start_of = {ia[k]: k for k in taken}
+            i = 0
+            while i < len(seg):
+                if i in start_of:
+                    k = start_of[i]
+                    out.extend([pa[k], pb[k]])
+                    i = int(ib[k]) + 1
+                else:
+                    i += 1
+                out.append(p[i])
+            q = np.asarray(out)
+            keep = np.ones(len(q), bool)
+            keep[1:] = np.sqrt(np.sum(np.diff(q, axis=0) ** 2, axis=1)) > 1e-12
+            p = q[keep]
+            after = path_cost(p)
+            stall = stall + 1 if before - after < 1e-6 * before else 0
+            if stall >= 2:
+                break
         return p

@@ -266,6 +266,7 @@ class NavMeshSpace:
     dim = 3
     manifold_dim = 2
     ambient = False
+    preferred_batch_size = 128
 
     def __init__(self, navmesh: Any, xy_tolerance: float = 1e-4, z_tolerance: float = 0.25) -> None:
         missing = [
@@ -290,7 +291,9 @@ class NavMeshSpace:
     def measure(self) -> float:
         """Walkable area if the navmesh reports one, else the xy bounding-box area (an upper bound per floor)."""
         if self._measure is None:
-            area = getattr(self.navmesh, "area", None)
+            area = getattr(self.navmesh, "navigable_area", None)
+            if area is None:
+                area = getattr(self.navmesh, "area", None)
             if callable(area):
                 area = area()
             if area is None or not np.isfinite(area) or area <= 0:
