@@ -20,6 +20,7 @@ from navmesh.errors import NavMeshError
 COMMAND_MODULES: tuple[str, ...] = (
     "armp_nav.commands.demo",
     "armp_nav.commands.scenes",
+    "armp_nav.commands.plan",
 )
 
 
