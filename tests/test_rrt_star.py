@@ -4,6 +4,7 @@ by dense sampling, determinism, errors, and the navmesh adapter on a fake navmes
 from __future__ import annotations
 
 import heapq
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -340,3 +341,82 @@ def test_navmesh_space_rejects_floor_above():
     a = np.array([[1.0, 1.0, 0.0]])
     assert not sp.segments_valid(a, np.array([[1.0, 1.0, 3.0]]))[0]
     assert sp.segments_valid(a, np.array([[2.0, 1.0, 0.0]]))[0]
+
+
+# ----------------------------------------------------------------- the real navmesh
+
+
+def _floor_with_wall():
+    import trimesh
+
+    floor = trimesh.creation.box(extents=[10, 6, 0.2])
+    floor.apply_translation([5, 3, -0.1])
+    wall = trimesh.creation.box(extents=[0.4, 4, 1.0])
+    wall.apply_translation([5, 2, 0.5])
+    return trimesh.util.concatenate([floor, wall])
+
+
+@pytest.fixture(scope="module")
+def real_navmesh():
+    import navmesh
+
+    return navmesh.bake(_floor_with_wall(), navmesh.NavMeshSettings())
+
+
+def test_real_navmesh_path_stays_on_mesh(real_navmesh):
+    nm = real_navmesh
+    s, g = np.array([1.0, 1.0, 0.0]), np.array([9.0, 1.0, 0.0])
+    res = RRTStar(nm, seed=0).plan(s, g, max_iterations=1500)
+    assert res.success
+    a, b = res.points[:-1], res.points[1:]
+    end = nm.try_step_no_sliding(a, b)
+    np.testing.assert_allclose(end[:, :2], b[:, :2], atol=1e-4)
+    assert nm.is_navigable(res.points).all()
+    geo = nm.geodesic_distance(s, g)
+    assert res.cost >= np.linalg.norm(g - s)
+    assert res.cost <= 1.05 * geo
+
+
+def test_real_navmesh_islands_rejected():
+    import navmesh
+    import trimesh
+
+    a = trimesh.creation.box(extents=[3, 3, 0.2])
+    a.apply_translation([1.5, 1.5, -0.1])
+    b = trimesh.creation.box(extents=[3, 3, 0.2])
+    b.apply_translation([6.5, 1.5, -0.1])
+    nm = navmesh.bake(trimesh.util.concatenate([a, b]), navmesh.NavMeshSettings())
+    with pytest.raises(DifferentIslandsError, match="different islands"):
+        RRTStar(nm).plan([1.5, 1.5, 0.0], [6.5, 1.5, 0.0], max_iterations=10**9)
+
+
+def test_plan_command_writes_one_png_per_floor(tmp_path):
+    import argparse
+    import json
+
+    from armp_nav.commands import plan
+
+    scene = tmp_path / "wall.glb"
+    import trimesh
+
+    from armp_nav.scenes import to_y_up
+
+    to_y_up(trimesh.Scene(_floor_with_wall())).export(str(scene), file_type="glb")
+    ap = argparse.ArgumentParser()
+    plan.register(ap.add_subparsers(dest="command"))
+    out = tmp_path / "out"
+    args = ap.parse_args(["plan", "--scene", str(scene), "--start", "1", "1", "0", "--goal", "9", "1", "0",
+                          "--out", str(out), "--max-iterations", "600", "--seed", "2"])
+    assert args.func(args) == 0
+    summary = json.loads((out / "plan_wall.json").read_text())
+    assert summary["success"] and summary["cost"] >= 8.0
+    images = [Path(p) for p in summary["images"]]
+    assert images and all(p.is_file() and p.suffix == ".png" and p.stat().st_size > 1000 for p in images)
+
+
+def test_map2d_plot(tmp_path, wall_map):
+    from armp_nav.planning.plot import plot_map2d_plan
+
+    space, start, goal = wall_map
+    res = RRTStar(space, seed=0).plan(start, goal, max_iterations=300)
+    assert plot_map2d_plan(space, res, start, goal, tmp_path / "m.png").stat().st_size > 1000
