@@ -756,7 +756,14 @@ def build_all(
     progress: bool = True,
 ) -> list[Path]:
     """Build, write (and with ``bake`` bake the navmesh of) each scene; returns the
-    written paths."""
+    written paths.
+
+    out_dir : folder to write into (default :data:`SCENES_DIR`).
+    names : scene names (default :data:`SHIPPED_SCENES`).
+    bake : also bake ``<name>.navmesh`` (``NavMesh.save`` names it ``<name>.navmesh.npz``)
+        with the default :class:`navmesh.NavMeshSettings`.
+    progress : one line per file on stderr.
+    """
     out = Path(out_dir) if out_dir is not None else SCENES_DIR
     names = list(names) if names else list(SHIPPED_SCENES)
     for n in names:
@@ -776,8 +783,8 @@ def build_all(
             print(f"scenes: wrote {paths['glb']} and {paths['json'].name}", file=sys.stderr)
         if bake:
             nm = navmesh.bake(built.scene, navmesh.NavMeshSettings())
-            nm_path = out / f"{n}.navmesh"
-            nm.save(nm_path)
+            # NavMesh.save may add its own suffix (``.navmesh.npz``): keep what it returns
+            nm_path = Path(nm.save(out / f"{n}.navmesh") or out / f"{n}.navmesh")
             written.append(nm_path)
             if progress:
                 print(f"scenes: baked {nm_path}", file=sys.stderr)
