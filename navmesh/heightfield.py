@@ -5,11 +5,14 @@ The heightfield is a grid of columns of ``cell_size`` x ``cell_size`` in xy.  Ea
 column holds any number of *spans* (floors over floors, the space under a loft).
 Pipeline (each step a vectorised numpy pass):
 
-1. **Voxelise.**  Every triangle is sampled on a barycentric lattice finer than half
-   a cell (Recast clips triangles against cells; sampling densely enough gives the
-   same columns).  Samples are shifted 1e-5 m against the face normal in xy so a
-   wall face lying exactly on a cell border lands in the wall's column.  Samples are
-   binned into ``(column, z / cell_height)`` voxels.
+1. **Voxelise.**  Every triangle is sampled on a lattice finer than half a cell
+   (Recast clips triangles against cells; sampling densely enough gives the same
+   columns).  Samples are shifted 1e-5 m against the face normal and toward their
+   triangle's centroid in xy, so a face or an edge lying exactly on a cell border
+   lands on its solid's side.  Samples are binned into ``(column, z / cell_height)``
+   voxels.  Only up-facing triangles (normal z >= cos(agent_max_slope)) make
+   walkable tops, as in Recast: the "floor" inside a closed solid is its bottom
+   face, which faces down.
 2. **Spans.**  In each column, voxels separated by less than ``merge_gap`` merge into
    one solid span.  A span is *walkable* when its top is made by a triangle no
    steeper than ``agent_max_slope`` (within one ``cell_height``) and the next span
@@ -156,10 +159,14 @@ def voxel_spans(
     tri = vertices[faces]
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    walk_tri = np.abs(normal[:, 2]) >= np.cos(np.radians(s.agent_max_slope)) - 1e-9
+    walk_tri = normal[:, 2] >= np.cos(np.radians(s.agent_max_slope)) - 1e-9  # up-facing only, as Recast
     spacing = 0.5 * s.cell_size
     pts, owner = sample_triangles(tri, spacing)
-    xy = pts[:, :2] - 1e-5 * normal[owner, :2]
+    # nudge samples 1e-5 m into the solid (against the normal) and toward their
+    # triangle's centroid, so edges lying on cell borders bin on the owning side
+    to_c = tri.mean(axis=1)[owner, :2] - pts[:, :2]
+    to_c /= np.maximum(np.linalg.norm(to_c, axis=1, keepdims=True), 1e-12)
+    xy = pts[:, :2] - 1e-5 * normal[owner, :2] + 1e-5 * to_c
     ix, iy, inside = grid.cell_of(xy)
     pts, owner, ix, iy = pts[inside], owner[inside], ix[inside], iy[inside]
     z = pts[:, 2]

@@ -1,0 +1,520 @@
+"""navmesh against analytic geometry, properties and bad input.
+
+Scenes are built here from boxes (trimesh.creation), so the expected answers come
+from hand geometry, not from the code under test.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings as hsettings, strategies as st
+
+import navmesh
+from navmesh import NavMeshSettings
+
+R = 0.3  # default agent radius
+CS = 0.05
+
+
+def box(lo, hi) -> trimesh.Trimesh:
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    return trimesh.creation.box(extents=hi - lo).apply_translation((lo + hi) / 2)
+
+
+def room(L: float, W: float, wall_h: float = 1.0) -> list[trimesh.Trimesh]:
+    """Floor [0, L] x [0, W] at z = 0 (0.1 m slab) with 0.1 m walls outside it."""
+    return [
+        box([0, 0, -0.1], [L, W, 0]),
+        box([-0.1, -0.1, -0.1], [L + 0.1, 0, wall_h]),
+        box([-0.1, W, -0.1], [L + 0.1, W + 0.1, wall_h]),
+        box([-0.1, 0, -0.1], [0, W, wall_h]),
+        box([L, 0, -0.1], [L + 0.1, W, wall_h]),
+    ]
+
+
+def scene(parts) -> trimesh.Trimesh:
+    return trimesh.util.concatenate(parts)
+
+
+@pytest.fixture(scope="module")
+def box_room():
+    return navmesh.bake(scene(room(6.0, 4.0)))
+
+
+# wall at x in [3.95, 4.05] from y = 0 to 4, gap y in [4, 5], wall again y in [5, 6]
+GAP_WALL_X = (3.95, 4.05)
+GAP_Y = (4.0, 5.0)
+
+
+@pytest.fixture(scope="module")
+def gap_room():
+    parts = room(8.0, 6.0) + [box([3.95, 0, -0.1], [4.05, 4.0, 1.0]), box([3.95, 5.0, -0.1], [4.05, 6.0, 1.0])]
+    return navmesh.bake(scene(parts))
+
+
+RISE, TREAD, NSTEPS = 0.21, 0.3, 5
+X_STAIR = 4.0
+X_UPPER = X_STAIR + (NSTEPS - 1) * TREAD  # upper floor starts here
+H_UPPER = NSTEPS * RISE
+
+
+def stairs_scene(rise=RISE, nsteps=NSTEPS, width=2.0):
+    parts = [box([0, 0, -0.1], [X_STAIR, width, 0])]
+    for k in range(1, nsteps):
+        x0 = X_STAIR + (k - 1) * TREAD
+        parts.append(box([x0, 0, -0.1], [x0 + TREAD, width, k * rise]))
+    xu = X_STAIR + (nsteps - 1) * TREAD
+    h = nsteps * rise
+    parts.append(box([xu, 0, -0.1], [xu + 4, width, h]))
+    parts += [
+        box([-0.1, -0.1, -0.1], [xu + 4.1, 0, h + 1]),
+        box([-0.1, width, -0.1], [xu + 4.1, width + 0.1, h + 1]),
+        box([-0.1, 0, -0.1], [0, width, h + 1]),
+        box([xu + 4, 0, -0.1], [xu + 4.1, width, h + 1]),
+    ]
+    return scene(parts)
+
+
+@pytest.fixture(scope="module")
+def stairs():
+    return navmesh.bake(stairs_scene())
+
+
+RAMP_DEG = 15.0
+RAMP_LEN = 2.0  # horizontal run
+
+
+def ramp_scene():
+    """Floor x in [0, 3] at 0, ramp x in [3, 5] rising at 15 deg, upper floor x in [5, 8]."""
+    h = RAMP_LEN * math.tan(math.radians(RAMP_DEG))
+    v = np.array(
+        [[3, 0, 0], [5, 0, h], [5, 2, h], [3, 2, 0], [3, 0, -0.1], [5, 0, -0.1], [5, 2, -0.1], [3, 2, -0.1]], float
+    )
+    f = [[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6], [0, 4, 5], [0, 5, 1], [3, 2, 6], [3, 6, 7], [1, 5, 6], [1, 6, 2], [0, 3, 7], [0, 7, 4]]
+    ramp = trimesh.Trimesh(v, f, process=True)
+    ramp.fix_normals()
+    parts = [box([0, 0, -0.1], [3, 2, 0]), ramp, box([5, 0, -0.1], [8, 2, h])]
+    parts += [
+        box([-0.1, -0.1, -0.1], [8.1, 0, h + 1]),
+        box([-0.1, 2, -0.1], [8.1, 2.1, h + 1]),
+        box([-0.1, 0, -0.1], [0, 2, h + 1]),
+        box([8, 0, -0.1], [8.1, 2, h + 1]),
+    ]
+    return scene(parts), h
+
+
+# ----------------------------------------------------------------------------- settings
+
+
+def test_settings_defaults_fit_the_aliengo():
+    s = NavMeshSettings()
+    assert s.agent_radius == pytest.approx(0.3)
+    assert s.agent_max_climb == pytest.approx(0.22)
+    assert s.cell_size == pytest.approx(0.05)
+    assert NavMeshSettings.from_dict(s.to_dict()) == s
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"agent_radius": -0.1}, "agent_radius must be >= 0"),
+        ({"cell_size": 0.0}, "cell_size must be > 0"),
+        ({"agent_height": float("nan")}, "agent_height must be finite"),
+        ({"agent_max_slope": 90.0}, r"agent_max_slope must be in \[0, 90\)"),
+        ({"agent_max_climb": 0.6, "agent_height": 0.5}, "agent_max_climb must be below agent_height"),
+        ({"cell_height": "0.02"}, "cell_height must be a number"),
+    ],
+)
+def test_settings_reject_bad_values(kwargs, match):
+    with pytest.raises(navmesh.InvalidSettingsError, match=match):
+        NavMeshSettings(**kwargs)
+
+
+def test_settings_from_dict_rejects_unknown_fields():
+    with pytest.raises(navmesh.InvalidSettingsError, match="unknown field"):
+        NavMeshSettings.from_dict({"agent_radius": 0.3, "radius": 1})
+
+
+# ----------------------------------------------------------------------------- analytic geometry
+
+
+def test_box_room_area_is_the_eroded_rectangle(box_room):
+    L, W = 6.0, 4.0
+    expected = (L - 2 * R) * (W - 2 * R)
+    # within a cell's worth along the perimeter
+    assert abs(box_room.navigable_area - expected) <= 2 * (L + W) * CS * 0.5
+    assert box_room.num_islands == 1
+    lo, hi = box_room.bounds
+    np.testing.assert_allclose(lo[:2], [R, R], atol=CS)
+    np.testing.assert_allclose(hi[:2], [L - R, W - R], atol=CS)
+    assert box_room.is_navigable([3.0, 2.0, 0.0])
+    assert not box_room.is_navigable([0.2, 2.0, 0.0])  # inside the erosion band
+    assert not box_room.is_navigable([3.0, 2.0, 2.0])  # far above the floor
+
+
+def test_box_room_obstacle_distance_and_island_radius(box_room):
+    # distance to the navmesh boundary (the wall is agent_radius beyond it)
+    assert box_room.distance_to_closest_obstacle([3.0, 2.0, 0.0]) == pytest.approx(2.0 - R, abs=CS)
+    assert box_room.distance_to_closest_obstacle([1.0, 2.0, 0.0]) == pytest.approx(1.0 - R, abs=CS)
+    half_diag = math.hypot(3.0 - R, 2.0 - R)
+    assert box_room.island_radius([3.0, 2.0, 0.0]) == pytest.approx(half_diag, abs=2 * CS)
+    assert box_room.island_radius([30.0, 2.0, 0.0]) == 0.0
+
+
+def test_topdown_view_matches_the_room(box_room):
+    img = box_room.get_topdown_view(0.1, 0.0)
+    frac = img.mean()
+    assert img.dtype == bool
+    assert frac > 0.9  # the image spans the navigable bounds, which the room fills
+    assert not box_room.get_topdown_view(0.1, 3.0).any()
+
+
+def _detour_length(a, b, c1, c2, r):
+    """Shortest path from a to b around two discs (centres c1, c2, radius r) that it
+    must pass on the same side (over the top of a wall end), by tangent-arc geometry."""
+
+    def tangent(p, c):
+        d = np.linalg.norm(p - c)
+        return math.sqrt(d * d - r * r), d
+
+    t1, d1 = tangent(a, c1)
+    t2, d2 = tangent(b, c2)
+    # angle at c1 from the tangent point to the top (+y) of the disc
+    ang_a = math.atan2(a[1] - c1[1], a[0] - c1[0])
+    tp1 = ang_a - math.acos(r / d1)  # tangent point, clockwise side
+    tp1 = (tp1 + 2 * math.pi) % (2 * math.pi)
+    arc1 = abs(tp1 - math.pi / 2) if tp1 < 3 * math.pi / 2 else abs(tp1 - 2.5 * math.pi)
+    ang_b = math.atan2(b[1] - c2[1], b[0] - c2[0])
+    tp2 = ang_b + math.acos(r / d2)
+    arc2 = abs(tp2 - math.pi / 2)
+    return t1 + r * arc1 + np.linalg.norm(c2 - c1) + r * arc2 + t2
+
+
+def test_wall_with_gap_geodesic_is_the_known_detour(gap_room):
+    a = np.array([2.0, 1.0, 0.0])
+    b = np.array([6.0, 1.0, 0.0])
+    path = gap_room.find_path(a, b)
+    c1 = np.array([GAP_WALL_X[0], GAP_Y[0]])
+    c2 = np.array([GAP_WALL_X[1], GAP_Y[0]])
+    expected = _detour_length(a[:2], b[:2], c1, c2, R)
+    assert 7.7 < expected < 8.0  # sanity of the hand formula itself
+    assert path.geodesic_distance == pytest.approx(expected, rel=0.025)
+    assert path.geodesic_distance >= expected - 1e-6 - CS  # never shorter than the true optimum
+    # the path goes through the gap, never through the wall
+    seg = path.points
+    t = np.linspace(0, 1, 50)
+    dense = (seg[:-1, None, :] * (1 - t[None, :, None]) + seg[1:, None, :] * t[None, :, None]).reshape(-1, 3)
+    for ylo, yhi in ((0.0, GAP_Y[0]), (GAP_Y[1], 6.0)):  # clearance from both wall pieces
+        qx = np.clip(dense[:, 0], *GAP_WALL_X)
+        qy = np.clip(dense[:, 1], ylo, yhi)
+        clearance = np.hypot(dense[:, 0] - qx, dense[:, 1] - qy)
+        assert clearance.min() >= R - CS
+    assert gap_room.is_navigable(dense).mean() > 0.98
+
+
+def test_find_path_same_rectangle_is_straight(box_room):
+    a, b = np.array([1.0, 1.0, 0.0]), np.array([5.0, 3.0, 0.0])
+    p = box_room.find_path(a, b)
+    assert p.geodesic_distance == pytest.approx(np.linalg.norm(b - a), abs=1e-9)
+
+
+def test_stairs_path_crosses_floors_with_hand_length(stairs):
+    a = np.array([1.0, 1.0, 0.0])
+    b = np.array([X_UPPER + 2.5, 1.0, H_UPPER])
+    assert stairs.num_islands == 1
+    assert stairs.is_navigable(b)
+    p = stairs.find_path(a, b)
+    assert p.points[0, 2] == pytest.approx(0.0, abs=1e-6)
+    assert p.points[-1, 2] == pytest.approx(H_UPPER, abs=0.02)
+    # hand geometry: the taut path passes each riser half-way up it
+    risers = [(X_STAIR + k * TREAD, (k + 0.5) * RISE) for k in range(NSTEPS)]
+    xz = np.array([(a[0], 0.0), *risers, (b[0], H_UPPER)])
+    expected = np.linalg.norm(np.diff(xz, axis=0), axis=1).sum()
+    assert p.geodesic_distance == pytest.approx(expected, rel=0.01)
+    np.testing.assert_allclose(p.points[:, 1], 1.0, atol=1e-9)  # straight in xy
+
+
+def test_ramp_path_length_is_the_slope_length():
+    sc, h = ramp_scene()
+    nm = navmesh.bake(sc)
+    assert nm.num_islands == 1
+    a = np.array([1.0, 1.0, 0.0])
+    b = np.array([7.0, 1.0, h])
+    p = nm.find_path(a, b)
+    expected = 2.0 + RAMP_LEN / math.cos(math.radians(RAMP_DEG)) + 2.0
+    assert p.geodesic_distance == pytest.approx(expected, rel=0.01)
+    # the height under the ramp's middle is the slope's
+    assert nm.height_at([4.0, 1.0, h / 2]) == pytest.approx(h / 2, abs=0.03)
+
+
+def test_step_above_max_climb_is_not_walkable():
+    high = navmesh.bake(stairs_scene(rise=0.25, nsteps=1))
+    low = navmesh.bake(stairs_scene(rise=0.20, nsteps=1))
+    a = np.array([1.0, 1.0, 0.0])
+    b_high = np.array([X_STAIR + 2.0, 1.0, 0.25])
+    b_low = np.array([X_STAIR + 2.0, 1.0, 0.20])
+    assert high.num_islands == 2
+    assert high.get_island(a) != high.get_island(b_high)
+    assert math.isinf(high.geodesic_distance(a, b_high))
+    assert low.num_islands == 1
+    assert low.geodesic_distance(a, b_low) == pytest.approx(np.linalg.norm((b_low - a)[:2]), rel=0.01)
+
+
+def test_loft_two_layers_in_one_column():
+    """A platform at 1.5 m over a room: the floor under it and its top are both navigable."""
+    parts = room(6.0, 4.0, wall_h=2.5) + [
+        box([2.0, 0.0, 1.4], [6.0, 4.0, 1.5]),  # loft slab, flush with walls on three sides
+        box([1.9, 0.0, 1.5], [2.0, 4.0, 2.0]),  # railing at its open edge
+    ]
+    nm = navmesh.bake(scene(parts))
+    p_floor = [4.0, 2.0, 0.0]
+    p_loft = [4.0, 2.0, 1.5]
+    assert nm.is_navigable(p_floor) and nm.is_navigable(p_loft)
+    assert nm.get_island(p_floor) != nm.get_island(p_loft)
+    assert nm.height_at([4.0, 2.0, 0.2]) == pytest.approx(0.0, abs=1e-6)
+    assert nm.height_at([4.0, 2.0, 1.3]) == pytest.approx(1.5, abs=1e-6)
+    assert sorted(np.round(nm.floor_heights(), 2)) == [0.0, 1.5]
+
+
+def test_try_step_slides_and_stop_does_not(box_room):
+    a = np.array([1.0, 1.0, 0.0])
+    b = np.array([1.5, 0.0, 0.0])  # into the y = 0 wall, diagonally
+    slid = box_room.try_step(a, b)
+    stopped = box_room.try_step_no_sliding(a, b)
+    # sliding keeps the tangential (x) component, stops at the boundary y = R
+    np.testing.assert_allclose(slid[:2], [1.5, R], atol=1e-6)
+    # stopping ends where the segment meets the boundary: y = R at t = 0.7
+    np.testing.assert_allclose(stopped[:2], [1.0 + 0.7 * 0.5, R], atol=1e-6)
+    # unblocked moves reach the end exactly
+    free = box_room.try_step_no_sliding(a, [2.0, 2.0, 0.0])
+    np.testing.assert_allclose(free[:2], [2.0, 2.0], atol=1e-12)
+
+
+def test_try_step_batched_matches_single(gap_room):
+    rng = np.random.default_rng(0)
+    a = gap_room.sample_points(64, rng)
+    b = a + np.column_stack([rng.normal(0, 0.5, (64, 2)), np.zeros(64)])
+    batch = gap_room.try_step(a, b)
+    single = np.array([gap_room.try_step(a[i], b[i]) for i in range(64)])
+    np.testing.assert_allclose(batch, single)
+
+
+def test_try_step_off_mesh_start_is_unchanged(box_room):
+    a = np.array([-5.0, -5.0, 0.0])
+    np.testing.assert_array_equal(box_room.try_step(a, [1.0, 1.0, 0.0]), a)
+
+
+def test_snap_point_far_is_nan_and_near_snaps(box_room):
+    assert np.isnan(box_room.snap_point([50.0, 50.0, 0.0])).all()
+    s = box_room.snap_point([0.1, 2.0, 0.3])
+    assert box_room.is_navigable(s)
+    assert s[0] == pytest.approx(R, abs=1e-6)
+
+
+def test_stairs_try_step_climbs(stairs):
+    a = np.array([3.5, 1.0, 0.0])
+    end = stairs.try_step(a, [X_STAIR + 0.45, 1.0, 0.0])
+    assert end[2] == pytest.approx(2 * RISE, abs=1e-6)  # on the second tread
+
+
+def test_save_load_round_trip(tmp_path, stairs):
+    path = stairs.save(tmp_path / "s.navmesh")
+    back = navmesh.NavMesh.load(path)
+    assert back.settings == stairs.settings
+    assert back.num_cells == stairs.num_cells
+    a, b = np.array([1.0, 1.0, 0.0]), np.array([X_UPPER + 2.5, 1.0, H_UPPER])
+    assert back.geodesic_distance(a, b) == pytest.approx(stairs.geodesic_distance(a, b))
+
+
+# ----------------------------------------------------------------------------- properties
+
+
+@hsettings(max_examples=60, deadline=None)
+@given(
+    x=st.floats(0.4, 3.5),
+    y=st.floats(0.4, 3.3),
+    dx=st.floats(-0.45, 0.45),
+    dy=st.floats(-0.45, 0.45),
+    slide=st.booleans(),
+)
+def test_try_step_stays_navigable_and_never_crosses_the_wall(gap_room, x, y, dx, dy, slide):
+    a = np.array([x, y, 0.0])
+    assert gap_room.is_navigable(a)
+    b = a + [dx + 1.0, dy, 0.0]  # always toward the wall
+    end = gap_room.try_step(a, b) if slide else gap_room.try_step_no_sliding(a, b)
+    assert gap_room.is_navigable(end)
+    assert end[0] < GAP_WALL_X[0]  # below the gap the wall is never crossed
+
+
+@hsettings(max_examples=60, deadline=None)
+@given(x=st.floats(-1.0, 9.0), y=st.floats(-1.0, 7.0), z=st.floats(-0.4, 0.4))
+def test_snap_point_is_idempotent(gap_room, x, y, z):
+    s = gap_room.snap_point([x, y, z])
+    if np.isnan(s).any():
+        return
+    assert gap_room.is_navigable(s)
+    np.testing.assert_allclose(gap_room.snap_point(s), s, atol=1e-9)
+
+
+@hsettings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_geodesic_at_least_euclidean_and_points_sum(gap_room, seed):
+    rng = np.random.default_rng(seed)
+    a, b = gap_room.sample_points(2, rng)
+    p = gap_room.find_path(a, b)
+    assert p.found
+    seg = np.linalg.norm(np.diff(p.points, axis=0), axis=1).sum()
+    assert p.geodesic_distance == pytest.approx(seg, rel=1e-9)
+    assert p.geodesic_distance >= np.linalg.norm(b - a) - 1e-9
+    np.testing.assert_allclose(p.points[0, :2], a[:2], atol=1e-9)
+    np.testing.assert_allclose(p.points[-1, :2], b[:2], atol=1e-9)
+
+
+def test_sample_points_uniform_and_seeded(box_room):
+    a = box_room.sample_points(4000, np.random.default_rng(7))
+    b = box_room.sample_points(4000, np.random.default_rng(7))
+    np.testing.assert_array_equal(a, b)
+    assert box_room.is_navigable(a).all()
+    # uniform by area: the left half of the room holds half the points
+    frac = (a[:, 0] < 3.0).mean()
+    assert abs(frac - 0.5) < 0.03
+    p = box_room.get_random_navigable_point(np.random.default_rng(1))
+    assert p.shape == (3,) and box_room.is_navigable(p)
+
+
+# ----------------------------------------------------------------------------- bad input
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        navmesh.bake(tmp_path / "nope.glb")
+
+
+def test_empty_mesh_file(tmp_path):
+    f = tmp_path / "empty.obj"
+    f.write_text("# nothing here\n")
+    with pytest.raises(navmesh.SceneLoadError, match="empty.obj"):
+        navmesh.bake(f)
+
+
+def test_garbage_mesh_file(tmp_path):
+    f = tmp_path / "garbage.glb"
+    f.write_bytes(b"\x00\x01 not a gltf at all")
+    with pytest.raises(navmesh.SceneLoadError, match="garbage.glb"):
+        navmesh.bake(f)
+
+
+def test_unknown_suffix(tmp_path):
+    f = tmp_path / "scene.txt"
+    f.write_text("hello")
+    with pytest.raises(navmesh.SceneLoadError, match="suffix"):
+        navmesh.bake(f)
+
+
+def test_nothing_walkable():
+    steep = trimesh.creation.box(extents=[4, 4, 0.1])
+    steep.apply_transform(trimesh.transformations.rotation_matrix(math.radians(60), [1, 0, 0]))
+    with pytest.raises(navmesh.NothingWalkableError, match="nothing navigable"):
+        navmesh.bake(steep)
+
+
+def test_too_small_to_stand_on():
+    with pytest.raises(navmesh.NothingWalkableError, match="eroding"):
+        navmesh.bake(box([0, 0, -0.1], [0.4, 0.4, 0.0]))
+
+
+def test_bad_scene_type():
+    with pytest.raises(navmesh.SceneLoadError, match="got int"):
+        navmesh.bake(42)
+
+
+@pytest.mark.parametrize(
+    "p, match",
+    [
+        ([1.0, 2.0], r"shape \(3,\) or \(n, 3\)"),
+        ([[1.0, float("nan"), 0.0]], "NaN or inf"),
+        ("abc", "could not convert"),
+    ],
+)
+def test_bad_points(box_room, p, match):
+    with pytest.raises(navmesh.InvalidPointError, match=match):
+        box_room.is_navigable(p)
+    with pytest.raises(ValueError):
+        box_room.snap_point(p)
+
+
+def test_try_step_mismatched_batches(box_room):
+    with pytest.raises(navmesh.InvalidPointError, match="same number of points"):
+        box_room.try_step(np.zeros((3, 3)), np.zeros((2, 3)))
+
+
+def test_corrupt_and_foreign_navmesh_files(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"garbage")
+    with pytest.raises(navmesh.NavMeshFileError, match="bad.npz"):
+        navmesh.NavMesh.load(bad)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.arange(3))
+    with pytest.raises(navmesh.NavMeshFileError, match="not a navmesh file"):
+        navmesh.NavMesh.load(foreign)
+    with pytest.raises(FileNotFoundError):
+        navmesh.NavMesh.load(tmp_path / "missing.npz")
+
+
+def test_future_version_is_rejected(tmp_path, box_room):
+    path = box_room.save(tmp_path / "room.npz")
+    data = dict(np.load(path))
+    data["format_version"] = np.array(99)
+    np.savez(path, **data)
+    with pytest.raises(navmesh.NavMeshFileError, match="version 99"):
+        navmesh.NavMesh.load(path)
+
+
+# ----------------------------------------------------------------------------- up axis & peer meshes
+
+PEER = Path(__file__).resolve().parent / "data" / "peer"  # copies of ../shared/peer, unmodified, licences beside them
+
+
+def test_y_up_obj_is_converted(tmp_path):
+    m = box([0, 0, -0.1], [3, 2, 0])
+    yup = m.copy()
+    yup.apply_transform(np.linalg.inv(navmesh.meshio.Y_UP_TO_Z_UP))
+    f = tmp_path / "yup.obj"
+    yup.export(f)
+    nm = navmesh.bake(f, up_axis="y")
+    assert nm.navigable_area == pytest.approx((3 - 2 * R) * (2 - 2 * R), abs=0.3)
+    with pytest.raises(navmesh.NothingWalkableError):
+        navmesh.bake(f)  # read as z-up it is a wall
+
+
+def test_recast_nav_test_levels_connect():
+    s = NavMeshSettings(
+        agent_radius=0.6, agent_height=2.0, agent_max_climb=1.5, agent_max_slope=45,
+        cell_size=0.3, cell_height=0.2, region_min_size=4.0,
+    )
+    nm = navmesh.bake(PEER / "nav_test.obj", s, up_axis="y")
+    c, isl = nm.cell_centers(), nm.cell_islands()
+    main = c[isl == 0]
+    # the main level holds the ground, its stairs and walkways and the top platform
+    assert main[:, 2].max() - main[:, 2].min() > 12.0
+    lo, hi = main[np.argmin(main[:, 2])], main[np.argmax(main[:, 2])]
+    p = nm.find_path(lo, hi)
+    assert p.found and p.geodesic_distance > np.linalg.norm(hi - lo)
+
+
+def test_three_pathfinding_level_glb_matches_nav_test_scaled():
+    s = NavMeshSettings(
+        agent_radius=0.12, agent_height=0.4, agent_max_climb=0.3, agent_max_slope=45,
+        cell_size=0.06, cell_height=0.04, region_min_size=0.16,
+    )
+    nm = navmesh.bake(PEER / "level.glb", s)
+    lo, hi = nm.bounds
+    assert 16 < hi[0] - lo[0] < 19 and 14 < hi[1] - lo[1] < 16.5  # room scale, z-up
+    main = nm.cell_centers()[nm.cell_islands() == 0]
+    assert main[:, 2].max() - main[:, 2].min() > 2.4  # 0.2 x the nav_test levels
