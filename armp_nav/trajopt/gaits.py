@@ -30,7 +30,7 @@ class Gait:
 
 GAITS: dict[str, Gait] = {
     "stand": Gait("stand", (0.0, 0.0, 0.0, 0.0), 1.0),
-    "walk": Gait("walk", (0.75, 0.25, 0.5, 0.0), 0.75),
+    "walk": Gait("walk", (0.75, 0.25, 0.5, 0.0), 0.8),
     "trot": Gait("trot", (0.0, 0.5, 0.5, 0.0), 0.6),
     "pace": Gait("pace", (0.0, 0.5, 0.0, 0.5), 0.6),
     "bound": Gait("bound", (0.0, 0.0, 0.5, 0.5), 0.6),

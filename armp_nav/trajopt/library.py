@@ -139,6 +139,15 @@ def plan_trajectories(cfg: LibraryConfig) -> list[TrajectorySpec]:
 
 
 def _plan_one(i: int, kind: str, n_win: int, cfg: LibraryConfig, rng: np.random.Generator) -> TrajectorySpec:
+    spec = _plan_raw(i, kind, n_win, cfg, rng)
+    # whole gait cycles per window: every window starts and ends at phase 0, feet down
+    wins = tuple(w if w.gait == "jump" else
+                 dataclasses.replace(w, freq=max(1.0, round(w.freq * w.duration)) / w.duration)
+                 for w in spec.windows)
+    return dataclasses.replace(spec, windows=wins)
+
+
+def _plan_raw(i: int, kind: str, n_win: int, cfg: LibraryConfig, rng: np.random.Generator) -> TrajectorySpec:
     seed = int(rng.integers(2**31))
     W = cfg.window_s
     if kind in ("locomotion", "turn"):

@@ -66,6 +66,7 @@ class TrajOptConfig:
     edge_pad: float = 0.05  # m, swing envelope steps moved outward by this
     edge_width: float = 0.01  # m, smoothing width of the swing envelope
     goal_tol: float = 0.02  # m and rad
+    reach_margin: float = 0.005  # m kept from the leg's full extension
     max_iter: int = 150
     max_wall_time: float = 20.0  # s per solve
     w_height: float = 20.0
@@ -75,6 +76,7 @@ class TrajOptConfig:
     w_acc: float = 0.002
     w_force_rate: float = 2.0
     w_swing_acc: float = 200.0
+    w_terminal: float = 50.0
 
     def __post_init__(self) -> None:
         def need(cond: bool, name: str, what: str) -> None:
@@ -91,9 +93,11 @@ class TrajOptConfig:
         need(0 <= self.edge_pad <= 0.2, "edge_pad", "in [0, 0.2] m")
         need(0 < self.edge_width <= 0.1, "edge_width", "in (0, 0.1] m")
         need(self.goal_tol > 0, "goal_tol", "> 0")
+        need(0 <= self.reach_margin <= 0.1, "reach_margin", "in [0, 0.1] m")
         need(isinstance(self.max_iter, int) and self.max_iter >= 1, "max_iter", "an int >= 1")
         need(self.max_wall_time > 0, "max_wall_time", "> 0 s")
-        for name in ("w_height", "w_track", "w_rp", "w_omega", "w_acc", "w_force_rate", "w_swing_acc"):
+        for name in ("w_height", "w_track", "w_rp", "w_omega", "w_acc", "w_force_rate", "w_swing_acc",
+                     "w_terminal"):
             need(getattr(self, name) >= 0, name, ">= 0")
 
 
@@ -229,6 +233,8 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     c_off = ca.DM(rob.com_offset)
     nominal = rob.nominal_feet
     box = np.asarray(cfg.foot_box)
+    l2, l3, qk = rob.thigh_length, rob.calf_length, rob.joint_upper[2]
+    reach2 = (np.sqrt(l2**2 + l3**2 + 2 * l2 * l3 * np.cos(qk)) - cfg.reach_margin) ** 2
     g, lbg, ubg = [], [], []
 
     def add(expr, lo, hi):
@@ -254,6 +260,9 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             pj = V(lay.p(k, j))
             rel = R.T @ (pj - base) - nominal[j]
             add(rel, -box, box)
+            # exact leg reach (knee upper limit): sagittal distance thigh joint -> toe
+            d = rel + nominal[j] - rob.hip_offsets[j]
+            add(ca.vertcat(ca.sumsqr(d) - rob.hip_length**2), -np.inf, reach2)
         if k < K - 1:
             ftot = 0
             tau = 0
@@ -310,6 +319,12 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             if not (lay.contacts[k - 1:k + 2, j].all()):
                 acc = V(lay.p(k + 1, j)) - 2 * V(lay.p(k, j)) + V(lay.p(k - 1, j))
                 J += cfg.w_swing_acc * ca.sumsqr(acc)
+    # terminal: the window must hand over a state the next window can continue from
+    vN, omN, cN = V(lay.s(K - 1, "vel")), V(lay.s(K - 1, "omega")), V(lay.s(K - 1, "com"))
+    v_ref = ca.vertcat(xref[K - 1] - xref[K - 2], yref[K - 1] - yref[K - 2], zref[K - 1] - zref[K - 2]) / dt
+    J += cfg.w_terminal * (ca.sumsqr(vN - v_ref) + ca.sumsqr(omN) + 10 * (cN[2] - zref[K - 1]) ** 2)
+    eN = V(lay.s(K - 1, "euler"))
+    J += cfg.w_terminal * (eN[0] ** 2 + eN[1] ** 2)
     nlp = {"x": x, "p": P, "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": cfg.max_iter,
             "ipopt.max_wall_time": cfg.max_wall_time, "ipopt.tol": 1e-6,
