@@ -631,10 +631,17 @@ def test_cli_scenes_build_and_list(tmp_path, capsys):
 
 def test_scenes_dir_env_override(tmp_path):
     env = dict(os.environ, ARMP_NAV_SCENES_DIR=str(tmp_path))
-    code = "from armp_nav import scenes; print(scenes.SCENES_DIR); print(scenes.resolve('apartment'))"
+    code = (
+        "from armp_nav import scenes\n"
+        "print(scenes.SCENES_DIR); print(scenes.resolve('apartment'))\n"
+        "try:\n    scenes.load('apartment')\nexcept FileNotFoundError as e:\n    print('missing', 'scenes build' in str(e))\n"
+        "print(scenes.load_info('apartment') == scenes.build('apartment').info)\n"
+    )
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    lines = res.stdout.split()
+    lines = res.stdout.splitlines()
     assert Path(lines[0]) == tmp_path and Path(lines[1]) == tmp_path / "apartment.glb"
+    assert lines[2] == "missing True"  # a shipped name whose file is absent says how to make it
+    assert lines[3] == "True"  # the sidecar falls back to the in-memory build
 
 
 def test_default_scenes_dir_is_repo_scenes():
@@ -668,3 +675,17 @@ def test_shipped_navmesh_connects_start_and_goals(name):
     if name == "two_story_house":
         d = nm.geodesic_distance(start, np.array(info["goals"]["upper_room"]))
         assert d == pytest.approx(info["features"]["stair_path_length_estimate"], abs=0.5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", scenes.SHIPPED_SCENES)
+def test_shipped_navmesh_matches_fresh_bake(built, name):
+    """The shipped navmesh answers like a fresh bake of the current geometry
+    (stale after a scene or bake change until `armp-nav scenes build` is rerun)."""
+    import navmesh
+
+    shipped = _shipped_navmesh(name)
+    fresh = navmesh.bake(built[name].scene, navmesh.NavMeshSettings())
+    rng = np.random.default_rng(0)
+    pts = np.concatenate([fresh.sample_points(500, rng), shipped.sample_points(500, rng)])
+    assert np.array_equal(fresh.is_navigable(pts), shipped.is_navigable(pts))
