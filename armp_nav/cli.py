@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "armp_nav.commands.demo",
     "armp_nav.commands.scenes",
     "armp_nav.commands.plan",
+    "armp_nav.commands.library",
 )
 
 
