@@ -760,7 +760,7 @@ def build_all(
 
     out_dir : folder to write into (default :data:`SCENES_DIR`).
     names : scene names (default :data:`SHIPPED_SCENES`).
-    bake : also bake ``<name>.navmesh`` (``NavMesh.save`` names it ``<name>.navmesh.npz``)
+    bake : also bake ``<name>.navmesh`` (an ``.npz`` that ``navmesh.NavMesh.load`` reads)
         with the default :class:`navmesh.NavMeshSettings`.
     progress : one line per file on stderr.
     """
@@ -783,8 +783,10 @@ def build_all(
             print(f"scenes: wrote {paths['glb']} and {paths['json'].name}", file=sys.stderr)
         if bake:
             nm = navmesh.bake(built.scene, navmesh.NavMeshSettings())
-            # NavMesh.save may add its own suffix (``.navmesh.npz``): keep what it returns
-            nm_path = Path(nm.save(out / f"{n}.navmesh") or out / f"{n}.navmesh")
+            nm_path = out / f"{n}.navmesh"
+            saved = Path(nm.save(nm_path) or nm_path)
+            if saved != nm_path:  # NavMesh.save appends ``.npz``; ship the plain name
+                os.replace(saved, nm_path)
             written.append(nm_path)
             if progress:
                 print(f"scenes: baked {nm_path}", file=sys.stderr)

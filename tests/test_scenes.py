@@ -654,11 +654,10 @@ def _shipped_navmesh(name: str):
     navmesh = pytest.importorskip("navmesh")
     if not hasattr(navmesh, "NavMesh"):
         pytest.skip("navmesh.NavMesh not available")
-    for suffix in (".navmesh.npz", ".navmesh"):
-        p = scenes.SCENES_DIR / f"{name}{suffix}"
-        if p.is_file():
-            return navmesh.NavMesh.load(p)
-    pytest.skip(f"no baked navmesh for {name} (armp-nav scenes build)")
+    p = scenes.SCENES_DIR / f"{name}.navmesh"
+    if not p.is_file():
+        pytest.skip(f"no baked {p} (armp-nav scenes build)")
+    return navmesh.NavMesh.load(p)
 
 
 @pytest.mark.parametrize("name", scenes.SHIPPED_SCENES)
@@ -689,3 +688,16 @@ def test_shipped_navmesh_matches_fresh_bake(built, name):
     rng = np.random.default_rng(0)
     pts = np.concatenate([fresh.sample_points(500, rng), shipped.sample_points(500, rng)])
     assert np.array_equal(fresh.is_navigable(pts), shipped.is_navigable(pts))
+
+
+def test_build_all_bakes_plain_navmesh_name(tmp_path):
+    navmesh = pytest.importorskip("navmesh")
+    if not hasattr(navmesh, "bake"):
+        pytest.skip("navmesh.bake not available")
+    out = scenes.build_all(tmp_path, names=["obstacle_corridor"], bake=True, progress=False)
+    assert out[-1] == tmp_path / "obstacle_corridor.navmesh" and out[-1].is_file()
+    assert not list(tmp_path.glob("*.npz"))
+    nm = navmesh.NavMesh.load(out[-1])
+    info = scenes.load_info(out[0])
+    d = nm.geodesic_distance(np.array(info["start"]["position"]), np.array(info["goals"]["far_end"]))
+    assert d == pytest.approx(8.0, abs=0.3)  # straight over the 0.2 m obstacle

@@ -25,9 +25,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
     base = Path(args.dir) if args.dir else scenes.SCENES_DIR
     for name in scenes.SHIPPED_SCENES:
-        have = [ext for ext in ("glb", "json") if (base / f"{name}.{ext}").is_file()]
-        if any((base / f"{name}.{ext}").is_file() for ext in ("navmesh", "navmesh.npz")):
-            have.append("navmesh")
+        have = [ext for ext in ("glb", "json", "navmesh") if (base / f"{name}.{ext}").is_file()]
         info = scenes.build(name).info if args.describe else None
         line = f"{name:20s} {' '.join(have) if have else '(not built)'}"
         if info is not None:
