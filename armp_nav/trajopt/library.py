@@ -177,9 +177,11 @@ def _plan_raw(i: int, kind: str, n_win: int, cfg: LibraryConfig, rng: np.random.
         return TrajectorySpec(i, kind, seed, make_terrain(kind, x0=0.75, n_steps=n_steps), tuple(wins))
     # jump: trot towards the box from a random distance, two-hop over it, trot on
     freq = 2.0
-    approach = float(rng.uniform(0.25, 0.6))
-    n_before = max(1, min(n_win - 2, int(rng.integers(1, 3))))
-    speed = approach / (n_before * W)
+    # from rest the two-hop jump solves reliably; after a trot approach it often fails
+    # (see the module notes), so half the jumps start standing 0.45 m before the box
+    n_before = int(rng.integers(0, 2)) if n_win > 2 else 0
+    approach = float(rng.uniform(0.25, 0.6)) if n_before else 0.0
+    speed = approach / (max(n_before, 1) * W)
     wins = [WindowSpec("trot", freq, (speed, 0.0, 0.0), W) for _ in range(n_before)]
     wins.append(WindowSpec("jump", freq, (0.0, 0.0, 0.0), 1.5))
     wins += [WindowSpec("trot", freq, (float(rng.uniform(0.1, 0.4)), 0.0, 0.0), W)

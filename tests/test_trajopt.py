@@ -1,0 +1,164 @@
+"""SRBD trajectory optimization: tiny builds, the independent check, jumps, stairs, bad input."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from armp_nav.errors import InvalidConfigError, LibraryFileError
+from armp_nav.trajopt.check import check_motion
+from armp_nav.trajopt.gaits import periodic_schedule
+from armp_nav.trajopt.library import (
+    TASK_KINDS, LibraryConfig, TrajectorySpec, WindowSpec, build_library, build_trajectory,
+    check_frames, initial_state, load_library, plan_trajectories, window_schedule, window_target,
+)
+from armp_nav.trajopt.srbd import TrajOptConfig, solve_window
+from armp_nav.trajopt.terrain import BOX_DEPTH, BOX_HEIGHT, STAIR_RISE, make_terrain
+
+TCFG = TrajOptConfig()
+
+
+def _only(kind: str) -> tuple[float, ...]:
+    return tuple(1.0 if k == kind else 0.0 for k in TASK_KINDS)
+
+
+@pytest.fixture(scope="module")
+def tiny_library(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("lib") / "tiny.npz")
+    cfg = LibraryConfig(minutes=4.0 / 60.0, seed=3, traj_s=(4.0, 4.0), task_weights=_only("locomotion"))
+    summary = build_library(out, cfg, TCFG, progress=False)
+    return out, summary, cfg
+
+
+def test_tiny_library_builds_and_passes_independent_check(tiny_library):
+    out, summary, _ = tiny_library
+    lib = load_library(out)
+    assert summary["n_traj"] >= 1 and summary["failed"] == 0
+    a = lib.arrays
+    n = a["traj_id"].shape[0]
+    assert lib.fps == 30.0
+    for key, shape in [("base_pos", (n, 3)), ("base_quat", (n, 4)), ("base_vel", (n, 3)),
+                       ("base_angvel", (n, 3)), ("feet_pos", (n, 4, 3)), ("feet_vel", (n, 4, 3)),
+                       ("feet_force", (n, 4, 3)), ("contacts", (n, 4)), ("phase", (n,))]:
+        assert a[key].shape == shape, key
+    assert a["contacts"].dtype == bool
+    assert a["terrain_heights"].shape == (n, a["terrain_offsets"].shape[0])
+    np.testing.assert_allclose(np.linalg.norm(a["base_quat"], axis=1), 1.0, atol=1e-9)
+    for i in range(len(lib.meta)):
+        rep = check_frames(lib.trajectory(i), lib.terrain(i), TCFG)
+        assert rep.ok, rep.violations
+
+
+def test_build_is_resumable_and_deterministic(tiny_library, tmp_path):
+    out, _, cfg = tiny_library
+    again = build_library(out, cfg, TCFG, progress=False)  # every window from the cache
+    assert again["solves"] == 0 and again["cached"] >= 1
+    first = load_library(out)
+    other = str(tmp_path / "same_seed.npz")
+    build_library(other, cfg, TCFG, progress=False)
+    np.testing.assert_array_equal(load_library(other).arrays["base_pos"], first.arrays["base_pos"])
+
+
+def test_check_catches_a_tampered_trajectory(tiny_library):
+    lib = load_library(tiny_library[0])
+    fr = lib.trajectory(0)
+    fr["feet_force"] = fr["feet_force"] * 1.2
+    rep = check_frames(fr, lib.terrain(0), TCFG)
+    assert not rep.ok and any("force_residual" in v for v in rep.violations)
+
+
+def test_jump_has_flight_and_clears_the_box():
+    terrain = make_terrain("box", x0=0.45)
+    spec = TrajectorySpec(0, "jump", 0, terrain, (WindowSpec("jump", 2.0, (0.0, 0.0, 0.0), 1.5),),
+                          jump_window=0)
+    r = build_trajectory(spec, TCFG)
+    assert r["stats"]["failed"] == 0, r["stats"]["statuses"]
+    fr = r["frames"]
+    flight = ~fr["contacts"].any(1)
+    assert flight.sum() >= 5  # all four feet off the ground for a sixth of a second or more
+    over = (fr["base_pos"][:, 0] > 0.45) & (fr["base_pos"][:, 0] < 0.45 + BOX_DEPTH)
+    assert over.any() and fr["base_pos"][over, 2].max() > BOX_HEIGHT + 0.25
+    on_box = (fr["feet_pos"][..., 0] > 0.45) & (fr["feet_pos"][..., 0] < 0.45 + BOX_DEPTH)
+    assert np.all(fr["feet_pos"][..., 2][on_box] > BOX_HEIGHT)  # feet pass above, never on it
+    assert np.all(fr["feet_pos"][-1, :, 0] > 0.45 + BOX_DEPTH)  # landed beyond
+    assert check_frames(fr, terrain, TCFG).ok
+
+
+def test_stair_window_ends_one_step_higher():
+    terrain = make_terrain("stairs_up", x0=0.35, n_steps=1)
+    start = initial_state()
+    contacts, _ = periodic_schedule("trot", 2.0, 61, TCFG.dt)
+    res = solve_window(contacts, start, np.array([0.75, 0.0, 0.0]), terrain, TCFG)
+    assert res.success, res.status
+    assert res.com[-1, 2] - start.com[2] == pytest.approx(STAIR_RISE, abs=0.05)
+    assert np.all(res.feet[-1, :, 0] > 0.35)
+    assert np.allclose(res.feet[-1, :, 2], STAIR_RISE + 0.0265, atol=3e-3)
+
+
+def test_infeasible_task_is_a_reported_failure_not_an_exception():
+    start = initial_state()
+    contacts, _ = periodic_schedule("trot", 2.0, 31, TCFG.dt)
+    res = solve_window(contacts, start, np.array([3.0, 0.0, 0.0]), make_terrain("flat"),
+                       TrajOptConfig(max_iter=40))
+    assert not res.success
+    assert res.status in ("Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded",
+                          "Restoration_Failed", "Maximum_WallTime_Exceeded", "Local_Infeasibility")
+    spec = TrajectorySpec(0, "locomotion", 0, make_terrain("flat"),
+                          (WindowSpec("trot", 2.0, (2.5, 0.0, 0.0), 1.0),))
+    r = build_trajectory(spec, TrajOptConfig(max_iter=40))
+    assert r["frames"] is None and r["stats"]["failed"] == 2 and len(r["stats"]["statuses"]) == 2
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(dt=0.05), "dt"), (dict(mu=0.0), "mu"), (dict(foot_box=(0.1, 0.1)), "foot_box"),
+    (dict(max_iter=0), "max_iter"), (dict(w_height=-1.0), "w_height"),
+])
+def test_invalid_trajopt_config(kwargs, field):
+    with pytest.raises(InvalidConfigError, match=f"TrajOptConfig.{field}"):
+        TrajOptConfig(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(minutes=0), "minutes"), (dict(workers=0), "workers"), (dict(executor="dask"), "executor"),
+    (dict(address="ray://x:1"), "address"), (dict(window_s=1.3), "window_s"), (dict(seed=-1), "seed"),
+])
+def test_invalid_library_config(kwargs, field):
+    with pytest.raises(InvalidConfigError, match=f"LibraryConfig.{field}"):
+        LibraryConfig(**kwargs)
+
+
+def test_plan_is_deterministic_and_sized():
+    cfg = LibraryConfig(minutes=10.0, seed=7)
+    a, b = plan_trajectories(cfg), plan_trajectories(cfg)
+    assert a == b
+    assert sum(w.duration for s in a for w in s.windows) >= 600.0 - 1e-6
+    assert {s.kind for s in a} >= {"locomotion", "jump"}
+
+
+def test_load_library_errors(tmp_path):
+    with pytest.raises(LibraryFileError, match="does not exist"):
+        load_library(str(tmp_path / "nope.npz"))
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, format_version=99)
+    with pytest.raises(LibraryFileError, match="format_version 99"):
+        load_library(str(bad))
+
+
+def test_cli_build_and_show(tmp_path, tiny_library, capsys):
+    from armp_nav.commands import library as cmd
+
+    parser = argparse.ArgumentParser()
+    cmd.register(parser.add_subparsers(dest="command"))
+    png = str(tmp_path / "t.png")
+    args = parser.parse_args(["show-trajectory", tiny_library[0], "--id", "0", "--png", png])
+    assert args.func(args) == 0
+    with open(png, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    out = str(tmp_path / "cli.npz")
+    args = parser.parse_args(["build-library", "--out", out, "--minutes", "0.034", "--seed", "1",
+                              "--no-progress"])
+    assert args.func(args) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_traj"] >= 0
