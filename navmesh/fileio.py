@@ -1,4 +1,4 @@
-"""Versioned navmesh files: a NumPy ``.npz`` holding the grid, the spans and the bake settings.
+"""Versioned navmesh files (``.navmesh``, by convention): a NumPy ``.npz`` archive holding the grid, the spans and the bake settings.
 
 Layout (format 1): ``magic`` = "navmesh.NavMesh", ``format_version`` = 1,
 ``settings`` (JSON of :class:`NavMeshSettings`), ``source`` (what was baked),
@@ -24,8 +24,6 @@ FORMAT_VERSION = 1
 
 def save(nm, path: str | Path) -> Path:
     path = Path(path)
-    if path.suffix != ".npz":
-        path = path.with_name(path.name + ".npz") if not path.name.endswith(".npz") else path
     path.parent.mkdir(parents=True, exist_ok=True)
     g = nm.grid
     s = nm._spans

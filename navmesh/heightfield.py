@@ -93,14 +93,17 @@ class Spans:
 # --------------------------------------------------------------------------- voxelise
 
 
-def sample_triangles(tri: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points covering each triangle with gaps no larger than ``spacing`` along its edges.
+def sample_triangles(tri: np.ndarray, spacing: float, spacing_z: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Points covering each triangle with gaps no larger than ``spacing`` in xy and
+    ``spacing_z`` in z (default: ``spacing``) between lattice neighbours.
 
     tri : (m, 3, 3) float world.  The lattice runs along the two edges meeting at the
-    vertex opposite the longest edge, each subdivided to ``spacing`` on its own (so a
-    long low wall is not sampled finely in height), plus samples on the third edge.
+    vertex opposite the longest edge, each subdivided on its own (so a long low wall
+    is not sampled finely in height), plus samples on the third edge.
     Returns points (N, 3) and their triangle index (N,).
     """
+    if spacing_z is None:
+        spacing_z = spacing
     m = len(tri)
     e = np.stack(
         [
@@ -116,9 +119,14 @@ def sample_triangles(tri: np.ndarray, spacing: float) -> tuple[np.ndarray, np.nd
     B = tri[r, (a_idx + 1) % 3]
     C = tri[r, (a_idx + 2) % 3]
     u, v = B - A, C - A
-    k1 = np.maximum(1, np.ceil(np.linalg.norm(u, axis=1) / spacing)).astype(np.int64)
-    k2 = np.maximum(1, np.ceil(np.linalg.norm(v, axis=1) / spacing)).astype(np.int64)
-    kb = np.maximum(1, np.ceil(e[r, a_idx] / spacing)).astype(np.int64)
+    w = C - B
+
+    def parts(d: np.ndarray) -> np.ndarray:
+        return np.maximum(np.linalg.norm(d[:, :2], axis=1) / spacing, np.abs(d[:, 2]) / spacing_z)
+
+    k1 = np.maximum(1, np.ceil(parts(u))).astype(np.int64)
+    k2 = np.maximum(1, np.ceil(parts(v))).astype(np.int64)
+    kb = np.maximum(1, np.ceil(parts(w))).astype(np.int64)
     # parallelogram lattice, keep the half inside the triangle
     n_t = (k1 + 1) * (k2 + 1)
     owner = np.repeat(r, n_t)
@@ -135,7 +143,7 @@ def sample_triangles(tri: np.ndarray, spacing: float) -> tuple[np.ndarray, np.nd
     owner_b = np.repeat(r, nb)
     offs_b = np.concatenate([[0], np.cumsum(nb)[:-1]])
     t = (np.arange(int(nb.sum())) - np.repeat(offs_b, nb)) / np.repeat(kb, nb)
-    pts_b = B[owner_b] + t[:, None] * (C - B)[owner_b]
+    pts_b = B[owner_b] + t[:, None] * w[owner_b]
     return np.concatenate([pts, pts_b]), np.concatenate([owner, owner_b])
 
 
@@ -154,14 +162,17 @@ def voxel_spans(
 
     Returns (col (K,), bottom (K,), top (K,), walkable_top (K,)) sorted by column then
     height; ``walkable_top`` is the height of the walkable surface at the span's top,
-    or NaN where the top is not walkable.
+    or NaN where the top is not walkable.  It is the plane of the top's triangle at
+    the cell centre (exact on flat floors and planar ramps), kept within one cell's
+    rise below the sampled maximum.
     """
     tri = vertices[faces]
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     walk_tri = normal[:, 2] >= np.cos(np.radians(s.agent_max_slope)) - 1e-9  # up-facing only, as Recast
-    spacing = 0.5 * s.cell_size
-    pts, owner = sample_triangles(tri, spacing)
+    spacing = 0.7 * s.cell_size  # < one cell: every column a triangle crosses by a fair share gets a sample
+    spacing_z = 2.0 * s.cell_height  # vertical gaps below the merge gap keep a wall one solid span
+    pts, owner = sample_triangles(tri, spacing, spacing_z)
     # nudge samples 1e-5 m into the solid (against the normal) and toward their
     # triangle's centroid, so edges lying on cell borders bin on the owning side
     to_c = tri.mean(axis=1)[owner, :2] - pts[:, :2]
@@ -176,7 +187,8 @@ def voxel_spans(
     col = iy * grid.nx + ix
     key = col * nz + iz
     order = np.argsort(key, kind="stable")
-    key, z, walk = key[order], z[order], walk_tri[owner[order]]
+    key, z, owner = key[order], z[order], owner[order]
+    walk = walk_tri[owner]
     starts = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
     vkey = key[starts]
     vzmax = np.maximum.reduceat(z, starts)
@@ -185,7 +197,7 @@ def voxel_spans(
     vzwalk = np.maximum.reduceat(zw, starts)
     vcol = vkey // nz
     viz = vkey % nz
-    gap_vox = int(np.ceil(max(spacing, s.cell_height) / s.cell_height)) + 1
+    gap_vox = int(np.ceil(max(spacing, spacing_z) / s.cell_height)) + 1
     new_span = np.ones(len(vkey), dtype=bool)
     new_span[1:] = (vcol[1:] != vcol[:-1]) | (viz[1:] - viz[:-1] > gap_vox)
     sstart = np.nonzero(new_span)[0]
@@ -194,7 +206,24 @@ def voxel_spans(
     stop = np.maximum.reduceat(vzmax, sstart)
     swalk = np.maximum.reduceat(vzwalk, sstart)
     walkable = np.isfinite(swalk) & (stop - swalk <= s.cell_height + 1e-9)
-    walk_top = np.where(walkable, swalk, np.nan)
+    # the surface height at the cell centre: the plane of the triangle that made the
+    # span's walkable top (sampled maxima are biased by up to a cell's rise on ramps)
+    vox_of_sample = np.repeat(np.arange(len(starts)), np.diff(np.concatenate([starts, [len(key)]])))
+    span_of_vox = np.repeat(np.arange(len(sstart)), np.diff(np.concatenate([sstart, [len(vkey)]])))
+    span_of_sample = span_of_vox[vox_of_sample]
+    hit = np.nonzero(walk & (zw == swalk[span_of_sample]))[0]
+    top_tri = np.full(len(sstart), -1, dtype=np.int64)
+    top_tri[span_of_sample[hit[::-1]]] = owner[hit[::-1]]
+    sel = np.nonzero(walkable & (top_tri >= 0))[0]
+    c = grid.centers(scol[sel])
+    t = top_tri[sel]
+    n = normal[t]
+    p0 = tri[t, 0]
+    zc = p0[:, 2] - (n[:, 0] * (c[:, 0] - p0[:, 0]) + n[:, 1] * (c[:, 1] - p0[:, 1])) / n[:, 2]
+    rise = s.cell_size * np.tan(np.radians(s.agent_max_slope))
+    height = swalk.copy()
+    height[sel] = np.clip(zc, swalk[sel] - rise, swalk[sel])
+    walk_top = np.where(walkable, height, np.nan)
     return scol, sbottom, stop, walk_top
 
 
@@ -308,39 +337,38 @@ def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 
 
 def boundary_distance(spans: Spans, grid: Grid, max_distance: float) -> np.ndarray:
-    """Distance (S,) from each span's cell centre to the nearest boundary edge, exact
-    up to the propagation's neighbourhood, inf beyond ``max_distance`` + 2 cells."""
+    """Distance (S,) from each span's cell centre to the nearest boundary edge.
+
+    Vector propagation (each span keeps its nearest boundary segment and offers it to
+    its 8 neighbours) pushed from a frontier of spans that just improved, so only the
+    band within ``max_distance`` (+ 1.5 cells) of the boundary is visited; spans
+    beyond it keep inf.
+    """
     n = len(spans.col)
     edge_span, ea, eb = boundary_edges(spans, grid)
     best = np.full(n, -1, dtype=np.int64)
-    # seed: each boundary span's own first missing edge
-    first = np.full(n, -1, dtype=np.int64)
-    first[edge_span[::-1]] = np.arange(len(edge_span))[::-1]
-    best = first
+    best[edge_span[::-1]] = np.arange(len(edge_span))[::-1]  # each boundary span's first edge
     centers = grid.centers(spans.col)
     dist = np.full(n, np.inf)
-    has = best >= 0
-    dist[has] = _point_segment_distance(centers[has], ea[best[has]], eb[best[has]])
+    frontier = np.nonzero(best >= 0)[0]
+    dist[frontier] = 0.5 * grid.cell_size
     nbrs = np.concatenate([spans.links, diagonal_neighbours(spans.links)], axis=1)
-    iters = int(np.ceil(max_distance / grid.cell_size)) + 2
-    for _ in range(iters):
-        changed = False
+    limit = max_distance + 1.5 * grid.cell_size
+    while frontier.size:
+        improved = []
         for k in range(nbrs.shape[1]):
-            nb = nbrs[:, k]
-            cand = np.where(nb >= 0, best[np.maximum(nb, 0)], -1)
-            ok = cand >= 0
-            if not ok.any():
-                continue
-            idx = np.nonzero(ok)[0]
-            dd = _point_segment_distance(centers[idx], ea[cand[idx]], eb[cand[idx]])
-            better = dd < dist[idx] - 1e-12
-            if better.any():
-                changed = True
-                sel = idx[better]
-                dist[sel] = dd[better]
-                best[sel] = cand[idx][better]
-        if not changed:
-            break
+            nb = nbrs[frontier, k]
+            ok = nb >= 0
+            src = frontier[ok]
+            nb = nb[ok]  # distinct for one direction: links are one-to-one
+            seg = best[src]
+            dd = _point_segment_distance(centers[nb], ea[seg], eb[seg])
+            better = dd < dist[nb] - 1e-12
+            nb, dd, seg = nb[better], dd[better], seg[better]
+            dist[nb] = dd
+            best[nb] = seg
+            improved.append(nb[dd <= limit])
+        frontier = np.unique(np.concatenate(improved)) if improved else np.zeros(0, dtype=np.int64)
     return dist
 
 

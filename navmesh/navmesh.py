@@ -451,7 +451,8 @@ class NavMesh:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
-        """Write the navmesh to a versioned ``.npz`` file (settings included)."""
+        """Write the navmesh to a versioned file (an ``.npz`` archive; the shipped ones are
+        named ``<scene>.navmesh``), settings included.  Returns the path written."""
         from navmesh.fileio import save
 
         return save(self, path)

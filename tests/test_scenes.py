@@ -651,12 +651,10 @@ def test_default_scenes_dir_is_repo_scenes():
 
 
 def _shipped_navmesh(name: str):
-    navmesh = pytest.importorskip("navmesh")
-    if not hasattr(navmesh, "NavMesh"):
-        pytest.skip("navmesh.NavMesh not available")
+    import navmesh
+
     p = scenes.SCENES_DIR / f"{name}.navmesh"
-    if not p.is_file():
-        pytest.skip(f"no baked {p} (armp-nav scenes build)")
+    assert p.is_file(), f"no baked {p}: run `armp-nav scenes build`"
     return navmesh.NavMesh.load(p)
 
 
@@ -676,7 +674,6 @@ def test_shipped_navmesh_connects_start_and_goals(name):
         assert d == pytest.approx(info["features"]["stair_path_length_estimate"], abs=0.5)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", scenes.SHIPPED_SCENES)
 def test_shipped_navmesh_matches_fresh_bake(built, name):
     """The shipped navmesh answers like a fresh bake of the current geometry
@@ -691,9 +688,8 @@ def test_shipped_navmesh_matches_fresh_bake(built, name):
 
 
 def test_build_all_bakes_plain_navmesh_name(tmp_path):
-    navmesh = pytest.importorskip("navmesh")
-    if not hasattr(navmesh, "bake"):
-        pytest.skip("navmesh.bake not available")
+    import navmesh
+
     out = scenes.build_all(tmp_path, names=["obstacle_corridor"], bake=True, progress=False)
     assert out[-1] == tmp_path / "obstacle_corridor.navmesh" and out[-1].is_file()
     assert not list(tmp_path.glob("*.npz"))

@@ -1,0 +1,87 @@
+"""The shipped scenes' navmeshes: what the paper's scenarios need of them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import navmesh
+from armp_nav import scenes
+
+
+@pytest.fixture(scope="module", params=scenes.SHIPPED_SCENES)
+def shipped(request):
+    name = request.param
+    return name, navmesh.NavMesh.load(scenes.SCENES_DIR / f"{name}.navmesh"), scenes.load_info(name)
+
+
+def test_one_main_island_holds_start_goals_and_nearly_all_area(shipped):
+    name, nm, info = shipped
+    isl = nm.cell_islands()
+    main_area = (isl == 0).sum() * nm.cell_size**2
+    assert main_area >= 0.95 * nm.navigable_area, name
+    # the rest are furniture tops and the floor under a bed, each small
+    other = np.bincount(isl)[1:] * nm.cell_size**2
+    assert (other < 3.0).all(), (name, other)
+    assert nm.get_island(info["start"]["position"]) == 0
+    for goal, p in info["goals"].items():
+        assert nm.get_island(p) == 0, (name, goal)
+
+
+def test_every_room_is_on_the_main_island(shipped):
+    name, nm, info = shipped
+    floors = {f["name"]: f["height"] for f in info["floors"]}
+    for room in info["features"].get("rooms", []):
+        c = [(room["xmin"] + room["xmax"]) / 2, (room["ymin"] + room["ymax"]) / 2, floors[room["floor"]]]
+        # some point of the room within 1 m of its centre is on the main island
+        rng = np.random.default_rng(0)
+        pts = np.asarray(c) + np.column_stack([rng.uniform(-1, 1, (200, 2)), np.zeros(200)])
+        assert (nm.get_island(pts) == 0).any(), (name, room["name"])
+
+
+def test_house_stairs_connect_the_floors():
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "two_story_house.navmesh")
+    info = scenes.load_info("two_story_house")
+    start = np.array(info["start"]["position"])
+    goal = np.array(info["goals"]["upper_room"])
+    p = nm.find_path(start, goal)
+    assert p.found
+    assert p.points[0, 2] == pytest.approx(0.0, abs=1e-6) and p.points[-1, 2] == pytest.approx(1.68, abs=1e-6)
+    # the paper's stair scenario: about 14.4 m, and the climb happens on the stairs
+    assert p.geodesic_distance == pytest.approx(14.4, abs=0.4)
+    st = info["features"]["stairs"]
+    climbing = (p.points[:, 2] > 0.05) & (p.points[:, 2] < 1.63)
+    assert climbing.sum() >= 6  # a point at (nearly) every riser
+    heights = nm.height_at(np.column_stack([p.points[climbing, :2], p.points[climbing, 2]]))
+    assert np.all(np.isfinite(heights))
+    assert st["steps"] == 8 and st["rise"] == pytest.approx(0.21)
+
+
+def test_house_ramp_reaches_the_platform():
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "two_story_house.navmesh")
+    info = scenes.load_info("two_story_house")
+    p = nm.find_path(info["start"]["position"], info["goals"]["platform"])
+    assert p.found and p.points[-1, 2] == pytest.approx(0.4, abs=1e-6)
+
+
+def test_corridor_obstacle_is_the_only_way_on():
+    info = scenes.load_info("obstacle_corridor")
+    start, goal = np.array(info["start"]["position"]), np.array(info["goals"]["far_end"])
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "obstacle_corridor.navmesh")
+    p = nm.find_path(start, goal)
+    assert p.found
+    t = np.linspace(0, 1, 400)[:, None]
+    dense = np.concatenate([a * (1 - t) + b * t for a, b in zip(p.points[:-1], p.points[1:])])
+    assert nm.height_at(dense).max() == pytest.approx(0.2, abs=0.01)  # over the top
+    # with a climb below the obstacle's height the corridor is cut in two
+    low = navmesh.bake(scenes.load("obstacle_corridor"), navmesh.NavMeshSettings(agent_max_climb=0.15))
+    assert not low.find_path(start, goal).found
+    assert low.get_island(start) != low.get_island(goal)
+
+
+def test_apartment_simple_navigation_goal():
+    info = scenes.load_info("apartment")
+    start, goal = np.array(info["start"]["position"]), np.array(info["goals"]["simple_nav"])
+    np.testing.assert_allclose(goal - start, [19.0, 10.0, 0.0])
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "apartment.navmesh")
+    assert nm.find_path(start, goal).geodesic_distance >= np.hypot(19, 10)
