@@ -41,10 +41,9 @@ def floor_image(nm, floors: Sequence[tuple[str, float]], k: int, meters_per_pixe
     heights = [h for _, h in floors]
     h = heights[k]
     top = heights[k + 1] - 0.05 if k + 1 < len(heights) else max(h + 0.3, float(nm.bounds[1, 2]))
-    img = None
-    for z in np.arange(h, top + 1e-9, 0.2):
-        v = nm.get_topdown_view(meters_per_pixel, float(z), eps=0.1)
-        img = v if img is None else img | v
+    img = nm.get_topdown_view(meters_per_pixel, float(h), eps=0.1)
+    for z in np.arange(h + 0.2, top + 1e-9, 0.2):
+        img |= nm.get_topdown_view(meters_per_pixel, float(z), eps=0.1)
     return img
 
 
@@ -93,6 +92,47 @@ def plot_floors(
             ax.legend(loc="best", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def plot_heights(
+    nm,
+    out: str | Path,
+    paths: Sequence[tuple[np.ndarray, str, str]] = (),
+    points: Sequence[tuple[np.ndarray, str, str]] = (),
+    title: str = "",
+) -> Path:
+    """One PNG of a many-level navmesh: every navigable cell coloured by its height
+    (upper levels drawn over lower ones), with paths and marker points."""
+    plt = pyplot()
+    c = nm.cell_centers()
+    order = np.argsort(c[:, 2])
+    lo, hi = nm.bounds
+    w, h = hi[0] - lo[0], hi[1] - lo[1]
+    fig, ax = plt.subplots(figsize=(10, 10 * h / max(w, 1e-6) + 0.8), dpi=100)
+    size = (72.0 * 10 / max(w, 1e-6) * nm.cell_size) ** 2
+    sc = ax.scatter(c[order, 0], c[order, 1], c=c[order, 2], s=size, marker="s", cmap="terrain", linewidths=0)
+    fig.colorbar(sc, ax=ax, label="surface height z")
+    for pts, color, label in paths:
+        pts = np.asarray(pts, float)
+        if len(pts) > 1:
+            ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.0, label=label)
+    for p, marker, label in points:
+        ax.plot(p[0], p[1], marker, ms=10, label=label)
+    ax.set_aspect("equal")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    if paths or points:
+        ax.legend(loc="best", fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
