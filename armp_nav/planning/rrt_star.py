@@ -36,7 +36,8 @@ class RRTStarConfig:
     Attributes
     ----------
     max_step : float or None
-        Steering distance eta, metres; ``None``: ``step_fraction`` of the bounds diagonal.
+        Steering distance eta, metres; ``None``: the space's ``preferred_max_step`` if it
+        has one, else ``step_fraction`` of the bounds diagonal.
     step_fraction : float
         Used when ``max_step`` is None.
     gamma_factor : float
@@ -49,6 +50,9 @@ class RRTStarConfig:
         check costs about the same for one segment as for hundreds, prefers more).
     max_neighbors : int
         Cap on the near set of one sample (the KD-tree query's ``k``).
+    parent_candidates : int
+        Choose-parent checks only this many cheapest near nodes (plus the nearest);
+        rewiring checks every neighbour that could be improved.
     informed : bool
         Sample the prolate hyperspheroid of the best cost once a solution exists.
     smooth : bool
@@ -70,6 +74,7 @@ class RRTStarConfig:
     goal_bias: float = 0.05
     batch_size: int | None = None
     max_neighbors: int = 48
+    parent_candidates: int = 4
     informed: bool = True
     smooth: bool = True
     smoothing_rounds: int = 12
@@ -92,7 +97,7 @@ class RRTStarConfig:
             not isinstance(self.batch_size, (int, np.integer)) or isinstance(self.batch_size, bool) or self.batch_size < 1
         ):
             raise InvalidConfigError(f"batch_size must be an int >= 1 or None, got {self.batch_size!r}")
-        for name in ("max_neighbors", "default_max_iterations", "smoothing_candidates"):
+        for name in ("max_neighbors", "parent_candidates", "default_max_iterations", "smoothing_candidates"):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
                 raise InvalidConfigError(f"{name} must be an int >= 1, got {v!r}")
@@ -276,7 +281,8 @@ class RRTStar:
         lo, hi = np.asarray(space.bounds, float)
         self._diag = float(np.linalg.norm(hi - lo))
         self.batch_size = int(cfg.batch_size or getattr(space, "preferred_batch_size", 32))
-        self.max_step = cfg.max_step if cfg.max_step is not None else cfg.step_fraction * self._diag
+        step = cfg.max_step if cfg.max_step is not None else getattr(space, "preferred_max_step", None)
+        self.max_step = float(step) if step is not None else cfg.step_fraction * self._diag
         d = space.manifold_dim
         zeta = math.pi ** (d / 2) / math.gamma(d / 2 + 1)  # volume of the unit d-ball
         self.gamma = cfg.gamma_factor * (2 * (1 + 1 / d)) ** (1 / d) * (space.measure / zeta) ** (1 / d)
@@ -444,17 +450,30 @@ class RRTStar:
             _, idx, dist = tree.near(x_new, r, cfg.max_neighbors)
             rows, cols = np.nonzero(idx >= 0)
             nbr = idx[rows, cols]
+            edge_d = dist[rows, cols]
+            # Lazy checks: only the `parent_candidates` cheapest parents (and the nearest
+            # node) of each new point, and only the rewires that could pay off even at the
+            # point's lowest possible cost.  Every rewire the full check would make is made.
+            through = np.full(idx.shape, np.inf)
+            through[rows, cols] = tree.cost[nbr] + edge_d
+            rank = np.argsort(np.argsort(through, axis=1, kind="stable"), axis=1, kind="stable")
+            pick = rank < cfg.parent_candidates
+            pick[np.arange(b), np.argmin(dist, axis=1)] = True
+            lower = through.min(axis=1)
+            check = pick[rows, cols] | ((lower[rows] + edge_d < tree.cost[nbr] - 1e-12) & (nbr != 0))
+            ci = np.nonzero(check)[0]
             # the goal edges of the new points go into the same batched call
             gd_all = sp.distance(x_new, goal[None])
-            g_rows = np.nonzero(gd_all <= max(r, 1e-9))[0]
+            g_rows = np.nonzero(gd_all <= max(self.max_step, r))[0]
             all_ok = sp.segments_valid(
-                np.concatenate([tree.nodes[nbr], x_new[g_rows]]),
-                np.concatenate([x_new[rows], np.repeat(goal[None], len(g_rows), axis=0)]),
+                np.concatenate([tree.nodes[nbr[ci]], x_new[g_rows]]),
+                np.concatenate([x_new[rows[ci]], np.repeat(goal[None], len(g_rows), axis=0)]),
             )
-            seg_ok, goal_ok = all_ok[: len(rows)], all_ok[len(rows) :]
-            edge_d = dist[rows, cols]
+            seg_ok = np.zeros(len(rows), bool)
+            seg_ok[ci] = all_ok[: len(ci)]
+            goal_ok = all_ok[len(ci) :]
             via = np.full(idx.shape, np.inf)
-            via[rows[seg_ok], cols[seg_ok]] = tree.cost[nbr[seg_ok]] + edge_d[seg_ok]
+            via[rows[seg_ok], cols[seg_ok]] = through[rows[seg_ok], cols[seg_ok]]
             best_col = np.argmin(via, axis=1)
             best_via = via[np.arange(b), best_col]
             has_parent = np.isfinite(best_via)

@@ -266,7 +266,11 @@ class NavMeshSpace:
     dim = 3
     manifold_dim = 2
     ambient = False
-    preferred_batch_size = 128
+    # try_step_no_sliding walks sub-steps of half a cell, so one call costs about the
+    # same for one segment as for thousands and grows with the longest one: big
+    # batches, moderate steps (measured on two_story_house, benchmarks/rrt_bench.py).
+    preferred_batch_size = 256
+    preferred_max_step = 1.5
 
     def __init__(self, navmesh: Any, xy_tolerance: float = 1e-4, z_tolerance: float = 0.25) -> None:
         missing = [
