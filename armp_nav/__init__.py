@@ -15,8 +15,30 @@ from armp_nav.errors import (  # noqa: E402
     UnknownSceneError,
 )
 
+_LAZY = {
+    # name -> module that defines it; imported on first access so `import armp_nav` stays cheap
+    "ARMP": "armp_nav.motion.planner",
+    "VelocityCommand": "armp_nav.motion.commands",
+    "HeadingCommand": "armp_nav.motion.commands",
+    "PathCommand": "armp_nav.motion.commands",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'armp_nav' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(module), name)
+
+
 __all__ = [
     "__version__",
+    "ARMP",
+    "VelocityCommand",
+    "HeadingCommand",
+    "PathCommand",
     "ArmpNavError",
     "InvalidCommandError",
     "InvalidConfigError",
