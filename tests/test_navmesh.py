@@ -518,3 +518,30 @@ def test_three_pathfinding_level_glb_matches_nav_test_scaled():
     assert 16 < hi[0] - lo[0] < 19 and 14 < hi[1] - lo[1] < 16.5  # room scale, z-up
     main = nm.cell_centers()[nm.cell_islands() == 0]
     assert main[:, 2].max() - main[:, 2].min() > 2.4  # 0.2 x the nav_test levels
+
+
+def test_mesh_is_the_navigable_surface(stairs):
+    m = stairs.mesh
+    # its xy-projected area is the navigable area; its vertices lie on the surface
+    tri = m.vertices[m.faces]
+    u, v = tri[:, 1, :2] - tri[:, 0, :2], tri[:, 2, :2] - tri[:, 0, :2]
+    proj = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    assert proj.sum() == pytest.approx(stairs.navigable_area, rel=1e-9)
+    centroids = tri.mean(axis=1)
+    assert stairs.is_navigable(centroids).all()
+    np.testing.assert_allclose(stairs.height_at(centroids), centroids[:, 2], atol=1e-9)
+    assert sorted(np.unique(np.round(m.vertices[:, 2], 3))) == [round(k * RISE, 3) for k in range(NSTEPS + 1)]
+
+
+def test_topdown_view_per_floor_of_a_loft():
+    parts = room(6.0, 4.0, wall_h=2.5) + [box([2.0, 0.0, 1.4], [6.0, 4.0, 1.5]), box([1.9, 0.0, 1.5], [2.0, 4.0, 2.0])]
+    nm = navmesh.bake(scene(parts))
+    mpp = 0.1
+    ground = nm.get_topdown_view(mpp, 0.0)
+    loft = nm.get_topdown_view(mpp, 1.5)
+    x0, x1, y0, y1 = nm.topdown_extent(mpp)
+    assert ground.shape == loft.shape == (round((y1 - y0) / mpp), round((x1 - x0) / mpp))
+    # the loft covers x >= 2 + R only; the ground floor the whole room
+    xs = x0 + (np.arange(ground.shape[1]) + 0.5) * mpp
+    assert loft[:, xs < 2.0].sum() == 0 and loft[:, xs > 2.5].mean() > 0.8
+    assert ground.sum() * mpp**2 == pytest.approx(nm.navigable_area - loft.sum() * mpp**2, rel=0.05)
