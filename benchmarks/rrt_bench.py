@@ -274,14 +274,17 @@ def write_report(path, cmd, scene_rows, opt, map_rows, ompl_note, seeds, wall):
         L.append("OMPL: not installed  ")
     L.append(f"Date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, wall time {wall:.0f} s, {seeds} seeds per cell.\n")
     L.append("Cells: median [min, max] over seeds. `cost` is the returned (smoothed) path; the time budget covers "
-             "search and smoothing (the search stops at 90 % of it). TTFS: time to first solution.\n")
+             "search and smoothing (the search stops at 90 % of it; a batch in flight finishes, so `elapsed` can pass the "
+             "budget by one batch). TTFS: time to first solution, median over the runs that found one. samples: 0 "
+             "where the straight segment is free (returned at once). The navmesh's `find_path` (grid + funnel) is "
+             "not exactly optimal, so a ratio slightly below 1 is possible.\n")
     if scene_rows:
         L.append("## A. Navmesh scenes: cost / geodesic optimum (`find_path`)\n")
-        L.append("| scene | goal | geodesic [m] | budget [s] | cost / geodesic | success | TTFS [s] | samples |")
-        L.append("|---|---|---:|---:|---|---:|---:|---:|")
+        L.append("| scene | goal | geodesic [m] | budget [s] | cost / geodesic | success | TTFS [s] | samples | elapsed [s] |")
+        L.append("|---|---|---:|---:|---|---:|---:|---:|---:|")
         for r in scene_rows:
             L.append(f"| {r['scene']} | {r['goal']} | {r['geo']:.2f} | {r['budget']:g} | {_stats(r['ratio'])} | "
-                     f"{r['succ']}/{r['n']} | {_med(r['ttfs'])} | {_med(r['iters'], '{:.0f}')} |")
+                     f"{r['succ']}/{r['n']} | {_med(r['ttfs'])} | {_med(r['iters'], '{:.0f}')} | {_med(r['elapsed'])} |")
         at05 = [np.median([x for x in r["ratio"] if np.isfinite(x)] or [np.inf]) for r in scene_rows if r["budget"] == 0.5]
         if at05:
             L.append(f"\nGoal (<= 1.05 at 0.5 s): worst median over queries at 0.5 s = {max(at05):.3f}.\n")
