@@ -220,9 +220,7 @@ def penetration(motion: dict, surface_below: Callable[[np.ndarray], np.ndarray])
     probe = pts + [0.0, 0.0, 0.3]  # from a little above: a foot inside a step still finds its top
     h = np.asarray(surface_below(probe), float)
     depth = h - (pts[:, 2] - rob.foot_radius)
-    return np.maximum(depth, 0.0).reshape(T, 4) if np.isfinite(h).all() else np.where(
-        np.isfinite(depth), np.maximum(depth, 0.0), np.nan
-    ).reshape(T, 4)
+    return np.where(np.isfinite(depth), np.maximum(depth, 0.0), np.nan).reshape(T, 4)
 
 
 def evaluate(
