@@ -125,3 +125,20 @@ def test_bad_motion_and_config():
         F.evaluate(m)
     with pytest.raises(InvalidConfigError, match="mu must be a positive"):
         F.FeasibilityConfig(mu=-1)
+
+
+def test_collision_checker_finds_a_box_through_the_trunk():
+    from armp_nav.collision import CollisionChecker
+
+    rob = aliengo()
+    floor = trimesh.creation.box(extents=[4, 4, 0.1]).apply_translation([0, 0, -0.05])
+    m = stance_motion(T=3)
+    clear = CollisionChecker(floor)
+    res = clear.check(m)
+    assert res["depth"].max() < 0.005 and not res["unreachable"].any()
+    clear.close()
+    block = trimesh.creation.box(extents=[0.2, 0.2, 0.2]).apply_translation([0.0, 0.0, rob.standing_height])
+    hit = CollisionChecker(trimesh.util.concatenate([floor, block]))
+    res = hit.check(m)
+    assert res["depth"].min() > 0.05 and set(res["link"]) == {"trunk"}
+    hit.close()
