@@ -21,7 +21,7 @@ from navmesh import pathfind
 from navmesh.errors import InvalidPointError
 from navmesh.heightfield import Grid, boundary_edges, Spans
 from navmesh.settings import NavMeshSettings
-from navmesh.stepping import move_along_surface
+from navmesh.stepping import move_along_surface, segment_clear
 
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
 DEFAULT_MAX_Y_DELTA = 0.5
@@ -256,6 +256,26 @@ class NavMesh:
     def try_step_no_sliding(self, start, end):
         """Like :meth:`try_step` but stop where the segment meets the boundary."""
         return self._try_step(start, end, slide=False)
+
+    def segments_navigable(self, start, end, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
+        """Whether each straight segment ``start -> end`` stays on the navmesh and ends
+        on the surface under ``end`` (within ``max_y_delta``, so a segment cannot
+        "reach" a point on the floor above): the answer of ``try_step_no_sliding``
+        reaching ``end``, from one link lookup per cell edge crossed (what planners
+        need, several times faster).  False for a start off the navmesh.
+        (3,) -> bool; (n, 3) -> (n,) bool."""
+        pa, single_a = as_points(start, "start")
+        pb, single_b = as_points(end, "end")
+        if len(pa) != len(pb):
+            raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
+        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
+        out = np.zeros(len(pa), dtype=bool)
+        on = np.nonzero(span >= 0)[0]
+        if on.size:
+            ok, end_span = segment_clear(self.grid, self._spans.col, self._spans.links, span[on], pa[on, :2], pb[on, :2])
+            zs = self._spans.z[np.maximum(end_span, 0)]
+            out[on] = ok & (np.abs(zs - pb[on, 2]) <= max_y_delta)
+        return bool(out[0]) if (single_a and single_b) else out
 
     # ------------------------------------------------------------------ paths
     @cached_property

@@ -151,3 +151,51 @@ def move_along_surface(
     clean = ~blocked
     cur[clean] = b_xy[clean]
     return cur, span
+
+
+def segment_clear(
+    grid: Grid, col: np.ndarray, links: np.ndarray, start_span: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Whether the straight segment ``a -> b`` stays on the navmesh (the same answer as
+    :func:`move_along_surface` without sliding reaching ``b``), by walking the cell
+    edges it crosses in order (a DDA over the grid, one link lookup per crossing).
+
+    Returns (clear (n,) bool, span containing b (n,), -1 where not clear).
+    """
+    cs = grid.cell_size
+    ox, oy = grid.origin
+    nx = grid.nx
+    n = len(start_span)
+    span = start_span.astype(np.int64).copy()
+    ok = np.ones(n, dtype=bool)
+    d = b_xy - a_xy
+    ix = (col[span] % nx).astype(np.int64)
+    iy = (col[span] // nx).astype(np.int64)
+    sx = np.where(d[:, 0] > 0, 1, -1)
+    sy = np.where(d[:, 1] > 0, 1, -1)
+    dir_x = np.where(d[:, 0] > 0, 0, 2)
+    dir_y = np.where(d[:, 1] > 0, 1, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_x = np.where(d[:, 0] != 0, 1.0 / d[:, 0], np.inf)
+        inv_y = np.where(d[:, 1] != 0, 1.0 / d[:, 1], np.inf)
+        # parameter of the next vertical / horizontal grid line, and the step between lines
+        next_x = np.where(d[:, 0] > 0, ox + (ix + 1) * cs, ox + ix * cs)
+        next_y = np.where(d[:, 1] > 0, oy + (iy + 1) * cs, oy + iy * cs)
+        tx = np.where(d[:, 0] != 0, (next_x - a_xy[:, 0]) * inv_x, np.inf)
+        ty = np.where(d[:, 1] != 0, (next_y - a_xy[:, 1]) * inv_y, np.inf)
+        dtx = np.abs(cs * inv_x)
+        dty = np.abs(cs * inv_y)
+    active = np.nonzero(np.minimum(tx, ty) < 1.0)[0]
+    while active.size:
+        take_x = tx[active] <= ty[active]
+        dirs = np.where(take_x, dir_x[active], dir_y[active])
+        nb = links[span[active], dirs]
+        blocked = nb < 0
+        ok[active[blocked]] = False
+        go = active[~blocked]
+        gx = take_x[~blocked]
+        span[go] = nb[~blocked]
+        tx[go[gx]] += dtx[go[gx]]
+        ty[go[~gx]] += dty[go[~gx]]
+        active = go[np.minimum(tx[go], ty[go]) < 1.0]
+    return ok, np.where(ok, span, -1)

@@ -545,3 +545,24 @@ def test_topdown_view_per_floor_of_a_loft():
     xs = x0 + (np.arange(ground.shape[1]) + 0.5) * mpp
     assert loft[:, xs < 2.0].sum() == 0 and loft[:, xs > 2.5].mean() > 0.8
     assert ground.sum() * mpp**2 == pytest.approx(nm.navigable_area - loft.sum() * mpp**2, rel=0.05)
+
+
+@hsettings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_segments_navigable_is_try_step_no_sliding_reaching_the_end(stairs, seed):
+    rng = np.random.default_rng(seed)
+    a = stairs.sample_points(300, rng)
+    b = stairs.sample_points(300, rng)
+    b[:100, 1] = a[:100, 1]  # along grid rows
+    b[100:150, 0] = a[100:150, 0]  # along grid columns
+    end = stairs.try_step_no_sliding(a, b)
+    reached = (np.abs(end[:, :2] - b[:, :2]).max(axis=1) < 1e-9) & (np.abs(end[:, 2] - b[:, 2]) <= 0.5)
+    np.testing.assert_array_equal(stairs.segments_navigable(a, b), reached)
+
+
+def test_segments_navigable_needs_the_end_surface(stairs):
+    # straight up the stairs is clear; the same xy with the end on another level is not
+    a = np.array([1.0, 1.0, 0.0])
+    assert stairs.segments_navigable(a, [X_UPPER + 1.0, 1.0, H_UPPER])
+    assert not stairs.segments_navigable(a, [X_UPPER + 1.0, 1.0, 0.0])
+    assert not stairs.segments_navigable([30.0, 1.0, 0.0], a)  # start off the navmesh

@@ -253,6 +253,7 @@ class NavMeshSpace:
     straight segment is valid when ``try_step_no_sliding(a, b)`` reaches ``b``:
     within ``xy_tolerance`` in the horizontal plane and ``z_tolerance`` vertically
     (the vertical check stops a segment from "reaching" a point on the floor above).
+    A ``navmesh.NavMesh`` answers through its exact fast path ``segments_navigable``.
 
     Parameters
     ----------
@@ -321,6 +322,9 @@ class NavMeshSpace:
         b = np.asarray(b, float).reshape(-1, 3)
         if len(a) == 0:
             return np.zeros(0, bool)
+        fast = getattr(self.navmesh, "segments_navigable", None)
+        if fast is not None:  # navmesh.NavMesh: one link lookup per cell edge crossed
+            return np.asarray(fast(a, b, max_y_delta=self.z_tolerance), bool).reshape(-1)
         end = np.asarray(self.navmesh.try_step_no_sliding(a, b), float).reshape(-1, 3)
         dxy = np.hypot(end[:, 0] - b[:, 0], end[:, 1] - b[:, 1])
         return (dxy <= self.xy_tolerance) & (np.abs(end[:, 2] - b[:, 2]) <= self.z_tolerance)
