@@ -45,3 +45,4 @@ __all__ = [
     "SceneFileError",
     "UnknownSceneError",
 ]
+from armp_nav.sim.registration import register_envs as _register_envs; _register_envs()  # noqa: E402

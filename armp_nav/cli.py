@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "armp_nav.commands.scenes",
     "armp_nav.commands.plan",
     "armp_nav.commands.library",
+    "armp_nav.commands.episodes",
 )
 
 

@@ -59,3 +59,14 @@ class DifferentIslandsError(PlanningError, ValueError):
 
 
 __all__ += ["PlanningError", "InvalidPlanningQueryError", "DifferentIslandsError"]
+
+
+class EpisodeFileError(ArmpNavError, ValueError):
+    """An episode file is unreadable, or its episodes name unknown scenes or lie off the navmesh."""
+
+
+class EnvStateError(ArmpNavError, RuntimeError):
+    """An environment method was called in the wrong state (e.g. ``step()`` before ``reset()``)."""
+
+
+__all__ += ["EpisodeFileError", "EnvStateError"]

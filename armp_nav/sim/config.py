@@ -1,0 +1,176 @@
+"""``EnvConfig``: every option of the PointNav environment, validated, defaults in one place.
+
+``gymnasium.make("armp_nav/PointNav-v0", **kwargs)`` passes its keyword arguments
+here; an unknown name or value raises :class:`~armp_nav.errors.InvalidConfigError`
+listing the valid ones (with a "did you mean" where one is close).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from armp_nav.errors import InvalidConfigError
+
+MOTIONS: tuple[str, ...] = ("armp", "teleport")
+ACTION_MODES: tuple[str, ...] = ("velocity", "discrete", "waypoint")
+SENSORS: tuple[str, ...] = ("rgb", "depth", "pointgoal_with_gps_compass", "proprio")
+RENDERERS: tuple[str, ...] = ("tiny", "egl")
+SPLITS: tuple[str, ...] = ("same_floor", "cross_floor")
+RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+
+
+def did_you_mean(value: Any, choices: tuple[str, ...] | list[str]) -> str:
+    close = difflib.get_close_matches(str(value), list(choices), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """``value`` if it is one of ``choices``, else InvalidConfigError listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise InvalidConfigError(
+            f"{name}={value!r} is not valid; choose one of {', '.join(map(repr, choices))}{did_you_mean(value, choices)}"
+        )
+    return value
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Options of ``armp_nav/PointNav-v0`` (metres, radians, seconds; z-up world).
+
+    scene : shipped scene name or mesh path (``armp_nav.scenes.resolve``).
+    motion : ``"armp"`` (full-body ARMP motion at 30 Hz) or ``"teleport"`` (Habitat, the default
+        until the ARMP planner ships).
+    action_mode : ``"velocity"`` (Habitat VelocityAction, 3 inputs in [-1, 1]: forward,
+        lateral, yaw rate), ``"discrete"`` (STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT) or
+        ``"waypoint"`` (a target (dx, dy) in the robot frame, inputs in [-1, 1] scaled by
+        ``waypoint_range``).
+    allow_sliding : filter positions with ``try_step`` (slide) or ``try_step_no_sliding`` (stop).
+    time_step : seconds of motion per ``env.step`` (velocity and waypoint modes, and the
+        duration ARMP gets for a discrete action).
+    forward_step_size, turn_angle : the discrete actions (Habitat: 0.25 m, 10 degrees).
+    lin_vel_range, lat_vel_range, ang_vel_range : velocity-mode ranges (m/s, m/s, rad/s)
+        that inputs -1 .. 1 map onto.
+    min_abs_lin_speed, min_abs_ang_speed : below both, a velocity action is STOP.
+    waypoint_range : metres a waypoint input of 1 stands for; waypoints closer than
+        ``min_waypoint_distance`` are STOP.
+    success_distance, success_reward, slack_reward : Habitat PointNav reward/success.
+    width, height, hfov : egocentric camera (pixels, degrees); ``max_depth`` metres.
+    sensors : observation keys to produce (subset of :data:`SENSORS`).
+    renderer : ``"tiny"`` (pybullet TinyRenderer, CPU) or ``"egl"`` (plugin, falls back).
+    episodes : an episode file (Habitat PointNav ``.json.gz``); None uses the scene's
+        shipped set for ``split`` if there is one, else generates episodes on reset.
+    split : ``"same_floor"`` or ``"cross_floor"`` (shipped sets and generated episodes).
+    armp_model : ARMP weights path (None = the shipped model).
+    constraint : how ARMP holds its target trajectory on the navmesh (``"slide" | "stop"``),
+        derived from ``allow_sliding`` when None.
+    render_mode : ``"rgb_array"`` or None.
+    """
+
+    scene: str = "two_story_house"
+    motion: str = "teleport"
+    action_mode: str = "velocity"
+    allow_sliding: bool = True
+    time_step: float = 0.5
+    forward_step_size: float = 0.25
+    turn_angle: float = math.radians(10.0)
+    lin_vel_range: tuple[float, float] = (-0.5, 1.0)
+    lat_vel_range: tuple[float, float] = (-0.4, 0.4)
+    ang_vel_range: tuple[float, float] = (-1.0, 1.0)
+    min_abs_lin_speed: float = 0.025
+    min_abs_ang_speed: float = math.radians(1.0)
+    waypoint_range: float = 1.0
+    min_waypoint_distance: float = 0.05
+    success_distance: float = 0.2
+    success_reward: float = 2.5
+    slack_reward: float = -0.01
+    width: int = 128
+    height: int = 128
+    hfov: float = 90.0
+    max_depth: float = 10.0
+    sensors: tuple[str, ...] = SENSORS
+    renderer: str = "tiny"
+    episodes: str | None = None
+    split: str = "same_floor"
+    armp_model: str | None = None
+    constraint: str | None = None
+    render_mode: str | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.scene, Path):
+            object.__setattr__(self, "scene", str(self.scene))
+        if not isinstance(self.scene, str) or not self.scene:
+            raise InvalidConfigError(f"scene must be a shipped scene name or a mesh path, got {self.scene!r}")
+        check_choice("motion", self.motion, MOTIONS)
+        check_choice("action_mode", self.action_mode, ACTION_MODES)
+        check_choice("renderer", self.renderer, RENDERERS)
+        check_choice("split", self.split, SPLITS)
+        if self.render_mode is not None:
+            check_choice("render_mode", self.render_mode, RENDER_MODES)
+        if self.constraint is not None:
+            check_choice("constraint", self.constraint, ("slide", "stop"))
+        if not isinstance(self.allow_sliding, bool):
+            raise InvalidConfigError(f"allow_sliding must be a bool, got {self.allow_sliding!r}")
+        positive = ("time_step", "forward_step_size", "waypoint_range", "success_distance", "hfov", "max_depth")
+        nonneg = ("turn_angle", "min_abs_lin_speed", "min_abs_ang_speed", "min_waypoint_distance")
+        for name in positive + nonneg + ("success_reward", "slack_reward"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InvalidConfigError(f"{name} must be a finite number, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise InvalidConfigError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in nonneg:
+            if getattr(self, name) < 0:
+                raise InvalidConfigError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.hfov < 180:
+            raise InvalidConfigError(f"hfov must be in (0, 180) degrees, got {self.hfov!r}")
+        for name in ("lin_vel_range", "lat_vel_range", "ang_vel_range"):
+            v = getattr(self, name)
+            try:
+                lo, hi = (float(x) for x in v)
+            except (TypeError, ValueError) as exc:
+                raise InvalidConfigError(f"{name} must be a pair (low, high), got {v!r}") from exc
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise InvalidConfigError(f"{name} must be finite with low <= high, got {v!r}")
+            object.__setattr__(self, name, (lo, hi))
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 8 <= v <= 4096:
+                raise InvalidConfigError(f"{name} must be an int in [8, 4096] pixels, got {v!r}")
+        sensors = (self.sensors,) if isinstance(self.sensors, str) else tuple(self.sensors)
+        for s in sensors:
+            check_choice("sensors entry", s, SENSORS)
+        if len(set(sensors)) != len(sensors):
+            raise InvalidConfigError(f"sensors lists a sensor twice: {sensors}")
+        object.__setattr__(self, "sensors", sensors)
+        if self.episodes is not None:
+            object.__setattr__(self, "episodes", str(self.episodes))
+
+    @property
+    def renders(self) -> bool:
+        """Whether the observations need the camera."""
+        return "rgb" in self.sensors or "depth" in self.sensors
+
+    @property
+    def resolved_constraint(self) -> str:
+        return self.constraint or ("slide" if self.allow_sliding else "stop")
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":
+        """Build from keyword arguments; unknown names list the valid ones."""
+        names = [f.name for f in fields(cls)]
+        unknown = [k for k in kwargs if k not in names]
+        if unknown:
+            hint = did_you_mean(unknown[0], names)
+            raise InvalidConfigError(
+                f"unknown PointNav option(s) {unknown}{hint}; valid options: {', '.join(names)}"
+            )
+        return cls(**kwargs)
+
+
+__all__ = ["EnvConfig", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "check_choice", "did_you_mean"]

@@ -1,0 +1,97 @@
+"""``PointNavEnv``: the gymnasium face of one agent (``armp_nav/PointNav-v0``).
+
+>>> import gymnasium as gym, armp_nav
+>>> env = gym.make("armp_nav/PointNav-v0", scene="two_story_house", motion="teleport")
+>>> obs, info = env.reset(seed=0)
+>>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+Observations (a Dict, Habitat's names): ``rgb (H, W, 3) uint8``, ``depth (H, W, 1)
+float32`` metres, ``pointgoal_with_gps_compass (2,)`` (rho m, phi rad CCW) and
+``proprio (23,)`` (see :data:`~armp_nav.sim.core.PROPRIO_SLICES`).  STOP ends the
+episode (``terminated``); the step limit comes from ``register(max_episode_steps=500)``
+(``truncated``).  ``reset(options={"episode": ...})`` picks an episode (an
+:class:`~armp_nav.sim.episodes.Episode`, a Habitat episode dict, an id or an index).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from armp_nav.errors import EnvStateError
+from armp_nav.sim.config import EnvConfig
+from armp_nav.sim.core import PointNavSim
+
+
+class PointNavEnv(gym.Env):
+    """PointNav for one Aliengo; keyword arguments are :class:`EnvConfig`'s fields."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(self, **kwargs: Any) -> None:
+        self.config = EnvConfig.from_kwargs(**kwargs)
+        self.render_mode = self.config.render_mode
+        self.sim = PointNavSim(self.config, n=1)
+        self.action_space = self.sim.actions.space
+        self.observation_space = self.sim.observation_space
+        self._needs_reset = True
+        self._trajectory: list[np.ndarray] = []
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = sorted(set(options) - {"episode"})
+        if unknown:
+            raise EnvStateError(f"reset options {unknown} are unknown; the only option is 'episode'")
+        episode = self.sim.pick_episode(self.np_random, options.get("episode"))
+        self.sim.reset_agents(np.array([0]), [episode])
+        self._needs_reset = False
+        self._trajectory = [self.sim.backend.state.position[0].copy()]
+        return self._obs(), self.sim.agent_info(0)
+
+    def step(self, action):
+        if self._needs_reset:
+            raise EnvStateError(
+                "step() called before reset() (or after the episode ended); call env.reset() first"
+            )
+        a = self.sim.actions.validate(action)
+        reward, terminated = self.sim.step(a)
+        out = self.sim.last_outcome
+        if out is not None and out.trajectory:
+            self._trajectory += [s.position[0].copy() for s in out.trajectory]
+        else:
+            self._trajectory.append(self.sim.backend.state.position[0].copy())
+        done = bool(terminated[0])
+        if done:
+            self._needs_reset = True
+        return self._obs(), float(reward[0]), done, False, self.sim.agent_info(0)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self.sim.current[0] is None:
+            raise EnvStateError("render() needs an episode; call env.reset() first")
+        return self.sim.composite(0, trajectory=np.array(self._trajectory))
+
+    def close(self) -> None:
+        self.sim.close()
+
+    # ------------------------------------------------------------------ helpers
+    def _obs(self) -> dict[str, np.ndarray]:
+        return {k: v[0] for k, v in self.sim.observations().items()}
+
+    @property
+    def episode(self):
+        """The current :class:`~armp_nav.sim.episodes.Episode`."""
+        return self.sim.current[0]
+
+    @property
+    def trajectory(self) -> np.ndarray:
+        """(m, 3) the robot's ground points so far this episode (per motion frame when recording)."""
+        return np.array(self._trajectory)
+
+
+__all__ = ["PointNavEnv"]

@@ -1,0 +1,281 @@
+"""Headless rendering in pybullet DIRECT mode: the scene with its colours, the Aliengo
+URDF posed from joint angles, an egocentric RGB-D camera on the robot's head and a
+third-person follow camera.
+
+pybullet cannot read ``.glb``, so the scene's geometries are written once, grouped by
+colour and in world coordinates, to ``.obj`` files in a cache folder keyed by a hash of
+the geometry (``$ARMP_NAV_CACHE`` or ``~/.cache/armp_nav/render/<hash>/``); each becomes
+one visual shape with its ``rgbaColor``.
+
+Renderers: ``"tiny"`` (TinyRenderer, CPU, the default) and ``"egl"`` (the EGL plugin,
+for a GPU); when EGL cannot be loaded a warning says so and TinyRenderer is used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from armp_nav.sim.backends import RobotState
+
+#: egocentric camera in the trunk frame: just ahead of the head, looking along +x
+HEAD_CAMERA_OFFSET = np.array([0.34, 0.0, 0.05])
+NEAR_PLANE = 0.05
+
+
+def cache_root() -> Path:
+    env = os.environ.get("ARMP_NAV_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "armp_nav"
+
+
+def _world_geometries(scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """[(vertices (v, 3) world, faces (f, 3), rgba (4,) float 0..1)] of a trimesh.Scene."""
+    out = []
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        g = scene.geometry[name]
+        if not hasattr(g, "faces") or len(g.faces) == 0:
+            continue
+        v = trimesh_transform(np.asarray(g.vertices, float), transform)
+        rgba = np.array([0.7, 0.7, 0.7, 1.0])
+        try:
+            vis = g.visual
+            if vis.kind == "vertex":
+                rgba = np.asarray(vis.vertex_colors, float).mean(axis=0) / 255.0
+            elif vis.kind in ("face", "texture") or hasattr(vis, "material"):
+                c = vis.to_color().vertex_colors if vis.kind == "texture" else vis.face_colors
+                rgba = np.asarray(c, float).mean(axis=0) / 255.0
+        except Exception:  # noqa: BLE001 - any odd visual keeps the default grey
+            pass
+        out.append((v, np.asarray(g.faces, np.int64), rgba))
+    return out
+
+
+def trimesh_transform(v: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return v @ t[:3, :3].T + t[:3, 3]
+
+
+def scene_obj_files(scene) -> list[tuple[Path, np.ndarray]]:
+    """Write (once) the scene's geometry as one ``.obj`` per colour -> [(path, rgba)]."""
+    geoms = _world_geometries(scene)
+    h = hashlib.sha1(b"obj-v2 face normals")
+    for v, f, c in geoms:
+        h.update(np.round(v, 5).tobytes())
+        h.update(f.tobytes())
+        h.update(np.round(c, 4).tobytes())
+    folder = cache_root() / "render" / h.hexdigest()[:16]
+    groups: dict[tuple, list] = {}
+    for v, f, c in geoms:
+        groups.setdefault(tuple(np.round(c, 3)), []).append((v, f))
+    out = []
+    for k, (color, parts) in enumerate(sorted(groups.items())):
+        path = folder / f"part{k:03d}.obj"
+        if not path.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            lines = []
+            base, nbase = 1, 1
+            for v, f in parts:
+                # one normal per face (flat shading; shared box corners would smear it)
+                e1 = v[f[:, 1]] - v[f[:, 0]]
+                e2 = v[f[:, 2]] - v[f[:, 0]]
+                nrm = np.cross(e1, e2)
+                nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+                lines += [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in v]
+                lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in nrm]
+                lines += [f"f {a + base}//{k + nbase} {b + base}//{k + nbase} {c + base}//{k + nbase}"
+                          for k, (a, b, c) in enumerate(f)]
+                base += len(v)
+                nbase += len(f)
+            tmp = path.with_suffix(f".tmp{os.getpid()}")
+            tmp.write_text("\n".join(lines) + "\n")
+            os.replace(tmp, path)
+        out.append((path, np.array(color)))
+    return out
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class SceneRenderer:
+    """One pybullet DIRECT client holding the scene and one Aliengo.
+
+    scene : a z-up ``trimesh.Scene``.  width, height, hfov (degrees), max_depth (m) set the
+    egocentric camera; renderer ``"tiny"`` or ``"egl"``; navmesh (optional) keeps the
+    follow camera inside the walls.
+    """
+
+    def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
+                 renderer: str = "tiny", navmesh=None) -> None:
+        import pybullet as pb
+
+        from armp_nav.robot import LEG_NAMES, urdf_path
+
+        self.pb = pb
+        self.navmesh = navmesh
+        self.width, self.height = int(width), int(height)
+        self.hfov = float(hfov)
+        self.max_depth = float(max_depth)
+        self.cid = pb.connect(pb.DIRECT)
+        self.renderer_name = "tiny"
+        self._renderer = pb.ER_TINY_RENDERER
+        if renderer == "egl":
+            self._try_egl()
+        for path, rgba in scene_obj_files(scene):
+            vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=[float(c) for c in rgba],
+                                      physicsClientId=self.cid)
+            pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vs, physicsClientId=self.cid)
+        self.robot = pb.loadURDF(urdf_path(), [0, 0, 0], [0, 0, 0, 1], useFixedBase=True, physicsClientId=self.cid)
+        names = {pb.getJointInfo(self.robot, j, physicsClientId=self.cid)[1].decode(): j
+                 for j in range(pb.getNumJoints(self.robot, physicsClientId=self.cid))}
+        self.joints = [names[f"{n}_{p}_joint"] for n in LEG_NAMES for p in ("hip", "upper", "lower")]
+        # pybullet places the base's inertial frame; the state gives the trunk link frame
+        self._com = np.array(pb.getDynamicsInfo(self.robot, -1, physicsClientId=self.cid)[3])
+        self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
+        self._proj = pb.computeProjectionMatrixFOV(self.vfov, self.width / self.height, NEAR_PLANE, self.max_depth)
+
+    def _try_egl(self) -> None:
+        pb = self.pb
+        try:
+            import pkgutil
+
+            egl = pkgutil.get_loader("eglRenderer")
+            plugin = pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.cid) if egl else -1
+        except Exception as exc:  # noqa: BLE001
+            plugin = -1
+            why = str(exc)
+        else:
+            why = "the plugin did not load (no EGL device?)"
+        if plugin < 0:
+            warnings.warn(f"renderer='egl' is not available ({why}); falling back to TinyRenderer", RuntimeWarning,
+                          stacklevel=3)
+            return
+        self.renderer_name = "egl"
+        self._renderer = pb.ER_BULLET_HARDWARE_OPENGL
+
+    # ------------------------------------------------------------------ posing
+    def pose(self, state: RobotState, i: int = 0) -> None:
+        """Put the robot at agent ``i``'s base pose and joint angles."""
+        pb = self.pb
+        q = state.base_quat[i]
+        p = state.base_pos[i] + _quat_matrix(q) @ self._com
+        pb.resetBasePositionAndOrientation(self.robot, p.tolist(), q.tolist(), physicsClientId=self.cid)
+        pb.resetJointStatesMultiDof(self.robot, self.joints, [[float(a)] for a in state.joint_angles[i]],
+                                    physicsClientId=self.cid)
+
+    # ------------------------------------------------------------------ cameras
+    def _image(self, view, proj, width: int, height: int, want_depth: bool):
+        pb = self.pb
+        flags = pb.ER_NO_SEGMENTATION_MASK
+        _, _, rgba, depth, _ = pb.getCameraImage(width, height, view, proj, renderer=self._renderer, flags=flags,
+                                                 shadow=0, physicsClientId=self.cid)
+        rgb = np.asarray(rgba, np.uint8).reshape(height, width, 4)[:, :, :3]
+        if not want_depth:
+            return rgb, None
+        zb = np.asarray(depth, np.float32).reshape(height, width)
+        far, near = self.max_depth, NEAR_PLANE
+        d = far * near / (far - (far - near) * zb)
+        return rgb, np.clip(d, 0.0, self.max_depth).astype(np.float32)[:, :, None]
+
+    def head_camera(self, state: RobotState, i: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(eye (3,), forward (3,), up (3,)) of agent ``i``'s egocentric camera, world."""
+        r = _quat_matrix(state.base_quat[i])
+        eye = state.base_pos[i] + r @ HEAD_CAMERA_OFFSET
+        return eye, r[:, 0], r[:, 2]
+
+    def egocentric(self, state: RobotState, i: int = 0, depth: bool = True, pose: bool = True):
+        """Agent ``i``'s head camera -> (rgb (H, W, 3) uint8, depth (H, W, 1) float32 m or None)."""
+        if pose:
+            self.pose(state, i)
+        eye, fwd, up = self.head_camera(state, i)
+        view = self.pb.computeViewMatrix(eye.tolist(), (eye + fwd).tolist(), up.tolist())
+        return self._image(view, self._proj, self.width, self.height, depth)
+
+    def third_person(self, state: RobotState, i: int = 0, width: int = 320, height: int = 240,
+                     distance: float = 1.6, elevation: float = 0.9, pose: bool = True) -> np.ndarray:
+        """A follow camera behind and above agent ``i``, looking at its trunk -> (h, w, 3) uint8."""
+        if pose:
+            self.pose(state, i)
+        yaw = state.yaw[i]
+        target = state.base_pos[i]
+        back = state.position[i] + np.array([-distance * math.cos(yaw), -distance * math.sin(yaw), 0.0])
+        if self.navmesh is not None:  # stay inside the walls: pull the camera in along the navmesh
+            back = np.asarray(self.navmesh.try_step_no_sliding(state.position[i], back), float)
+        eye = np.array([back[0], back[1], target[2] + elevation])
+        view = self.pb.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
+        proj = self.pb.computeProjectionMatrixFOV(60.0, width / height, 0.05, 30.0)
+        return self._image(view, proj, width, height, False)[0]
+
+    def close(self) -> None:
+        if self.cid is not None:
+            try:
+                self.pb.disconnect(self.cid)
+            except Exception:  # noqa: BLE001 - already gone
+                pass
+            self.cid = None
+
+    def __del__(self) -> None:  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+class TopDownMap:
+    """A top-down picture for people: the navigable area of the robot's floor (grey),
+    the planned path, the walked trajectory, the goal and the robot (numpy + opencv)."""
+
+    def __init__(self, navmesh, floors: list[tuple[str, float]], meters_per_pixel: float = 0.05) -> None:
+        from armp_nav.topdown import floor_image
+
+        self.nm = navmesh
+        self.floors = floors
+        self.mpp = float(meters_per_pixel)
+        self.extent = navmesh.topdown_extent(self.mpp)
+        self.heights = [h for _, h in floors]
+        self._images = []
+        for k in range(len(floors)):
+            img = floor_image(navmesh, floors, k, self.mpp)
+            rgb = np.where(img[..., None], np.array([235, 235, 235], np.uint8), np.array([70, 70, 70], np.uint8))
+            self._images.append(np.ascontiguousarray(rgb[::-1]))  # row 0 = max y (image convention)
+
+    def _px(self, pts: np.ndarray) -> np.ndarray:
+        x0, _, _, y1 = self.extent
+        p = np.asarray(pts, float).reshape(-1, 3)
+        return np.column_stack([(p[:, 0] - x0) / self.mpp, (y1 - p[:, 1]) / self.mpp]).astype(np.int32)
+
+    def draw(self, position: np.ndarray, yaw: float, goal: np.ndarray | None = None, path: np.ndarray | None = None,
+             trajectory: np.ndarray | None = None) -> np.ndarray:
+        """(h, w, 3) uint8 RGB of the floor under ``position`` with the overlays."""
+        import cv2
+
+        from armp_nav.topdown import floor_index
+
+        k = int(floor_index([position[2]], self.heights)[0])
+        img = self._images[k].copy()
+        if path is not None and len(path) > 1:
+            cv2.polylines(img, [self._px(path)], False, (214, 39, 40), 2, cv2.LINE_AA)
+        if trajectory is not None and len(trajectory) > 1:
+            cv2.polylines(img, [self._px(trajectory)], False, (31, 119, 180), 2, cv2.LINE_AA)
+        if goal is not None:
+            g = self._px(goal)[0]
+            cv2.drawMarker(img, (int(g[0]), int(g[1])), (255, 160, 0), cv2.MARKER_STAR, 14, 2)
+        p = self._px(position)[0]
+        tip = p + (np.array([math.cos(yaw), -math.sin(yaw)]) * 0.45 / self.mpp).astype(np.int32)
+        cv2.circle(img, (int(p[0]), int(p[1])), max(3, int(0.2 / self.mpp)), (44, 160, 44), -1, cv2.LINE_AA)
+        cv2.line(img, (int(p[0]), int(p[1])), (int(tip[0]), int(tip[1])), (0, 90, 0), 2, cv2.LINE_AA)
+        cv2.putText(img, self.floors[k][0], (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+        return img
+
+
+__all__ = ["SceneRenderer", "TopDownMap", "scene_obj_files", "HEAD_CAMERA_OFFSET"]

@@ -1,0 +1,125 @@
+"""PointNav as Habitat defines it: measures, reward and success as pure array functions,
+and :class:`PointNavTask`, the per-episode bookkeeping for ``n`` agents.
+
+* ``distance_to_goal`` — geodesic distance on the navmesh (``find_path``) from the
+  agent's point to the goal (Habitat's ``DistanceToGoal``).
+* success — STOP called within ``success_distance`` of the goal (``Success``).
+* SPL — ``success * l / max(p, l)`` with ``l`` the start's geodesic distance and ``p``
+  the path length the agent walked (``SPL``); soft SPL replaces success by
+  ``max(0, 1 - d / l)`` (``SoftSPL``).
+* reward — ``slack_reward + (previous distance - distance) + success_reward * success``
+  (habitat-baselines' ``NavRLEnv``).
+* STOP ends the episode (``terminated``); the time limit is ``register(max_episode_steps)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def spl(success: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
+    """Success weighted by path length (Anderson et al. 2018); arrays broadcast."""
+    l = np.asarray(start_distance, float)
+    p = np.asarray(path_length, float)
+    return np.asarray(success, float) * l / np.maximum(np.maximum(p, l), 1e-12)
+
+
+def soft_spl(distance: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
+    """Habitat's SoftSPL: ``max(0, 1 - d / l) * l / max(l, p)``."""
+    l = np.maximum(np.asarray(start_distance, float), 1e-12)
+    soft = np.maximum(0.0, 1.0 - np.asarray(distance, float) / l)
+    return soft * l / np.maximum(l, np.asarray(path_length, float))
+
+
+def pointgoal_polar(position: np.ndarray, yaw: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Habitat's ``pointgoal_with_gps_compass`` in z-up: (n, 2) float32 ``(rho, phi)`` with
+    ``rho`` the horizontal distance to the goal and ``phi`` its bearing from the robot's
+    heading, counter-clockwise positive (goal to the left is phi > 0), in (-pi, pi]."""
+    d = np.asarray(goal, float)[..., :2] - np.asarray(position, float)[..., :2]
+    rho = np.linalg.norm(d, axis=-1)
+    phi = np.arctan2(d[..., 1], d[..., 0]) - np.asarray(yaw, float)
+    phi = (phi + np.pi) % (2 * np.pi) - np.pi
+    return np.stack([rho, phi], axis=-1).astype(np.float32)
+
+
+def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray, slack: float, success_reward: float) -> np.ndarray:
+    """habitat-baselines' PointNav reward for one step."""
+    return slack + (np.asarray(prev_distance) - np.asarray(distance)) + success_reward * np.asarray(success, float)
+
+
+class PointNavTask:
+    """Measures of ``n`` concurrent episodes (one navmesh).
+
+    All arrays are ``(n,)``; :meth:`reset` starts episodes at ``index``,
+    :meth:`update` takes the agents' new positions and whether they called STOP.
+    """
+
+    def __init__(self, navmesh, n: int, success_distance: float, success_reward: float, slack_reward: float) -> None:
+        self.nm = navmesh
+        self.n = n
+        self.success_distance = success_distance
+        self.success_reward = success_reward
+        self.slack_reward = slack_reward
+        self.goal = np.zeros((n, 3))
+        self.start_distance = np.ones(n)
+        self.distance = np.zeros(n)
+        self.path_length = np.zeros(n)
+        self.collisions = np.zeros(n, np.int64)
+        self.steps = np.zeros(n, np.int64)
+        self.motion_frames = np.zeros(n, np.int64)
+        self.success = np.zeros(n, bool)
+        self.stopped = np.zeros(n, bool)
+        self._last = np.zeros((n, 3))
+
+    def geodesic(self, positions: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        return np.array([self.nm.geodesic_distance(p, g) for p, g in zip(positions, goals)], float)
+
+    def reset(self, index: np.ndarray, positions: np.ndarray, goals: np.ndarray, start_distance: np.ndarray | None = None) -> None:
+        index = np.asarray(index)
+        positions = np.asarray(positions, float).reshape(-1, 3)
+        goals = np.asarray(goals, float).reshape(-1, 3)
+        d = self.geodesic(positions, goals)
+        self.goal[index] = goals
+        self.distance[index] = d
+        self.start_distance[index] = d if start_distance is None else np.asarray(start_distance, float)
+        self.path_length[index] = 0.0
+        self.collisions[index] = 0
+        self.steps[index] = 0
+        self.motion_frames[index] = 0
+        self.success[index] = False
+        self.stopped[index] = False
+        self._last[index] = positions
+
+    def update(self, positions: np.ndarray, stop: np.ndarray, collided: np.ndarray, frames: np.ndarray,
+               walked: np.ndarray | None = None) -> np.ndarray:
+        """Advance every episode one step -> (n,) reward.  ``walked`` (n,) is the
+        distance the body moved during the step (default: the straight displacement)."""
+        positions = np.asarray(positions, float)
+        moved = np.any(positions != self._last, axis=1)
+        d = self.distance.copy()
+        if moved.any():
+            idx = np.nonzero(moved)[0]
+            d[idx] = self.geodesic(positions[idx], self.goal[idx])
+        if walked is None:
+            walked = np.linalg.norm(positions - self._last, axis=1)
+        self.path_length += walked
+        self._last = positions.copy()
+        self.collisions += np.asarray(collided, np.int64)
+        self.steps += 1
+        self.motion_frames += np.asarray(frames, np.int64)
+        self.stopped = np.asarray(stop, bool).copy()
+        self.success = self.stopped & (d < self.success_distance)
+        r = reward(self.distance, d, self.success, self.slack_reward, self.success_reward)
+        self.distance = d
+        return r
+
+    @property
+    def spl(self) -> np.ndarray:
+        return spl(self.success, self.start_distance, self.path_length)
+
+    @property
+    def soft_spl(self) -> np.ndarray:
+        return soft_spl(self.distance, self.start_distance, self.path_length)
+
+
+__all__ = ["PointNavTask", "spl", "soft_spl", "pointgoal_polar", "reward"]
