@@ -158,8 +158,7 @@ def save(path: str | Path, episodes: Sequence[Episode]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     data = json.dumps({"episodes": [e.to_habitat() for e in episodes]}, indent=None).encode()
     if path.suffix == ".gz":
-        with gzip.GzipFile(path, "wb", mtime=0) as fh:  # mtime=0: same bytes for the same episodes
-            fh.write(data)
+        path.write_bytes(gzip.compress(data, mtime=0))  # no name, no time: same bytes for the same episodes
     else:
         path.write_bytes(data)
     return path
