@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "armp_nav.commands.plan",
     "armp_nav.commands.library",
     "armp_nav.commands.episodes",
+    "armp_nav.commands.train",
 )
 
 

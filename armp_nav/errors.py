@@ -70,3 +70,18 @@ class EnvStateError(ArmpNavError, RuntimeError):
 
 
 __all__ += ["EpisodeFileError", "EnvStateError"]
+
+
+class ModelFileError(ArmpNavError, ValueError):
+    """An ARMP model or training checkpoint is missing, unreadable, or not an ARMP file."""
+
+
+class FeatureLayoutError(ModelFileError):
+    """A model or checkpoint was saved with another feature layout than this code's (both are named)."""
+
+
+class InvalidStartError(ArmpNavError, ValueError):
+    """A planner start pose is non-finite, misshapen, or off the navmesh."""
+
+
+__all__ += ["ModelFileError", "FeatureLayoutError", "InvalidStartError"]

@@ -1,0 +1,63 @@
+"""Target trajectory blending (paper, "Target Trajectory Blending"; PFNN / MANN).
+
+For z in [0, 1] s after now::
+
+    t(z) = (1 - z^sigma) t'(z) + z^sigma t^(z)
+
+with t' the network's predicted future and t^ the command's target (already held
+on the navmesh). Separate sigmas for position, direction and velocity: a small
+sigma follows the command sooner, a large one trusts the prediction longer.
+Directions are renormalised after blending.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from armp_nav.errors import InvalidConfigError
+
+
+@dataclass(frozen=True)
+class BlendSigmas:
+    """Responsiveness of the blend per feature (each > 0)."""
+
+    position: float = 0.5
+    direction: float = 0.5
+    velocity: float = 0.5
+
+    def __post_init__(self) -> None:
+        for n in ("position", "direction", "velocity"):
+            v = getattr(self, n)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise InvalidConfigError(f"BlendSigmas.{n} must be a finite number > 0, got {v!r}")
+
+
+def blend_weight(z: np.ndarray, sigma: float) -> np.ndarray:
+    """z^sigma: the target's weight at time z (s, in [0, 1])."""
+    return np.clip(z, 0.0, 1.0) ** sigma
+
+
+def blend(pred: np.ndarray, target: np.ndarray, z: np.ndarray, sigma: float) -> np.ndarray:
+    """(1 - z^sigma) pred + z^sigma target. pred, target : (n, Z, d); z : (Z,)."""
+    w = blend_weight(z, sigma)[None, :, None]
+    return (1.0 - w) * pred + w * target
+
+
+def blend_directions(pred: np.ndarray, target: np.ndarray, z: np.ndarray, sigma: float) -> np.ndarray:
+    """Blend unit vectors (n, Z, 2) and renormalise; a degenerate blend keeps the target."""
+    d = blend(pred, target, z, sigma)
+    n = np.linalg.norm(d, axis=-1, keepdims=True)
+    return np.where(n > 1e-6, d / np.maximum(n, 1e-12), target)
+
+
+def blend_trajectory(pred: dict[str, np.ndarray], target: dict[str, np.ndarray], z: np.ndarray,
+                     sigmas: BlendSigmas) -> dict[str, np.ndarray]:
+    """Blend {pos, dir, vel} (each (n, Z, 2), same frame) of prediction and target."""
+    return {"pos": blend(pred["pos"], target["pos"], z, sigmas.position),
+            "dir": blend_directions(pred["dir"], target["dir"], z, sigmas.direction),
+            "vel": blend(pred["vel"], target["vel"], z, sigmas.velocity)}
+
+
+__all__ = ["BlendSigmas", "blend_weight", "blend", "blend_directions", "blend_trajectory"]

@@ -1,0 +1,202 @@
+"""High-level commands and the target trajectories they make.
+
+Every command turns, per robot, into a target over the next second at 30 Hz:
+heading ``yaw (n, F)`` and planar velocity ``vel (n, F, 2)`` world, plus positions
+``pos (n, F, 2)`` world, for frames 1..F = 30 after now. The planner samples them at
+``features.FUTURE_OFFSETS``, holds them on the navmesh and blends them with ARMP's
+predicted future (:mod:`armp_nav.motion.blending`).
+
+* :class:`VelocityCommand` (vx, vy, yaw_rate): local-frame velocity, integrated as a
+  unicycle (exactly: the arc's chord).
+* :class:`HeadingCommand` (heading, speed): face a world heading (turning at most
+  ``max_turn_rate``) and walk forward at ``speed``.
+* :class:`PathCommand` (points (m, 3), speed): follow a polyline (e.g. RRT* or
+  ``NavMesh.find_path``) at ``speed``, slowing to a stop at its end.
+
+Commands validate on construction and raise :class:`InvalidCommandError` for
+NaN / inf, wrong shapes or negative speeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from armp_nav.errors import InvalidCommandError
+from armp_nav.motion.features import DT, FPS
+
+HORIZON = int(round(FPS))  # frames in the 1 s target horizon
+_Z = np.arange(1, HORIZON + 1) * DT  # (F,) s
+
+
+def _finite_scalar(name: str, v) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError) as exc:
+        raise InvalidCommandError(f"{name} must be a real number, got {v!r}") from exc
+    if not np.isfinite(f):
+        raise InvalidCommandError(f"{name} must be finite, got {f!r}")
+    return f
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """Body-frame planar velocity ``vx`` (forward), ``vy`` (left), m/s, and ``yaw_rate``, rad/s."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        for n in ("vx", "vy", "yaw_rate"):
+            object.__setattr__(self, n, _finite_scalar(f"VelocityCommand.{n}", getattr(self, n)))
+
+
+@dataclass(frozen=True)
+class HeadingCommand:
+    """Turn to world ``heading`` (rad, 0 = +x) at up to ``max_turn_rate`` rad/s and walk
+    forward at ``speed`` m/s."""
+
+    heading: float
+    speed: float = 0.0
+    max_turn_rate: float = 0.8
+
+    def __post_init__(self) -> None:
+        for n in ("heading", "speed", "max_turn_rate"):
+            object.__setattr__(self, n, _finite_scalar(f"HeadingCommand.{n}", getattr(self, n)))
+        if self.speed < 0:
+            raise InvalidCommandError(f"HeadingCommand.speed must be >= 0 m/s, got {self.speed}")
+        if self.max_turn_rate <= 0:
+            raise InvalidCommandError(f"HeadingCommand.max_turn_rate must be > 0, got {self.max_turn_rate}")
+
+
+@dataclass(frozen=True, eq=False)
+class PathCommand:
+    """Follow the polyline ``points`` (m, 3) world (m >= 2, or 1 to walk to a point) at
+    ``speed`` m/s, facing along it; stop at its end."""
+
+    points: np.ndarray
+    speed: float = 0.3
+    cum: np.ndarray = field(init=False, repr=False)  # (m,) arc length at each point (xy)
+
+    def __post_init__(self) -> None:
+        try:
+            p = np.array(self.points, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidCommandError(f"PathCommand.points must be numbers of shape (m, 3): {exc}") from exc
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 1:
+            raise InvalidCommandError(f"PathCommand.points must have shape (m, 3) with m >= 1, got {p.shape}")
+        if not np.isfinite(p).all():
+            raise InvalidCommandError("PathCommand.points holds NaN or inf; expected finite world coordinates")
+        speed = _finite_scalar("PathCommand.speed", self.speed)
+        if speed < 0:
+            raise InvalidCommandError(f"PathCommand.speed must be >= 0 m/s, got {speed}")
+        keep = np.r_[True, np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1) > 1e-9]
+        p = p[keep]
+        p.setflags(write=False)
+        object.__setattr__(self, "points", p)
+        object.__setattr__(self, "speed", speed)
+        cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1))]
+        cum.setflags(write=False)
+        object.__setattr__(self, "cum", cum)
+
+    @property
+    def length(self) -> float:
+        return float(self.cum[-1])
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """(..., 2) xy at arc lengths ``s`` (clamped to the path)."""
+        if len(self.points) == 1:
+            return np.broadcast_to(self.points[0, :2], np.shape(s) + (2,)).copy()
+        s = np.clip(s, 0.0, self.length)
+        x = np.interp(s, self.cum, self.points[:, 0])
+        y = np.interp(s, self.cum, self.points[:, 1])
+        return np.stack([x, y], -1)
+
+    def project(self, xy: np.ndarray, s_lo: float, s_hi: float) -> float:
+        """Arc length of the point of the path within [s_lo, s_hi] nearest ``xy (2,)``."""
+        if len(self.points) == 1:
+            return 0.0
+        a, b = self.points[:-1, :2], self.points[1:, :2]
+        ab = b - a
+        L2 = np.maximum((ab ** 2).sum(1), 1e-12)
+        u = np.clip(((xy - a) * ab).sum(1) / L2, 0.0, 1.0)
+        s = self.cum[:-1] + u * np.sqrt(L2)
+        s = np.clip(s, s_lo, s_hi)
+        d = np.linalg.norm(self.at(s) - xy, axis=1)
+        return float(s[int(np.argmin(d))])
+
+
+Command = VelocityCommand | HeadingCommand | PathCommand
+COMMAND_TYPES = (VelocityCommand, HeadingCommand, PathCommand)
+
+
+def as_commands(command, n: int) -> list:
+    """One command for all ``n`` robots, or a sequence of ``n`` commands -> list of n."""
+    if isinstance(command, COMMAND_TYPES):
+        return [command] * n
+    if isinstance(command, (list, tuple)):
+        if len(command) != n:
+            raise InvalidCommandError(f"got {len(command)} commands for {n} robots; give one command or {n}")
+        for c in command:
+            if not isinstance(c, COMMAND_TYPES):
+                raise InvalidCommandError(f"a command must be one of {[t.__name__ for t in COMMAND_TYPES]}, "
+                                          f"got {type(c).__name__}")
+        return list(command)
+    raise InvalidCommandError(f"command must be one of {[t.__name__ for t in COMMAND_TYPES]} or a list of them, "
+                              f"got {type(command).__name__}")
+
+
+def _integrate(xy0: np.ndarray, yaw: np.ndarray, vel: np.ndarray) -> np.ndarray:
+    """Positions (n, F, 2) from start (n, 2) and world velocities (n, F, 2) (one step per frame)."""
+    return xy0[:, None, :] + np.cumsum(vel, axis=1) * DT
+
+
+def velocity_targets(xy0: np.ndarray, yaw0: np.ndarray, vx: np.ndarray, vy: np.ndarray, wz: np.ndarray):
+    """Unicycle target for velocity commands, exact: the chord of the arc.
+
+    xy0 (n, 2), yaw0 (n,) world; vx, vy, wz (n,). Returns pos, yaw, vel: (n, F, 2), (n, F), (n, F, 2).
+    """
+    z = _Z[None, :]
+    yaw = yaw0[:, None] + wz[:, None] * z
+    half = 0.5 * wz[:, None] * z
+    chord = z * np.sinc(half / np.pi)  # z * sin(half) / half
+    mid = yaw0[:, None] + half
+    c, s = np.cos(mid), np.sin(mid)
+    pos = xy0[:, None, :] + chord[..., None] * np.stack([c * vx[:, None] - s * vy[:, None],
+                                                         s * vx[:, None] + c * vy[:, None]], -1)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    vel = np.stack([cy * vx[:, None] - sy * vy[:, None], sy * vx[:, None] + cy * vy[:, None]], -1)
+    return pos, yaw, vel
+
+
+def heading_targets(xy0, yaw0, heading, speed, max_rate):
+    """Turn toward ``heading (n,)`` at up to ``max_rate (n,)`` while walking forward at ``speed (n,)``."""
+    d = (heading - yaw0 + np.pi) % (2 * np.pi) - np.pi
+    yaw = yaw0[:, None] + np.sign(d)[:, None] * np.minimum(np.abs(d)[:, None], max_rate[:, None] * _Z[None, :])
+    vel = speed[:, None, None] * np.stack([np.cos(yaw), np.sin(yaw)], -1)
+    return _integrate(xy0, yaw, vel), yaw, vel
+
+
+def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35):
+    """One robot on ``cmd``'s path from progress ``s`` (arc length): pos, yaw, vel (1, F, ...).
+
+    Arc length advances at ``speed`` and eases into the end,
+    ``ds(z) = r (1 - exp(-speed z / r))`` for ``r`` the remaining length, so the target
+    slows smoothly to a stop there. Headings look ``lookahead`` m along the path.
+    """
+    r = max(cmd.length - s, 0.0)
+    ds = r * (1.0 - np.exp(-cmd.speed * _Z / r)) if r > 1e-6 else np.zeros_like(_Z)
+    sk = s + ds
+    pos = cmd.at(sk)
+    ahead = cmd.at(sk + lookahead) - cmd.at(np.maximum(sk - 0.05, 0.0))
+    ok = np.linalg.norm(ahead, axis=-1) > 1e-6
+    yaw = np.where(ok, np.arctan2(ahead[:, 1], ahead[:, 0]), yaw0)
+    yaw = yaw0 + np.unwrap(np.r_[0.0, (yaw - yaw0 + np.pi) % (2 * np.pi) - np.pi])[1:]
+    vel = np.diff(np.vstack([cmd.at(np.array([s])), pos]), axis=0) / DT
+    return pos[None], yaw[None], vel[None]
+
+
+__all__ = ["VelocityCommand", "HeadingCommand", "PathCommand", "Command", "COMMAND_TYPES", "as_commands",
+           "velocity_targets", "heading_targets", "path_targets", "HORIZON"]

@@ -1,0 +1,128 @@
+"""World <-> local-frame conversions of the robot state (layout from :mod:`.features`).
+
+A local frame is ``(origin (n, 3) world, yaw (n,))``: origin = base xy at the
+frame's ``ground_ref`` height, x along the heading. Rotations are numpy, batched.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from armp_nav.motion.features import STATE
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) (x, y, z, w) -> (..., 3, 3) rotation matrices (need not be unit: normalised)."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) -> (..., 4) (x, y, z, w) with w >= 0 (Shepperd's method, batched)."""
+    R = np.asarray(R, dtype=float)
+    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    cand = np.stack([
+        np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1], 1 + tr], -1),
+        np.stack([1 + R[..., 0, 0] - R[..., 1, 1] - R[..., 2, 2], R[..., 0, 1] + R[..., 1, 0],
+                  R[..., 0, 2] + R[..., 2, 0], R[..., 2, 1] - R[..., 1, 2]], -1),
+        np.stack([R[..., 0, 1] + R[..., 1, 0], 1 + R[..., 1, 1] - R[..., 0, 0] - R[..., 2, 2],
+                  R[..., 1, 2] + R[..., 2, 1], R[..., 0, 2] - R[..., 2, 0]], -1),
+        np.stack([R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1],
+                  1 + R[..., 2, 2] - R[..., 0, 0] - R[..., 1, 1], R[..., 1, 0] - R[..., 0, 1]], -1),
+    ], -2)  # (..., 4 candidates, 4)
+    diag = np.stack([tr, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], -1)
+    best = np.argmax(diag, axis=-1)
+    q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return q * np.where(q[..., 3:4] < 0, -1.0, 1.0)
+
+
+def rotz(yaw: np.ndarray) -> np.ndarray:
+    """(...,) -> (..., 3, 3) rotation about z."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    o, z = np.ones_like(c), np.zeros_like(c)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def heading_of(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) -> (...,) yaw of the body x axis projected on the ground."""
+    return np.arctan2(R[..., 1, 0], R[..., 0, 0])
+
+
+def rot2(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Rotate planar vectors ``v (n, ..., 2)`` by ``yaw (n,)`` (counter-clockwise)."""
+    c = np.cos(yaw).reshape((-1,) + (1,) * (v.ndim - 2))
+    s = np.sin(yaw).reshape(c.shape)
+    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], -1)
+
+
+def rot3(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Rotate 3-vectors ``v (n, ..., 3)`` about z by ``yaw (n,)``."""
+    return np.concatenate([rot2(v[..., :2], yaw), v[..., 2:3]], -1)
+
+
+def rot6d(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) -> (..., 6): the first two columns, column by column."""
+    return np.concatenate([R[..., :, 0], R[..., :, 1]], -1)
+
+
+def from_rot6d(r: np.ndarray) -> np.ndarray:
+    """(..., 6) -> (..., 3, 3) by Gram-Schmidt (the inverse of :func:`rot6d` on rotations)."""
+    a, b = r[..., 0:3], r[..., 3:6]
+    x = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-9)
+    b = b - np.sum(x * b, -1, keepdims=True) * x
+    y = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-9)
+    z = np.cross(x, y)
+    return np.stack([x, y, z], -1)
+
+
+def encode_state(world: dict[str, np.ndarray], origin: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """World state -> ``(n, STATE.size)`` in the local frames ``(origin (n, 3), yaw (n,))``.
+
+    world : base_pos (n, 3), base_rot (n, 3, 3), base_vel (n, 3), base_angvel (n, 3),
+    feet_pos (n, 4, 3), feet_vel (n, 4, 3), contacts (n, 4); all world.
+    """
+    neg = -np.asarray(yaw, dtype=float)
+    n = len(neg)
+    r_local = rotz(neg) @ world["base_rot"]
+    return STATE.pack({
+        "root_height": world["base_pos"][:, 2:3] - origin[:, 2:3],
+        "root_vel": rot3(world["base_vel"], neg),
+        "root_rot6d": rot6d(r_local),
+        "root_angvel": rot3(world["base_angvel"], neg),
+        "feet_pos": rot3(world["feet_pos"] - origin[:, None, :], neg).reshape(n, 12),
+        "feet_vel": rot3(world["feet_vel"], neg).reshape(n, 12),
+        "contacts": np.asarray(world["contacts"], dtype=float),
+    })
+
+
+def decode_state(state: np.ndarray, origin: np.ndarray, yaw: np.ndarray) -> dict[str, np.ndarray]:
+    """Inverse of :func:`encode_state` (contacts stay the raw network values)."""
+    yaw = np.asarray(yaw, dtype=float)
+    n = state.shape[0]
+    g = STATE.get
+    base_pos = origin + np.concatenate([np.zeros((n, 2)), g(state, "root_height")], -1)
+    return {
+        "base_pos": base_pos,
+        "base_rot": rotz(yaw) @ from_rot6d(g(state, "root_rot6d")),
+        "base_vel": rot3(g(state, "root_vel"), yaw),
+        "base_angvel": rot3(g(state, "root_angvel"), yaw),
+        "feet_pos": rot3(g(state, "feet_pos").reshape(n, 4, 3), yaw) + origin[:, None, :],
+        "feet_vel": rot3(g(state, "feet_vel").reshape(n, 4, 3), yaw),
+        "contacts": g(state, "contacts").copy(),
+    }
+
+
+__all__ = ["wrap", "quat_to_matrix", "matrix_to_quat", "rotz", "heading_of", "rot2", "rot3", "rot6d",
+           "from_rot6d", "encode_state", "decode_state"]

@@ -1,0 +1,458 @@
+"""The run-time ARMP planner: command -> target on the navmesh -> blend -> network -> IK.
+
+    planner = armp_nav.ARMP.load()                       # the shipped model
+    planner.reset(position=(x, y, z), yaw=0.0, navmesh=nm)
+    frame = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))   # one 30 Hz frame
+
+``reset`` with ``position (n, 3)`` and ``yaw (n,)`` steps n robots in one forward
+pass; ``step`` then takes one command for all or a list of n, and the frame's
+arrays gain a leading n. One step:
+
+1. the command's target trajectory (:mod:`.commands`) at the 6 future samples, held
+   on the navmesh from the base's last navigable point by ``try_step`` (slide) or
+   ``try_step_no_sliding`` (stop);
+2. blended with the network's previous prediction (:mod:`.blending`);
+3. features in the local frame (:mod:`.features` layout; terrain heights from the
+   navmesh under every sample), the network, the next local frame from its delta;
+4. world state, stance feet locked in place and put on the terrain (stairs:
+   the foot height difference is taken up by the leg IK), swing feet kept above it;
+5. the guard: non-finite outputs, base height out of range, excessive tilt and feet
+   out of the legs' reach are pulled back and counted (``frame.guard``);
+6. leg IK -> 12 joint angles within the URDF limits.
+
+Without a navmesh (``navmesh=None``) the ground is the flat plane under the start
+and nothing constrains the target.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError
+from armp_nav.motion import frames as fr
+from armp_nav.motion.blending import BlendSigmas, blend_trajectory
+from armp_nav.motion.commands import (
+    HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
+    velocity_targets,
+)
+from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec, terrain_points, traj_blocks
+from armp_nav.motion.features import (
+    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, INPUT, N_PAST, OUTPUT, SAMPLE_OFFSETS, STATE,
+)
+from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
+GUARD_KINDS = ("nan", "step", "height", "tilt", "reach")
+_HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
+_NF = len(FUTURE_OFFSETS)
+
+
+@dataclass(frozen=True)
+class ARMPConfig:
+    """Run-time settings of the planner (defaults in one place).
+
+    sigmas : blending responsiveness (position, direction, velocity).
+    constraint : "slide" or "stop" at the navmesh boundary.
+    contact_threshold : network contact output above which a foot is in stance.
+    foot_lock : keep stance feet fixed in the world (no skating).
+    height_range : allowed base height above the frame's ground, m (guard).
+    max_tilt_deg : allowed trunk tilt from upright (guard).
+    max_speed, max_yaw_rate : largest frame motion (m/s, rad/s) accepted from the network (guard).
+    numpy_max_batch : batches up to this size run the numpy network, larger ones torch.
+    path_search : m of path ahead of the current progress searched for the nearest point.
+    """
+
+    sigmas: BlendSigmas = field(default_factory=BlendSigmas)
+    constraint: str = "slide"
+    contact_threshold: float = 0.5
+    foot_lock: bool = True
+    height_range: tuple[float, float] = (0.22, 0.55)
+    max_tilt_deg: float = 35.0
+    max_speed: float = 2.0
+    max_yaw_rate: float = 4.0
+    numpy_max_batch: int = 8
+    path_search: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.constraint not in ("slide", "stop"):
+            raise InvalidConfigError(f"ARMPConfig.constraint must be 'slide' or 'stop', got {self.constraint!r}")
+        if not 0 < self.contact_threshold < 1:
+            raise InvalidConfigError(f"ARMPConfig.contact_threshold must be in (0, 1), got {self.contact_threshold}")
+        lo, hi = self.height_range
+        if not 0 < lo < hi:
+            raise InvalidConfigError(f"ARMPConfig.height_range must be (lo, hi) with 0 < lo < hi, got {self.height_range}")
+        if not 0 < self.max_tilt_deg < 90:
+            raise InvalidConfigError(f"ARMPConfig.max_tilt_deg must be in (0, 90), got {self.max_tilt_deg}")
+        if not (self.max_speed > 0 and self.max_yaw_rate > 0):
+            raise InvalidConfigError("ARMPConfig.max_speed and max_yaw_rate must be > 0, "
+                                     f"got {self.max_speed}, {self.max_yaw_rate}")
+        if not isinstance(self.sigmas, BlendSigmas):
+            raise InvalidConfigError(f"ARMPConfig.sigmas must be a BlendSigmas, got {type(self.sigmas).__name__}")
+
+
+@dataclass
+class Frame:
+    """One 30 Hz motion frame (arrays gain a leading n for a batch).
+
+    base_pos (3,) world trunk origin; base_quat (4,) (x, y, z, w); base_vel (3,),
+    base_angvel (3,) world; feet_pos (4, 3) world toe centres; contacts (4,) bool;
+    joint_angles (12,) rad (FR, FL, RR, RL x hip, thigh, knee); t s since reset;
+    trajectory (6, 2) the blended future the network saw, world xy; target (6, 2) the
+    command's target after the navmesh constraint, world xy; guard {kind: events
+    since reset}; guard_events events in this frame.
+    """
+
+    t: float
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    base_vel: np.ndarray
+    base_angvel: np.ndarray
+    feet_pos: np.ndarray
+    contacts: np.ndarray
+    joint_angles: np.ndarray
+    trajectory: np.ndarray
+    target: np.ndarray
+    guard: dict
+    guard_events: np.ndarray | int
+
+
+class _Ground:
+    """Heights and target constraints from a navmesh, or a flat plane without one."""
+
+    def __init__(self, navmesh, z0: np.ndarray):
+        self.nm = navmesh
+        self.z0 = z0
+
+    def heights(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
+        """(m, 2) world xy, (m,) query heights -> (m,) surface height, NaN off the navmesh."""
+        if self.nm is None:
+            return np.broadcast_to(zq, xy.shape[:1]).astype(float).copy()
+        return self.nm.height_at(np.column_stack([xy, zq]))
+
+    def constrain(self, a: np.ndarray, b_xy: np.ndarray, mode: str) -> np.ndarray:
+        """Hold targets on the navmesh: a (m, 3) start points, b_xy (m, 2) -> (m, 2)."""
+        if self.nm is None:
+            return b_xy
+        b = np.column_stack([b_xy, a[:, 2]])
+        out = self.nm.try_step(a, b) if mode == "slide" else self.nm.try_step_no_sliding(a, b)
+        return out[:, :2]
+
+
+class ARMP:
+    """Autoregressive motion planner over a trained :class:`~armp_nav.motion.model.MANN`."""
+
+    def __init__(self, model, manifest: dict | None = None, config: ARMPConfig | None = None):
+        from armp_nav.motion.model import NumpyMANN
+
+        self.model = model.eval()
+        self.manifest = manifest or {}
+        self.config = config or ARMPConfig()
+        self._np_net = NumpyMANN(model)
+        self.robot = aliengo()
+        self._n = 0
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def load(cls, path: str | os.PathLike | None = None, config: ARMPConfig | None = None) -> "ARMP":
+        """Planner from a model file (None: the shipped model in ``armp_nav/data/``)."""
+        from armp_nav.motion.model import load_model
+
+        model, manifest = load_model(str(SHIPPED_MODEL if path is None else path))
+        return cls(model, manifest, config)
+
+    @property
+    def batch_size(self) -> int:
+        return self._n
+
+    def reset(self, position=(0.0, 0.0, 0.0), yaw=0.0, navmesh=None) -> Frame:
+        """Stand the robot(s) at ``position`` ((3,) or (n, 3) world, on the ground) facing
+        ``yaw`` ((,) or (n,) rad). Raises :class:`InvalidStartError` for non-finite or
+        misshapen input or a start off ``navmesh``. Returns the standing frame."""
+        try:
+            p = np.array(position, dtype=float)
+            y = np.array(yaw, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidStartError(f"position must be (3,) or (n, 3) numbers and yaw numbers: {exc}") from exc
+        self._single = p.ndim == 1
+        p = p.reshape(1, -1) if self._single else p
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 1:
+            raise InvalidStartError(f"position must have shape (3,) or (n, 3), got {np.shape(position)}")
+        n = p.shape[0]
+        y = np.broadcast_to(y, (n,)).copy() if y.ndim == 0 or y.shape == (n,) else None
+        if y is None:
+            raise InvalidStartError(f"yaw must be a number or shape ({n},), got {np.shape(yaw)}")
+        if not (np.isfinite(p).all() and np.isfinite(y).all()):
+            raise InvalidStartError("position / yaw hold NaN or inf; expected finite world coordinates")
+        if navmesh is not None:
+            h = navmesh.height_at(p)
+            off = np.nonzero(~np.isfinite(h))[0]
+            if off.size:
+                i = int(off[0])
+                raise InvalidStartError(f"start {p[i].round(3).tolist()} (robot {i}) is off the navmesh "
+                                        f"(no navigable surface within 0.5 m); snap it with navmesh.snap_point")
+            p = np.column_stack([p[:, :2], h])
+        self._n = n
+        self._ground = _Ground(navmesh, p[:, 2].copy())
+        self.t = 0.0
+        r = self.robot
+        ground = self._ground_ref(p[:, :2], y, p[:, 2])
+        ground = np.where(np.isfinite(ground), ground, p[:, 2])
+        self._origin = np.column_stack([p[:, :2], ground])
+        self._yaw = y
+        self._anchor = p.copy()
+        R = fr.rotz(y)
+        base = self._origin + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
+        feet = base[:, None, :] + fr.rot3(np.broadcast_to(r.nominal_feet, (n, 4, 3)), y)
+        fz = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4)).reshape(n, 4)
+        feet[..., 2] = fz + r.foot_radius
+        self._world = dict(base_pos=base, base_rot=R, base_vel=np.zeros((n, 3)), base_angvel=np.zeros((n, 3)),
+                           feet_pos=feet, feet_vel=np.zeros((n, 4, 3)), contacts=np.ones((n, 4)))
+        # predicted future: standing still
+        hv = heading_vec(y)
+        self._pred = {"pos": np.repeat(p[:, None, :2], _NF, 1), "dir": np.repeat(hv[:, None], _NF, 1),
+                      "vel": np.zeros((n, _NF, 2))}
+        self._hist_xy = np.repeat(p[:, None, :2], _HIST, 1)
+        self._hist_yaw = np.repeat(y[:, None], _HIST, 1)
+        self._hist_vel = np.zeros((n, _HIST, 2))
+        self._count = 0  # frames since reset; slot of frame k is k % _HIST
+        self._path_cmd: list = [None] * n
+        self._path_s = np.zeros(n)
+        self._guard = {k: np.zeros(n, dtype=np.int64) for k in GUARD_KINDS}
+        joints = leg_ik(fr.rot3(feet - base[:, None, :], -y))
+        tgt = self._pred["pos"].copy()
+        return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
+
+    # ------------------------------------------------------------------ helpers
+    def _ground_ref(self, xy: np.ndarray, yaw: np.ndarray, zq: np.ndarray) -> np.ndarray:
+        pts = xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(yaw)[:, None, :]
+        h = self._ground.heights(pts.reshape(-1, 2), np.repeat(zq, len(GROUND_SAMPLES))).reshape(len(xy), -1)
+        ok = np.isfinite(h)
+        cnt = ok.sum(1)
+        return np.where(cnt > 0, np.where(ok, h, 0.0).sum(1) / np.maximum(cnt, 1), np.nan)
+
+    def _foot_ground(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
+        h = self._ground.heights(xy, zq)
+        return np.where(np.isfinite(h), h, zq)
+
+    def _targets(self, cmds: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World targets at the future samples: pos (n, 6, 2), yaw (n, 6), vel (n, 6, 2)."""
+        n = self._n
+        xy, yaw = self._origin[:, :2], self._yaw
+        pos = np.empty((n, _NF, 2))
+        tyaw = np.empty((n, _NF))
+        vel = np.empty((n, _NF, 2))
+        at = FUTURE_OFFSETS - 1
+        first = cmds[0]
+        if isinstance(first, VelocityCommand) and all(c is first for c in cmds):
+            p, w, v = velocity_targets(xy, yaw, *(np.full(n, x) for x in (first.vx, first.vy, first.yaw_rate)))
+            return p[:, at], w[:, at], v[:, at]
+        kinds = np.array([0 if isinstance(c, VelocityCommand) else 1 if isinstance(c, HeadingCommand) else 2
+                          for c in cmds])
+        idx = np.nonzero(kinds == 0)[0]
+        if idx.size:
+            p, w, v = velocity_targets(xy[idx], yaw[idx], *(np.array([getattr(cmds[i], a) for i in idx])
+                                                            for a in ("vx", "vy", "yaw_rate")))
+            pos[idx], tyaw[idx], vel[idx] = p[:, at], w[:, at], v[:, at]
+        idx = np.nonzero(kinds == 1)[0]
+        if idx.size:
+            p, w, v = heading_targets(xy[idx], yaw[idx], *(np.array([getattr(cmds[i], a) for i in idx])
+                                                           for a in ("heading", "speed", "max_turn_rate")))
+            pos[idx], tyaw[idx], vel[idx] = p[:, at], w[:, at], v[:, at]
+        for i in np.nonzero(kinds == 2)[0]:
+            c = cmds[i]
+            if self._path_cmd[i] is not c:
+                self._path_cmd[i] = c
+                self._path_s[i] = c.project(xy[i], 0.0, c.length)
+            s = self._path_s[i]
+            self._path_s[i] = s = max(s, c.project(xy[i], s, s + self.config.path_search))
+            p, w, v = path_targets(c, float(yaw[i]), s)
+            pos[i], tyaw[i], vel[i] = p[0, at], w[0, at], v[0, at]
+        return pos, tyaw, vel
+
+    def _network(self, X: np.ndarray) -> np.ndarray:
+        if X.shape[0] <= self.config.numpy_max_batch:
+            return self._np_net(X).astype(np.float64)
+        import torch
+
+        with torch.inference_mode():
+            return self.model(torch.from_numpy(X.astype(np.float32))).numpy().astype(np.float64)
+
+    # ------------------------------------------------------------------ the step
+    def step(self, command) -> Frame:
+        """Advance every robot one frame (1/30 s) under ``command`` (one for all, or n)."""
+        if self._n == 0:
+            raise InvalidStartError("call reset(position=..., yaw=..., navmesh=...) before step()")
+        cmds = as_commands(command, self._n)
+        cfg, r, n = self.config, self.robot, self._n
+        origin, yaw = self._origin, self._yaw
+
+        # 1. target on the navmesh
+        t_pos, t_yaw, t_vel = self._targets(cmds)
+        a = np.repeat(self._anchor, _NF, 0)
+        c_pos = self._ground.constrain(a, t_pos.reshape(-1, 2), cfg.constraint).reshape(n, _NF, 2)
+        moved = np.linalg.norm(c_pos - t_pos, axis=-1) > 1e-4
+        if moved.any():
+            prev = np.concatenate([origin[:, None, :2], c_pos[:, :-1]], 1)
+            fd = (c_pos - prev) / (FUTURE_Z[1] - FUTURE_Z[0])
+            t_vel = np.where(moved[..., None], fd, t_vel)
+        target = {"pos": c_pos, "dir": heading_vec(t_yaw), "vel": t_vel}
+
+        # 2. blend with the previous prediction
+        fut = blend_trajectory(self._pred, target, FUTURE_Z, cfg.sigmas)
+
+        # 3. features: past samples from the history, future from the blend, terrain from the ground
+        c = self._count
+        slots = (c + SAMPLE_OFFSETS[:N_PAST]) % _HIST
+        sm = (c + SAMPLE_OFFSETS[:N_PAST, None] + np.arange(-(SMOOTH_FRAMES // 2), SMOOTH_FRAMES // 2 + 1)) % _HIST
+        past_pos = self._hist_xy[:, slots]
+        past_dir = heading_vec(self._hist_yaw[:, slots])
+        past_vel = self._hist_vel[:, sm].mean(2)
+        pos = np.concatenate([past_pos, fut["pos"]], 1)
+        dirs = np.concatenate([past_dir, fut["dir"]], 1)
+        vel = np.concatenate([past_vel, fut["vel"]], 1)
+        pts = terrain_points(pos, dirs)
+        zq = np.repeat(origin[:, 2], pts.shape[1] * pts.shape[2])
+        h = self._ground.heights(pts.reshape(-1, 2), zq).reshape(pts.shape[:-1])
+        h = np.where(np.isfinite(h), h, origin[:, 2, None, None])
+        state = fr.encode_state(self._world, origin, yaw)
+        parts = {b.name: STATE.get(state, b.name) for b in STATE.blocks}
+        parts.update(traj_blocks(origin, yaw, pos, dirs, vel, h))
+        X = INPUT.pack(parts)
+
+        # 4. network (+ the NaN guard)
+        Y = self._network(X)
+        events = np.zeros(n, dtype=np.int64)
+        bad = ~np.isfinite(Y).all(1)
+        if bad.any():
+            Y[bad] = self._still_output(state[bad])
+            self._guard["nan"] += bad
+            events += bad
+
+        # guard: the frame may not jump
+        g = OUTPUT.get
+        d = g(Y, "delta")
+        step_len = np.linalg.norm(d[:, :2], axis=1)
+        big = (step_len > cfg.max_speed * DT) | (np.abs(d[:, 2]) > cfg.max_yaw_rate * DT)
+        if big.any():
+            d[:, :2] *= np.minimum(1.0, cfg.max_speed * DT / np.maximum(step_len, 1e-12))[:, None]
+            d[:, 2] = np.clip(d[:, 2], -cfg.max_yaw_rate * DT, cfg.max_yaw_rate * DT)
+            self._guard["step"] += big
+            events += big
+
+        # 5. next frame and world state
+        new_xy = origin[:, :2] + fr.rot2(d[:, None, :2], yaw)[:, 0]
+        new_yaw = yaw + d[:, 2]
+        new_ground = self._ground_ref(new_xy, new_yaw, origin[:, 2])
+        centre_ok = np.isfinite(self._ground.heights(new_xy, origin[:, 2])) if self._ground.nm is not None \
+            else np.ones(n, bool)
+        new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
+        new_origin = np.column_stack([new_xy, new_ground])
+        ystate = Y[:, :STATE.size]
+        world = fr.decode_state(ystate, new_origin, new_yaw)
+        world["contacts"] = np.clip(world["contacts"], 0.0, 1.0)
+
+        # guard: base height and tilt
+        lo, hi = cfg.height_range
+        hgt = world["base_pos"][:, 2] - new_ground
+        out_h = (hgt < lo) | (hgt > hi)
+        if out_h.any():
+            world["base_pos"][:, 2] = new_ground + np.clip(hgt, lo, hi)
+            world["base_vel"][out_h, 2] = 0.0
+            self._guard["height"] += out_h
+            events += out_h
+        up = world["base_rot"][:, 2, 2]
+        tilt = up < np.cos(np.radians(cfg.max_tilt_deg))
+        if tilt.any():
+            world["base_rot"][tilt] = fr.rotz(new_yaw[tilt])
+            world["base_angvel"][tilt] = 0.0
+            self._guard["tilt"] += tilt
+            events += tilt
+
+        # feet: stance feet locked and on the terrain, swing feet above it
+        feet = world["feet_pos"]
+        contact = world["contacts"] > cfg.contact_threshold
+        was = self._world["contacts"] > cfg.contact_threshold
+        if cfg.foot_lock:
+            lock = contact & was
+            feet[..., :2] = np.where(lock[..., None], self._world["feet_pos"][..., :2], feet[..., :2])
+        fg = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(new_ground, 4)).reshape(n, 4)
+        floor = fg + r.foot_radius
+        feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
+        base, R = world["base_pos"], world["base_rot"]
+        body = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])  # R^T (feet - base)
+        ok = leg_ik_reachable(body, r)
+        if not ok.all():
+            body = self._pull_feet_back(body, ok)
+            feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
+            hit = (~ok).any(1)
+            self._guard["reach"] += hit
+            events += hit
+        joints = leg_ik(body, r)
+        world["feet_pos"] = feet
+        fv = (feet - self._world["feet_pos"]) / DT
+        world["feet_vel"] = np.where((contact & was)[..., None], 0.0, world["feet_vel"])
+        world["feet_vel"][..., 2] = np.where(contact, 0.0, fv[..., 2])
+
+        # predicted future (next frame) to world, history, anchor
+        self._pred = {
+            "pos": new_origin[:, None, :2] + fr.rot2(g(Y, "future_pos").reshape(n, _NF, 2), new_yaw),
+            "dir": fr.rot2(g(Y, "future_dir").reshape(n, _NF, 2), new_yaw),
+            "vel": fr.rot2(g(Y, "future_vel").reshape(n, _NF, 2), new_yaw),
+        }
+        nrm = np.linalg.norm(self._pred["dir"], axis=-1, keepdims=True)
+        self._pred["dir"] = np.where(nrm > 1e-6, self._pred["dir"] / np.maximum(nrm, 1e-12), heading_vec(new_yaw)[:, None])
+        self._count = c = c + 1
+        slot = c % _HIST
+        self._hist_xy[:, slot] = new_xy
+        self._hist_yaw[:, slot] = new_yaw
+        self._hist_vel[:, slot] = world["base_vel"][:, :2]
+        self._anchor = np.where(centre_ok[:, None], np.column_stack([new_xy, new_ground]), self._anchor)
+        self._origin, self._yaw, self._world = new_origin, new_yaw, world
+        self.t += DT
+        return self._frame(joints, events, fut["pos"], c_pos)
+
+    # ------------------------------------------------------------------ guard helpers
+    def _pull_feet_back(self, body: np.ndarray, ok: np.ndarray) -> np.ndarray:
+        """Move unreachable feet (body frame) toward the nominal stance until IK reaches them."""
+        r = self.robot
+        nominal = np.broadcast_to(r.nominal_feet, body.shape)
+        out = body.copy()
+        todo = ~ok
+        for f in (0.2, 0.4, 0.6, 0.8, 1.0):
+            trial = (1 - f) * body + f * nominal
+            good = leg_ik_reachable(trial, r) & todo
+            out[good] = trial[good]
+            todo &= ~good
+            if not todo.any():
+                break
+        return out
+
+    @staticmethod
+    def _still_output(state: np.ndarray) -> np.ndarray:
+        """A standing-still output for rows whose network output was not finite."""
+        m = state.shape[0]
+        Y = np.zeros((m, OUTPUT.size))
+        Y[:, :STATE.size] = np.nan_to_num(state)
+        for name in ("root_vel", "root_angvel", "feet_vel"):
+            Y[:, OUTPUT.slices[name]] = 0.0
+        Y[:, OUTPUT.slices["future_dir"]] = np.tile([1.0, 0.0], _NF)
+        return Y
+
+    def _frame(self, joints, events, traj, target) -> Frame:
+        w = self._world
+        quat = fr.matrix_to_quat(w["base_rot"])
+        s = (lambda a: a[0]) if self._single else (lambda a: a)
+        return Frame(t=self.t, base_pos=s(w["base_pos"].copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
+                     base_angvel=s(w["base_angvel"].copy()), feet_pos=s(w["feet_pos"].copy()),
+                     contacts=s(w["contacts"] > self.config.contact_threshold), joint_angles=s(joints),
+                     trajectory=s(np.asarray(traj)), target=s(np.asarray(target)),
+                     guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
+                     guard_events=int(events[0]) if self._single else events)
+
+
+__all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS", "InvalidCommandError"]
