@@ -4,7 +4,7 @@
 whole trajectories for validation, fits per-block normalisation on the training
 part, and trains with AdamW + cosine warm restarts (MANN's AdamWR). After every
 epoch it writes a resumable checkpoint ``<out>.ckpt`` (model, optimizer, scheduler,
-history, RNG-free: shuffling is seeded by (seed, epoch)) and the loss curve
+history, the torch RNG; shuffling is seeded by (seed, epoch)) and the loss curve
 ``<out>.loss.png``; the model file ``out`` holds the best-validation weights with
 a manifest of how they were made.
 """
@@ -158,6 +158,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         history, start_epoch = ck["history"], ck["epoch"] + 1
+        torch.set_rng_state(ck["torch_rng"])  # dropout masks continue as in an uninterrupted run
         best = {"val": ck["best_val"], "epoch": ck["best_epoch"], "state": ck["best_state"]}
 
     n = Xt.shape[0]
@@ -182,7 +183,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
             tot += float(loss.detach()) * len(idx)
             bar.update(1)
             if k % 20 == 0:
-                bar.set_postfix(epoch=epoch + 1, train=f"{float(loss):.4f}",
+                bar.set_postfix(epoch=epoch + 1, train=f"{float(loss.detach()):.4f}",
                                 val=f"{history[-1]['val']:.4f}" if history else "-")
         train_loss = tot / n
         val_loss, _ = evaluate(model, Xv, Yv)
@@ -258,7 +259,7 @@ def _save_checkpoint(path, model, opt, sched, epoch, history, best, lib_sha, cfg
                "model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                "epoch": epoch, "history": history, "best_val": best["val"], "best_epoch": best["epoch"],
                "best_state": best["state"], "library_sha256": lib_sha,
-               "train_config": _cfg_dict(cfg, ignore=("epochs", "device"))}
+               "train_config": _cfg_dict(cfg, ignore=("epochs", "device")), "torch_rng": torch.get_rng_state()}
     tmp = path + ".tmp"
     torch.save(payload, tmp)
     os.replace(tmp, path)
