@@ -318,7 +318,11 @@ class NavMesh:
         for p in seq:
             forward = current == por.rect_a[p]  # travelling toward +axis
             axis = por.axis[p]
-            lo, hi = por.p0[p], por.p1[p]
+            # ends pulled 1e-4 of a cell inside the portal, so corners lie strictly
+            # inside navigable cells (a path may still run along the boundary)
+            shrink = 1e-4 * self.grid.cell_size * np.sign(por.p1[p] - por.p0[p])
+            shrink[2] = 0.0
+            lo, hi = por.p0[p] + shrink, por.p1[p] - shrink
             # left of travel: +x travel -> higher y is left; +y travel -> lower x is left
             if axis == 0:
                 left, right = (hi, lo) if forward else (lo, hi)
@@ -329,28 +333,29 @@ class NavMesh:
             crossing.append(p)
             current = por.rect_b[p] if forward else por.rect_a[p]
         corners = pathfind.funnel(pa, pb, lefts, rights)
-        # add the points where each straight piece crosses the corridor's portals
-        pts = [corners[0]]
-        for c0, c1 in zip(corners[:-1], corners[1:]):
-            d = c1[:2] - c0[:2]
-            found = []
-            for p in crossing:
-                axis = por.axis[p]
-                line = por.p0[p][axis]
-                if abs(d[axis]) < 1e-12:
-                    continue
-                t = (line - c0[axis]) / d[axis]
-                if 1e-9 < t < 1 - 1e-9:
-                    other = 1 - axis
-                    u = c0[other] + t * d[other]
-                    lo, hi = por.p0[p][other], por.p1[p][other]
-                    if lo - 1e-9 <= u <= hi + 1e-9:
-                        f = (u - lo) / max(hi - lo, 1e-12)
-                        zz = por.p0[p][2] + f * (por.p1[p][2] - por.p0[p][2])
-                        q = np.array([c0[0] + t * d[0], c0[1] + t * d[1], zz])
-                        found.append((t, q))
-            found.sort(key=lambda x: x[0])
-            pts.extend(q for _, q in found)
+        # add the points where each straight piece crosses the corridor's portals that
+        # lie between its two corners (the corridor may pass one xy on two floors)
+        cross = np.asarray(crossing, dtype=np.int64)
+        axis = por.axis[cross]
+        other = 1 - axis
+        line = por.p0[cross, axis]
+        lo, hi = por.p0[cross, other], por.p1[cross, other]
+        z0, z1 = por.p0[cross, 2], por.p1[cross, 2]
+        pts = [corners[0][1]]
+        for (i0, c0), (i1, c1) in zip(corners[:-1], corners[1:]):
+            sel = np.arange(i0, i1 - 1)  # portal list index k <-> corridor position k + 1
+            if sel.size:
+                d = c1[:2] - c0[:2]
+                da = d[axis[sel]]
+                ok = np.abs(da) > 1e-12
+                t = np.where(ok, (line[sel] - c0[axis[sel]]) / np.where(ok, da, 1.0), -1.0)
+                u = c0[other[sel]] + t * d[other[sel]]
+                ok &= (t > 1e-9) & (t < 1 - 1e-9) & (u >= lo[sel] - 1e-9) & (u <= hi[sel] + 1e-9)
+                k = sel[ok]
+                if k.size:
+                    f = (u[ok] - lo[k]) / np.maximum(hi[k] - lo[k], 1e-12)
+                    q = np.column_stack([c0[0] + t[ok] * d[0], c0[1] + t[ok] * d[1], z0[k] + f * (z1[k] - z0[k])])
+                    pts.extend(q[np.argsort(t[ok], kind="stable")])
             pts.append(c1)
         return np.array(pts, dtype=np.float64)
 

@@ -170,11 +170,12 @@ def _portals(grid: Grid, col, z, links, rect, ix, iy) -> Portals:
     )
 
 
-def _graph(portals: Portals, nrects: int) -> PathGraph:
+def _graph(portals: Portals, nrects: int, midpoints: bool = True) -> PathGraph:
     P = len(portals.rect_a)
-    node_xyz = np.concatenate([portals.p0, 0.5 * (portals.p0 + portals.p1), portals.p1]) if P else np.zeros((0, 3))
-    node_portal = np.tile(np.arange(P), 3)
-    node_ids = np.arange(3 * P)
+    ends = [portals.p0, 0.5 * (portals.p0 + portals.p1), portals.p1] if midpoints else [portals.p0, portals.p1]
+    node_xyz = np.concatenate(ends) if P else np.zeros((0, 3))
+    node_portal = np.tile(np.arange(P), len(ends))
+    node_ids = np.arange(len(ends) * P)
     memb_rect = np.concatenate([portals.rect_a[node_portal], portals.rect_b[node_portal]])
     memb_node = np.concatenate([node_ids, node_ids])
     order = np.argsort(memb_rect, kind="stable")
@@ -215,17 +216,17 @@ def _triarea2(a, b, c) -> float:
     return bx * ay - ax * by
 
 
-def funnel(start: np.ndarray, goal: np.ndarray, lefts: list, rights: list) -> list[int]:
-    """Simple stupid funnel algorithm over portals in xy.
+def funnel(start: np.ndarray, goal: np.ndarray, lefts: list, rights: list) -> list[tuple[int, np.ndarray]]:
+    """Simple stupid funnel algorithm (Mononen) over portals in xy.
 
     start, goal : (3,) points; lefts, rights : portal end points (3,) as seen when
-    walking through.  Returns the path as indices into the combined portal list
-    ``[start] + portals + [goal]`` with a flag of which side: each entry is
-    ``(portal_index, point)``.
+    walking through.  Returns the taut path's corners as ``(index, point)`` with the
+    index into ``[start] + portals + [goal]`` where the corner lies (0 = start,
+    ``len(lefts) + 1`` = goal).
     """
     pl = [start] + lefts + [goal]
     pr = [start] + rights + [goal]
-    path = [start]
+    path = [(0, start)]
     apex, left, right = start, pl[0], pr[0]
     apex_i = left_i = right_i = 0
     i = 1
@@ -236,7 +237,7 @@ def funnel(start: np.ndarray, goal: np.ndarray, lefts: list, rights: list) -> li
             if _same(apex, right) or _triarea2(apex, left, r) > 0.0:
                 right, right_i = r, i
             else:
-                path.append(left)
+                path.append((left_i, left))
                 apex, apex_i = left, left_i
                 left, right = apex, apex
                 left_i = right_i = apex_i
@@ -246,15 +247,15 @@ def funnel(start: np.ndarray, goal: np.ndarray, lefts: list, rights: list) -> li
             if _same(apex, left) or _triarea2(apex, right, l) < 0.0:
                 left, left_i = l, i
             else:
-                path.append(right)
+                path.append((right_i, right))
                 apex, apex_i = right, right_i
                 left, right = apex, apex
                 left_i = right_i = apex_i
                 i = apex_i + 1
                 continue
         i += 1
-    if not _same(path[-1], goal):
-        path.append(goal)
+    if not _same(path[-1][1], goal):
+        path.append((npts - 1, goal))
     return path
 
 
