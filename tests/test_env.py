@@ -201,12 +201,14 @@ def test_stop_success_spl(room):
 
 
 def test_waypoint_mode_walks_toward_the_target(room):
-    env = make_room_env(room, action_mode="waypoint", waypoint_range=1.0, time_step=0.5)
+    env = make_room_env(room, action_mode="waypoint", waypoint_range=1.0, waypoint_speed=1.0, time_step=0.5)
     env.reset(seed=0, options={"episode": room_episode((1.0, 1.0, 0.0), 0.0, (3.0, 2.0, 0.0), scene=room)})
     env.step(np.array([0.0, 0.4], np.float32))  # 0.4 m to the left: reachable at 1 m/s in 0.5 s
     st = env.sim.backend.state
     np.testing.assert_allclose(st.position[0, :2], [1.0, 1.4], atol=1e-9)
     assert st.yaw[0] == pytest.approx(math.pi / 2)
+    env.step(np.array([0.9, 0.0], np.float32))  # 0.9 m ahead: only 0.5 m in one step
+    np.testing.assert_allclose(env.sim.backend.state.position[0, :2], [1.0, 1.9], atol=1e-9)
 
 
 def test_metric_functions_against_hand_values():

@@ -108,7 +108,7 @@ class MotionBackend:
     def commanded_target(self, cmd: BodyCommand, position: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Where the command would put each robot without obstacles: ((n, 3) target with the
         start's z, (n,) new yaw).  Velocity: translate in the current heading, then turn;
-        waypoint: move toward it at most ``lin_vel_range[1] * duration`` and face it."""
+        waypoint: move toward it at most ``waypoint_speed * duration`` and face it."""
         t = cmd.duration
         c, s = np.cos(yaw), np.sin(yaw)
         local = cmd.velocity[:, :2] * t
@@ -117,7 +117,7 @@ class MotionBackend:
         if wp.any():
             w = cmd.waypoint[wp]
             dist = np.linalg.norm(w, axis=1)
-            reach = min(self.cfg.lin_vel_range[1], np.inf) * t
+            reach = self.cfg.waypoint_speed * t
             scale = np.minimum(1.0, reach / np.maximum(dist, 1e-12))
             local = local.copy()
             local[wp] = w * scale[:, None]

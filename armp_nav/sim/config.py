@@ -56,7 +56,9 @@ class EnvConfig:
         that inputs -1 .. 1 map onto.
     min_abs_lin_speed, min_abs_ang_speed : below both, a velocity action is STOP.
     waypoint_range : metres a waypoint input of 1 stands for; waypoints closer than
-        ``min_waypoint_distance`` are STOP.
+        ``min_waypoint_distance`` are STOP.  The robot walks toward a waypoint at
+        ``waypoint_speed`` m/s (teleport: at most ``waypoint_speed * time_step`` per step,
+        never past it; ARMP: a two-point ``PathCommand`` at that speed).
     success_distance, success_reward, slack_reward : Habitat PointNav reward/success.
     width, height, hfov : egocentric camera (pixels, degrees); ``max_depth`` metres.
     sensors : observation keys to produce (subset of :data:`SENSORS`).
@@ -84,6 +86,7 @@ class EnvConfig:
     min_abs_ang_speed: float = math.radians(1.0)
     waypoint_range: float = 1.0
     min_waypoint_distance: float = 0.05
+    waypoint_speed: float = 0.5
     success_distance: float = 0.2
     success_reward: float = 2.5
     slack_reward: float = -0.01
@@ -114,7 +117,7 @@ class EnvConfig:
             check_choice("constraint", self.constraint, ("slide", "stop"))
         if not isinstance(self.allow_sliding, bool):
             raise InvalidConfigError(f"allow_sliding must be a bool, got {self.allow_sliding!r}")
-        positive = ("time_step", "forward_step_size", "waypoint_range", "success_distance", "hfov", "max_depth")
+        positive = ("time_step", "forward_step_size", "waypoint_range", "waypoint_speed", "success_distance", "hfov", "max_depth")
         nonneg = ("turn_angle", "min_abs_lin_speed", "min_abs_ang_speed", "min_waypoint_distance")
         for name in positive + nonneg + ("success_reward", "slack_reward"):
             v = getattr(self, name)

@@ -99,8 +99,7 @@ class PointNavSim:
             from armp_nav.sim.render import SceneRenderer
 
             c = self.cfg
-            self._renderer = SceneRenderer(scenes.load(c.scene), c.width, c.height, c.hfov, c.max_depth, c.renderer,
-                                           navmesh=self.navmesh)
+            self._renderer = SceneRenderer(scenes.load(c.scene), c.width, c.height, c.hfov, c.max_depth, c.renderer)
         return self._renderer
 
     @property

@@ -111,18 +111,17 @@ class SceneRenderer:
     """One pybullet DIRECT client holding the scene and one Aliengo.
 
     scene : a z-up ``trimesh.Scene``.  width, height, hfov (degrees), max_depth (m) set the
-    egocentric camera; renderer ``"tiny"`` or ``"egl"``; navmesh (optional) keeps the
-    follow camera inside the walls.
+    egocentric camera; renderer ``"tiny"`` or ``"egl"``.  The follow camera is kept on the
+    robot's side of walls and ceilings by a ray cast on the scene mesh.
     """
 
     def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
-                 renderer: str = "tiny", navmesh=None) -> None:
+                 renderer: str = "tiny") -> None:
         import pybullet as pb
 
         from armp_nav.robot import LEG_NAMES, urdf_path
 
         self.pb = pb
-        self.navmesh = navmesh
         self.width, self.height = int(width), int(height)
         self.hfov = float(hfov)
         self.max_depth = float(max_depth)
@@ -131,6 +130,7 @@ class SceneRenderer:
         self._renderer = pb.ER_TINY_RENDERER
         if renderer == "egl":
             self._try_egl()
+        self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
         for path, rgba in scene_obj_files(scene):
             vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=[float(c) for c in rgba],
                                       physicsClientId=self.cid)
@@ -208,10 +208,16 @@ class SceneRenderer:
             self.pose(state, i)
         yaw = state.yaw[i]
         target = state.base_pos[i]
-        back = state.position[i] + np.array([-distance * math.cos(yaw), -distance * math.sin(yaw), 0.0])
-        if self.navmesh is not None:  # stay inside the walls: pull the camera in along the navmesh
-            back = np.asarray(self.navmesh.try_step_no_sliding(state.position[i], back), float)
-        eye = np.array([back[0], back[1], target[2] + elevation])
+        eye = target + np.array([-distance * math.cos(yaw), -distance * math.sin(yaw), elevation])
+        # stay on the robot's side of walls and ceilings: pull the camera in to 85 % of the
+        # first surface between the trunk and the camera
+        d = eye - target
+        length = float(np.linalg.norm(d))
+        hit, _, _ = self._mesh.ray.intersects_location(target[None], (d / length)[None], multiple_hits=False)
+        if len(hit):
+            near = float(np.linalg.norm(hit - target, axis=1).min())
+            if near < length:
+                eye = target + d * (0.85 * near / length)
         view = self.pb.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
         proj = self.pb.computeProjectionMatrixFOV(60.0, width / height, 0.05, 30.0)
         return self._image(view, proj, width, height, False)[0]

@@ -1,0 +1,126 @@
+"""The ARMP planner (:mod:`armp_nav.motion.planner`) behind the motion-backend interface.
+
+One planner steps all ``n`` robots of a (vector) env in one batched forward pass per
+30 Hz frame.  A :class:`~armp_nav.sim.actions.BodyCommand` becomes, per robot:
+
+* velocity / discrete / STOP -> ``VelocityCommand(vx, vy, yaw_rate)`` (zero for STOP),
+  held for the step's frames;
+* waypoint -> ``PathCommand([here, waypoint], waypoint_speed)``.
+
+The planner holds its target on the navmesh itself (``ARMPConfig.constraint``, from
+``EnvConfig.allow_sliding``).  The robot's navmesh point is the trunk projected onto the
+surface under it (snapped when it is over an edge).
+
+The planner resets all its robots together; when only some sub-envs of a vector env
+start a new episode, the others are re-stood at their current pose and heading (their
+position and yaw carry over; their gait restarts from the standing pose).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from armp_nav.sim.actions import BodyCommand
+from armp_nav.sim.backends import MOTION_HZ, RobotState, quat_yaw
+
+_SNAP_RADIUS = 1.0
+
+
+class BatchedArmp:
+    """``n`` robots driven by one :class:`armp_nav.motion.planner.ARMP`."""
+
+    def __init__(self, navmesh, n: int, cfg) -> None:
+        from armp_nav.motion.planner import ARMP, ARMPConfig
+
+        self.nm = navmesh
+        self.n = int(n)
+        self.cfg = cfg
+        self.planner = ARMP.load(cfg.armp_model, config=ARMPConfig(constraint=cfg.resolved_constraint))
+        self.frame = None
+        self._position = np.zeros((self.n, 3))
+
+    # ------------------------------------------------------------------ state
+    def _ground_points(self, base_pos: np.ndarray) -> np.ndarray:
+        from armp_nav.robot import aliengo
+
+        r = aliengo()
+        q = base_pos - np.array([0.0, 0.0, r.standing_height + r.foot_radius])
+        h = np.asarray(self.nm.height_at(q), float).reshape(-1)
+        out = q.copy()
+        ok = np.isfinite(h)
+        out[ok, 2] = h[ok]
+        if (~ok).any():
+            snapped = np.asarray(self.nm.snap_point(q[~ok], max_search_radius=_SNAP_RADIUS), float).reshape(-1, 3)
+            good = np.isfinite(snapped).all(axis=1)
+            fix = np.nonzero(~ok)[0]
+            out[fix[good]] = snapped[good]
+            out[fix[~good]] = self._position[fix[~good]]  # keep the last known point
+        return out
+
+    def _state_of(self, f) -> RobotState:
+        base = np.asarray(f.base_pos, float).reshape(self.n, 3)
+        quat = np.asarray(f.base_quat, float).reshape(self.n, 4)
+        self._position = self._ground_points(base)
+        return RobotState(
+            position=self._position.copy(), yaw=quat_yaw(quat), base_pos=base.copy(), base_quat=quat.copy(),
+            joint_angles=np.asarray(f.joint_angles, float).reshape(self.n, 12).copy(),
+            contacts=np.asarray(f.contacts, bool).reshape(self.n, 4).copy(),
+        )
+
+    def state(self) -> RobotState:
+        return self._state_of(self.frame)
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, index: np.ndarray, positions: np.ndarray, yaws: np.ndarray) -> None:
+        """Stand robots ``index`` at ``positions (k, 3)`` / ``yaws (k,)``; the others are
+        re-stood where they are (see the module docstring)."""
+        index = np.asarray(index, np.int64)
+        if self.frame is None:
+            pos = np.zeros((self.n, 3))
+            yaw = np.zeros(self.n)
+            if len(index) != self.n:
+                raise ValueError("the first ARMP reset must place every robot")
+        else:
+            st = self.state()
+            pos, yaw = st.position.copy(), st.yaw.copy()
+        pos[index] = positions
+        yaw[index] = yaws
+        self._position = pos.copy()
+        self.frame = self.planner.reset(position=pos, yaw=yaw, navmesh=self.nm)
+
+    def commands(self, cmd: BodyCommand, st: RobotState) -> list:
+        from armp_nav.motion.commands import PathCommand, VelocityCommand
+
+        out = []
+        wp = cmd.uses_waypoint
+        for i in range(self.n):
+            if wp[i] and not cmd.stop[i]:
+                c, s = np.cos(st.yaw[i]), np.sin(st.yaw[i])
+                w = cmd.waypoint[i]
+                target = st.position[i] + np.array([c * w[0] - s * w[1], s * w[0] + c * w[1], 0.0])
+                out.append(PathCommand(np.stack([st.position[i], target]), speed=self.cfg.waypoint_speed))
+            else:
+                v = cmd.velocity[i] if not cmd.stop[i] else np.zeros(3)
+                out.append(VelocityCommand(float(v[0]), float(v[1]), float(v[2])))
+        return out
+
+    def run(self, cmd: BodyCommand, st: RobotState, frames: int, record: bool = False):
+        """Execute ``cmd`` for ``frames`` 30 Hz frames -> (trajectory, guard events this
+        step {kind: (n,)}, walked (n,) horizontal metres of the trunk)."""
+        cmds = self.commands(cmd, st)
+        before = {k: np.asarray(v, np.int64).reshape(self.n).copy() for k, v in self.frame.guard.items()}
+        traj: list[RobotState] = []
+        walked = np.zeros(self.n)
+        prev = np.asarray(self.frame.base_pos, float).reshape(self.n, 3)[:, :2].copy()
+        for _ in range(max(1, frames)):
+            self.frame = self.planner.step(cmds)
+            base = np.asarray(self.frame.base_pos, float).reshape(self.n, 3)
+            walked += np.linalg.norm(base[:, :2] - prev, axis=1)
+            prev = base[:, :2].copy()
+            if record:
+                traj.append(self._state_of(self.frame))
+        guard = {k: np.asarray(v, np.int64).reshape(self.n) - before.get(k, 0) for k, v in self.frame.guard.items()}
+        return traj, guard, walked
+
+
+__all__ = ["BatchedArmp", "MOTION_HZ"]
