@@ -137,12 +137,12 @@ def as_commands(command, n: int) -> list:
     if isinstance(command, COMMAND_TYPES):
         return [command] * n
     if isinstance(command, (list, tuple)):
-        if len(command) != n:
-            raise InvalidCommandError(f"got {len(command)} commands for {n} robots; give one command or {n}")
         for c in command:
             if not isinstance(c, COMMAND_TYPES):
                 raise InvalidCommandError(f"a command must be one of {[t.__name__ for t in COMMAND_TYPES]}, "
-                                          f"got {type(c).__name__}")
+                                          f"got {type(c).__name__} in a {type(command).__name__}")
+        if len(command) != n:
+            raise InvalidCommandError(f"got {len(command)} commands for {n} robots; give one command or {n}")
         return list(command)
     raise InvalidCommandError(f"command must be one of {[t.__name__ for t in COMMAND_TYPES]} or a list of them, "
                               f"got {type(command).__name__}")
@@ -179,15 +179,22 @@ def heading_targets(xy0, yaw0, heading, speed, max_rate):
     return _integrate(xy0, yaw, vel), yaw, vel
 
 
-def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35):
+def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35, brake: float = 0.3):
     """One robot on ``cmd``'s path from progress ``s`` (arc length): pos, yaw, vel (1, F, ...).
 
-    Arc length advances at ``speed`` and eases into the end,
-    ``ds(z) = r (1 - exp(-speed z / r))`` for ``r`` the remaining length, so the target
-    slows smoothly to a stop there. Headings look ``lookahead`` m along the path.
+    Arc length advances at ``speed``; within ``brake`` m of the end it eases in,
+    ``ds = r - b exp(-(x - (r - b)) / b)`` past the knee ``x = r - b`` (``x = speed z``,
+    ``r`` the remaining length, ``b = min(brake, r)``), so the target slows smoothly
+    to a stop at the end. Headings look ``lookahead`` m along the path.
     """
     r = max(cmd.length - s, 0.0)
-    ds = r * (1.0 - np.exp(-cmd.speed * _Z / r)) if r > 1e-6 else np.zeros_like(_Z)
+    x = cmd.speed * _Z
+    if r > 1e-6:
+        b = min(brake, r)
+        knee = r - b
+        ds = np.where(x <= knee, x, r - b * np.exp(-(x - knee) / b))
+    else:
+        ds = np.zeros_like(_Z)
     sk = s + ds
     pos = cmd.at(sk)
     ahead = cmd.at(sk + lookahead) - cmd.at(np.maximum(sk - 0.05, 0.0))

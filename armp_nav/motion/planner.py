@@ -104,7 +104,8 @@ class Frame:
     joint_angles (12,) rad (FR, FL, RR, RL x hip, thigh, knee); t s since reset;
     trajectory (6, 2) the blended future the network saw, world xy; target (6, 2) the
     command's target after the navmesh constraint, world xy; guard {kind: events
-    since reset}; guard_events events in this frame.
+    since reset}; guard_events events in this frame; reach_guarded (4,) bool the feet
+    the reach guard moved in this frame (they may leave the ground or slip).
     """
 
     t: float
@@ -119,6 +120,7 @@ class Frame:
     target: np.ndarray
     guard: dict
     guard_events: np.ndarray | int
+    reach_guarded: np.ndarray
 
 
 class _Ground:
@@ -224,6 +226,7 @@ class ARMP:
         self._path_s = np.zeros(n)
         self._guard = {k: np.zeros(n, dtype=np.int64) for k in GUARD_KINDS}
         joints = leg_ik(fr.rot3(feet - base[:, None, :], -y))
+        self._reach_guarded = np.zeros((n, 4), dtype=bool)
         tgt = self._pred["pos"].copy()
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
 
@@ -386,6 +389,7 @@ class ARMP:
         base, R = world["base_pos"], world["base_rot"]
         body = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])  # R^T (feet - base)
         ok = leg_ik_reachable(body, r)
+        self._reach_guarded = ~ok
         if not ok.all():
             body = self._pull_feet_back(body, ok)
             feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
@@ -452,7 +456,8 @@ class ARMP:
                      contacts=s(w["contacts"] > self.config.contact_threshold), joint_angles=s(joints),
                      trajectory=s(np.asarray(traj)), target=s(np.asarray(target)),
                      guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
-                     guard_events=int(events[0]) if self._single else events)
+                     guard_events=int(events[0]) if self._single else events,
+                     reach_guarded=s(self._reach_guarded.copy()))
 
 
 __all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS", "InvalidCommandError"]

@@ -211,7 +211,10 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
                     "kinds": sorted({m["kind"] for m in lib.meta}),
                     "gaits": sorted({g for m in lib.meta for g in m["gaits"]}),
                     "build": {k: lib.build.get(k) for k in ("n_traj", "motion_s", "solves", "failed", "wall_s")},
-                    "build_seed": lib.build.get("library", {}).get("seed")},
+                    "build_config": lib.build.get("library", {}),
+                    "rebuild": "armp-nav build-library --out {} --minutes {} --seed {} --workers 1".format(
+                        os.path.basename(library_path), lib.build.get("library", {}).get("minutes"),
+                        lib.build.get("library", {}).get("seed"))},
         "train_config": asdict(cfg),
         "model_config": mcfg.to_dict(),
         "parameters": model.num_parameters(),

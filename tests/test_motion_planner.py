@@ -1,0 +1,220 @@
+"""The run-time planner on a tiny box-room navmesh with a model trained here for two
+epochs on the analytic trot library: shapes, joint limits, no skating, the navmesh
+constraint (slide / stop), batched = single, commands and blending by hand, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+import armp_nav
+import navmesh
+from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError
+from armp_nav.motion.blending import BlendSigmas, blend, blend_directions
+from armp_nav.motion.commands import HORIZON, heading_targets, path_targets, velocity_targets
+from armp_nav.motion.planner import ARMP, ARMPConfig
+from armp_nav.motion.train import TrainConfig, train
+from armp_nav.robot import aliengo
+from test_motion_data import synthetic_library
+
+SPECS = [dict(vx=0.4, vy=0.0, wz=0.0, seconds=3.0), dict(vx=0.2, vy=0.0, wz=0.5, seconds=3.0),
+         dict(vx=0.0, vy=0.15, wz=0.0, seconds=3.0)]
+
+
+def _box(lo, hi) -> trimesh.Trimesh:
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return trimesh.creation.box(extents=hi - lo).apply_translation((lo + hi) / 2)
+
+
+@pytest.fixture(scope="module")
+def room():
+    """Floor [0, 4] x [0, 3] with walls; the navmesh is eroded 0.3 m from them."""
+    parts = [_box([0, 0, -0.1], [4, 3, 0]), _box([-0.1, -0.1, -0.1], [4.1, 0, 1]),
+             _box([-0.1, 3, -0.1], [4.1, 3.1, 1]), _box([-0.1, 0, -0.1], [0, 3, 1]), _box([4, 0, -0.1], [4.1, 3, 1])]
+    return navmesh.bake(trimesh.util.concatenate(parts))
+
+
+@pytest.fixture(scope="module")
+def model_path(tmp_path_factory):
+    d = tmp_path_factory.mktemp("model")
+    lib = synthetic_library(d / "syn.npz", SPECS)
+    out = str(d / "m.pt")
+    train(lib, out, TrainConfig(epochs=2, seed=0, hidden=(64, 64)), progress=False)
+    return out
+
+
+@pytest.fixture()
+def planner(model_path):
+    return ARMP.load(model_path)
+
+
+def test_frames_have_the_documented_shapes_and_stay_valid(planner, room):
+    r = aliengo()
+    planner.reset(position=(1.0, 1.5, 0.0), yaw=0.0, navmesh=room)
+    for _ in range(45):
+        f = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.2))
+    assert f.base_pos.shape == (3,) and f.base_quat.shape == (4,) and f.base_vel.shape == (3,)
+    assert f.feet_pos.shape == (4, 3) and f.contacts.shape == (4,) and f.contacts.dtype == bool
+    assert f.joint_angles.shape == (12,) and f.trajectory.shape == (6, 2) and f.target.shape == (6, 2)
+    assert np.isclose(f.t, 45 / 30)
+    assert np.isclose(np.linalg.norm(f.base_quat), 1.0)
+    assert np.all(f.joint_angles >= r.joint_lower - 1e-9) and np.all(f.joint_angles <= r.joint_upper + 1e-9)
+    for arr in (f.base_pos, f.base_quat, f.feet_pos, f.joint_angles):
+        assert np.isfinite(arr).all()
+    assert set(f.guard) == {"nan", "step", "height", "tilt", "reach"}
+    lo, hi = planner.config.height_range
+    assert lo - 1e-9 <= f.base_pos[2] <= hi + 1e-9
+
+
+def test_stance_feet_do_not_skate(planner, room):
+    """A foot in stance in two frames stays put, unless the reach guard moved it (and counted it)."""
+    planner.reset(position=(1.0, 1.5, 0.0), yaw=0.0, navmesh=room)
+    prev = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
+    held = 0
+    for _ in range(30):
+        f = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
+        both = prev.contacts & f.contacts & ~f.reach_guarded
+        still = np.all(np.abs(f.feet_pos[:, :2] - prev.feet_pos[:, :2]) < 1e-12, axis=1)
+        assert np.all(still[both])
+        assert f.guard["reach"] - prev.guard["reach"] == int(f.reach_guarded.any())
+        held += int(np.sum(still & both))
+        down = f.contacts & ~f.reach_guarded
+        np.testing.assert_allclose(f.feet_pos[down, 2], aliengo().foot_radius, atol=1e-9)
+        prev = f
+    assert held > 0
+
+
+@pytest.mark.parametrize("constraint", ["slide", "stop"])
+def test_the_target_stays_on_the_navmesh(model_path, room, constraint):
+    planner = ARMP.load(model_path, ARMPConfig(constraint=constraint))
+    planner.reset(position=(3.4, 1.5, 0.0), yaw=0.0, navmesh=room)  # 0.3 m from the navmesh edge at x = 3.7
+    f = planner.step(armp_nav.VelocityCommand(1.0, 0.5, 0.0))
+    tgt = np.column_stack([f.target, np.zeros(6)])
+    assert room.is_navigable(tgt).all()
+    assert f.target[:, 0].max() <= 3.7 + 1e-6
+    if constraint == "stop":  # stopped where the segment meets the edge: on the line of the command
+        d = f.target - f.target[0]
+        assert np.allclose(d[:, 1] * 1.0 - d[:, 0] * 0.5, 0.0, atol=0.06)
+    else:  # slid along the edge: y keeps growing
+        assert f.target[-1, 1] > f.target[2, 1] + 0.1
+
+
+def test_batched_equals_single(model_path, room):
+    starts = np.array([[1.0, 1.0, 0.0], [2.0, 1.5, 0.0], [1.5, 2.0, 0.0]])
+    yaws = np.array([0.0, 1.0, -2.0])
+    cmds = [armp_nav.VelocityCommand(0.3, 0, 0), armp_nav.HeadingCommand(0.5, 0.2),
+            armp_nav.PathCommand(np.array([[1.5, 2.0, 0], [3.0, 2.0, 0]]), 0.3)]
+    batch = ARMP.load(model_path)
+    batch.reset(position=starts, yaw=yaws, navmesh=room)
+    for _ in range(20):
+        fb = batch.step(cmds)
+    assert fb.base_pos.shape == (3, 3) and fb.joint_angles.shape == (3, 12) and fb.guard["nan"].shape == (3,)
+    for i in range(3):
+        single = ARMP.load(model_path)
+        single.reset(position=starts[i], yaw=yaws[i], navmesh=room)
+        for _ in range(20):
+            fs = single.step(cmds[i])
+        np.testing.assert_allclose(fs.base_pos, fb.base_pos[i], atol=1e-5)
+        np.testing.assert_allclose(fs.joint_angles, fb.joint_angles[i], atol=1e-4)
+
+
+def test_torch_and_numpy_networks_agree(model_path, room):
+    starts = np.array([[1.0, 1.0, 0.0], [2.0, 1.5, 0.0]])
+    out = []
+    for nb in (8, 0):  # numpy for the batch of 2, then torch
+        p = ARMP.load(model_path, ARMPConfig(numpy_max_batch=nb))
+        p.reset(position=starts, yaw=[0.0, 0.5], navmesh=room)
+        for _ in range(10):
+            f = p.step(armp_nav.VelocityCommand(0.3, 0.0, 0.1))
+        out.append(f.base_pos)
+    np.testing.assert_allclose(out[0], out[1], atol=1e-4)
+
+
+def test_flat_ground_without_a_navmesh(planner):
+    planner.reset(position=(0.0, 0.0, 0.5), yaw=0.3)
+    for _ in range(10):
+        f = planner.step(armp_nav.VelocityCommand(0.2, 0.0, 0.0))
+    assert np.isfinite(f.base_pos).all() and np.all(f.feet_pos[f.contacts, 2] > 0.5)
+
+
+# ---------------------------------------------------------------------- commands & blending by hand
+def test_velocity_target_is_the_integrated_unicycle():
+    xy0, yaw0 = np.array([[1.0, 2.0]]), np.array([0.3])
+    pos, yaw, vel = velocity_targets(xy0, yaw0, np.array([0.5]), np.array([0.1]), np.array([0.8]))
+    # reference: fine Euler integration
+    sub = 200
+    dt = 1.0 / 30 / sub
+    p, th, ref = np.array([1.0, 2.0]), 0.3, []
+    for _ in range(HORIZON):
+        for _ in range(sub):
+            mid = th + 0.8 * dt / 2
+            p = p + dt * np.array([np.cos(mid) * 0.5 - np.sin(mid) * 0.1, np.sin(mid) * 0.5 + np.cos(mid) * 0.1])
+            th += 0.8 * dt
+        ref.append(p.copy())
+    np.testing.assert_allclose(pos[0], np.array(ref), atol=1e-9)
+    np.testing.assert_allclose(yaw[0, -1], 0.3 + 0.8)
+    np.testing.assert_allclose(np.linalg.norm(vel[0], axis=-1), np.hypot(0.5, 0.1))
+
+
+def test_heading_and_path_targets():
+    pos, yaw, vel = heading_targets(np.zeros((1, 2)), np.array([0.0]), np.array([np.pi / 2]), np.array([0.3]),
+                                    np.array([0.8]))
+    assert np.all(np.diff(np.r_[0.0, yaw[0]]) <= 0.8 / 30 + 1e-12)
+    np.testing.assert_allclose(np.linalg.norm(vel[0], axis=-1), 0.3)
+    cmd = armp_nav.PathCommand(np.array([[0, 0, 0], [2, 0, 0], [2, 2, 0]]), speed=0.5)
+    pos, yaw, vel = path_targets(cmd, 0.0, 1.0)
+    np.testing.assert_allclose(pos[0, -1], [1.5, 0.0], atol=1e-3)
+    assert np.allclose(pos[0, :, 1], 0.0)
+    end = path_targets(cmd, 0.0, cmd.length)[0]
+    np.testing.assert_allclose(end[0], np.tile([2.0, 2.0], (HORIZON, 1)))
+
+
+def test_blend_endpoints_and_sigma():
+    z = np.array([0.0, 0.5, 1.0])
+    pred = np.zeros((1, 3, 2))
+    tgt = np.ones((1, 3, 2))
+    np.testing.assert_allclose(blend(pred, tgt, z, 1.0)[0, :, 0], [0, 0.5, 1])
+    np.testing.assert_allclose(blend(pred, tgt, z, 2.0)[0, :, 0], [0, 0.25, 1])
+    d = blend_directions(np.tile([1.0, 0.0], (1, 3, 1)), np.tile([0.0, 1.0], (1, 3, 1)), z, 1.0)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1.0)
+    np.testing.assert_allclose(d[0, 1], [np.sqrt(0.5), np.sqrt(0.5)])
+
+
+# ---------------------------------------------------------------------- bad input
+def test_bad_commands_raise_typed_errors(planner, room):
+    planner.reset(position=(1.0, 1.5, 0.0), navmesh=room)
+    with pytest.raises(InvalidCommandError, match="VelocityCommand.vx must be finite"):
+        armp_nav.VelocityCommand(np.nan, 0, 0)
+    with pytest.raises(InvalidCommandError, match="yaw_rate must be finite"):
+        armp_nav.VelocityCommand(0, 0, np.inf)
+    with pytest.raises(InvalidCommandError, match=r"shape \(m, 3\)"):
+        armp_nav.PathCommand(np.zeros((4, 2)), 0.3)
+    with pytest.raises(InvalidCommandError, match="NaN or inf"):
+        armp_nav.PathCommand(np.array([[0, 0, 0], [np.nan, 1, 0]]), 0.3)
+    with pytest.raises(InvalidCommandError, match="speed must be >= 0"):
+        armp_nav.HeadingCommand(0.0, -1.0)
+    with pytest.raises(InvalidCommandError, match="got 2 commands for 1 robots"):
+        planner.step([armp_nav.VelocityCommand()] * 2)
+    with pytest.raises(InvalidCommandError, match="a command must be one of .* got float in a tuple"):
+        planner.step((0.3, 0.0, 0.0))
+    with pytest.raises(InvalidCommandError, match="command must be one of .* got str"):
+        planner.step("forward")
+
+
+def test_bad_starts_raise_typed_errors(planner, room):
+    with pytest.raises(InvalidStartError, match="off the navmesh"):
+        planner.reset(position=(0.1, 0.1, 0.0), navmesh=room)  # inside the eroded margin
+    with pytest.raises(InvalidStartError, match="NaN or inf"):
+        planner.reset(position=(np.nan, 1.0, 0.0), navmesh=room)
+    with pytest.raises(InvalidStartError, match=r"shape \(3,\) or \(n, 3\)"):
+        planner.reset(position=(1.0, 1.0), navmesh=room)
+    with pytest.raises(InvalidStartError, match=r"yaw must be a number or shape \(2,\)"):
+        planner.reset(position=np.ones((2, 3)), yaw=[0.0, 1.0, 2.0])
+    fresh = ARMP(planner.model)
+    with pytest.raises(InvalidStartError, match="call reset"):
+        fresh.step(armp_nav.VelocityCommand())
+    with pytest.raises(InvalidConfigError, match="constraint must be 'slide' or 'stop'"):
+        ARMPConfig(constraint="bounce")
+    with pytest.raises(InvalidConfigError, match="BlendSigmas.position"):
+        BlendSigmas(position=0.0)
