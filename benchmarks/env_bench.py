@@ -1,0 +1,140 @@
+"""Steps per second of ``armp_nav/PointNav-v0``: teleport and armp backends, with and
+without 128 x 128 RGB-D rendering, one env and the batched vector env (4 and 16).
+
+    python benchmarks/env_bench.py                   # every configuration, table to stdout
+    python benchmarks/env_bench.py --write           # ... and benchmarks/results/env.md
+    python benchmarks/env_bench.py --motion teleport --quick
+
+Random velocity actions (seeded; 0.5 s steps), the two_story_house scene with its
+same-floor episode set, after a warm-up of a few steps.  SPS counts agent-steps: a vector
+env of 16 doing 10 steps is 160.  ``armp`` rows need the shipped ARMP model; without it
+they say so.  Not a timed test: numbers depend on the machine (they were taken on the
+project's 2-core CPU box unless the file says otherwise).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+TARGETS = {  # (motion, render, num_envs) -> target SPS from issue 6
+    ("teleport", False, 1): 5000,
+    ("armp", False, 1): 100,
+    ("armp", False, 16): 500,
+    ("armp", True, 1): 50,
+}
+
+
+def make(motion: str, render: bool, num_envs: int, scene: str, width: int):
+    import gymnasium as gym
+
+    import armp_nav  # noqa: F401
+
+    sensors = ("rgb", "depth", "pointgoal_with_gps_compass", "proprio") if render else (
+        "pointgoal_with_gps_compass", "proprio")
+    kw = dict(scene=scene, motion=motion, action_mode="velocity", time_step=0.5, sensors=sensors, width=width,
+              height=width)
+    if num_envs == 1:
+        return gym.make("armp_nav/PointNav-v0", **kw)
+    return gym.make_vec("armp_nav/PointNav-v0", num_envs=num_envs, **kw)
+
+
+def measure(motion: str, render: bool, num_envs: int, scene: str, width: int, seconds: float) -> dict:
+    t0 = time.perf_counter()
+    env = make(motion, render, num_envs, scene, width)
+    vector = num_envs > 1
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    build = time.perf_counter() - t0
+    for _ in range(3):  # warm-up (lazy renderer, caches)
+        _step(env, vector)
+    steps = 0
+    t0 = time.perf_counter()
+    while True:
+        _step(env, vector)
+        steps += 1
+        dt = time.perf_counter() - t0
+        if dt > seconds and steps >= 5:
+            break
+    env.close()
+    return {"sps": steps * num_envs / dt, "steps": steps, "seconds": dt, "build": build}
+
+
+def _step(env, vector: bool) -> None:
+    _, _, te, tr, _ = env.step(env.action_space.sample())
+    if not vector and (te or tr):
+        env.reset()
+
+
+def armp_ok() -> tuple[bool, str]:
+    try:
+        from armp_nav.motion.planner import ARMP
+
+        ARMP.load()
+        return True, ""
+    except Exception as exc:  # noqa: BLE001
+        return False, f"{type(exc).__name__}: {exc}"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--motion", choices=("teleport", "armp", "both"), default="both")
+    p.add_argument("--scene", default="two_story_house")
+    p.add_argument("--width", type=int, default=128, help="camera width = height, px")
+    p.add_argument("--seconds", type=float, default=4.0, help="measuring time per configuration")
+    p.add_argument("--quick", action="store_true", help="1 s per configuration")
+    p.add_argument("--write", action="store_true", help="write benchmarks/results/env.md")
+    args = p.parse_args(argv)
+    secs = 1.0 if args.quick else args.seconds
+    motions = ["teleport", "armp"] if args.motion == "both" else [args.motion]
+    rows = []
+    ok, why = armp_ok()
+    for motion in motions:
+        for render in (False, True):
+            for n in (1, 4, 16):
+                key = (motion, render, n)
+                if motion == "armp" and not ok:
+                    rows.append((key, None, why))
+                    continue
+                r = measure(motion, render, n, args.scene, args.width, secs)
+                rows.append((key, r, ""))
+                target = TARGETS.get(key)
+                print(f"{motion:9s} render={'rgbd' if render else 'none':4s} envs={n:2d}  {r['sps']:9.1f} SPS"
+                      f"{'' if target is None else f'  (target {target})'}", flush=True)
+    lines = [
+        "# PointNav environment: steps per second",
+        "",
+        f"`python benchmarks/env_bench.py{' --write' if args.write else ''}` — scene `{args.scene}`, random velocity "
+        f"actions, 0.5 s steps, {args.width} x {args.width} RGB-D where rendered (pybullet TinyRenderer), "
+        f"{secs:.0f} s per row; vector rows use the batched `PointNavVectorEnv` (`gym.make_vec`).",
+        f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}.",
+        "",
+        "| motion | rendering | envs | SPS (agent-steps/s) | target |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for (motion, render, n), r, note in rows:
+        target = TARGETS.get((motion, render, n))
+        sps = f"{r['sps']:.0f}" if r else f"n/a ({note})"
+        lines.append(f"| {motion} | {'RGB-D ' + str(args.width) if render else 'none'} | {n} | {sps} | "
+                     f"{'' if target is None else f'>= {target}'} |")
+    text = "\n".join(lines) + "\n"
+    print()
+    print(text)
+    if args.write:
+        out = Path(__file__).resolve().parent / "results" / "env.md"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
