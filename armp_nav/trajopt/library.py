@@ -52,10 +52,11 @@ from armp_nav.errors import InvalidConfigError, LibraryFileError
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
-from armp_nav.trajopt.srbd import StartState, TrajOptConfig, rotation_zyx, solve_window
+from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
+SOLVER_VERSION = 2  # bump when a change to the problem invalidates cached windows
 TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
 TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
 
@@ -190,19 +191,28 @@ def _plan_raw(i: int, kind: str, n_win: int, cfg: LibraryConfig, rng: np.random.
     return TrajectorySpec(i, kind, seed, make_terrain("box", x0=x_box), tuple(wins), jump_window=n_before)
 
 
-def initial_state() -> StartState:
-    """Standing at the origin, heading +x, feet at the nominal stance on z = 0."""
+def initial_state(terrain: Terrain | None = None) -> StartState:
+    """Standing at the origin, heading +x, trunk level, feet at the nominal stance's xy on the
+    terrain (z = 0 without one), the trunk ``standing_height`` above the feet's mean height."""
     rob = aliengo()
-    base = np.array([0.0, 0.0, rob.standing_height + rob.foot_radius])
+    feet = rob.nominal_feet + np.array([0.0, 0.0, rob.standing_height + rob.foot_radius])
+    if terrain is not None:
+        feet[:, 2] += terrain.height(feet[:, :2])
+    base = np.array([0.0, 0.0, feet[:, 2].mean() + rob.standing_height])
     return StartState(com=base + rob.com_offset, vel=np.zeros(3), euler=np.zeros(3), omega=np.zeros(3),
-                      feet=base + rob.nominal_feet, feet_vel=np.zeros((4, 3)))
+                      feet=feet, feet_vel=np.zeros((4, 3)))
 
 
-def window_target(start: StartState, w: WindowSpec, spec: TrajectorySpec, k: int) -> np.ndarray:
-    """(3,) target base (x, y, yaw) of window k."""
+def window_target(start: StartState, w: WindowSpec, spec: TrajectorySpec, k: int,
+                  heading: float | None = None) -> np.ndarray:
+    """(3,) target base (x, y, yaw) of window k.
+
+    ``heading``: the planned heading at the window start (the integrated yaw-rate commands);
+    by default the start state's yaw. Using the plan keeps goal-tolerance drift from adding up.
+    """
     rob = aliengo()
     base = start.com - rotation_zyx(start.euler) @ rob.com_offset
-    yaw = start.euler[2]
+    yaw = start.euler[2] if heading is None else heading
     if w.gait == "jump":
         x_box = spec.terrain.edges[0]
         return np.array([x_box + BOX_DEPTH / 2 + 0.65, base[1], 0.0])
@@ -238,7 +248,7 @@ def _frames_from(res, phase: np.ndarray, terrain: Terrain, gait_idx: int, comman
                 feet_pos=res.feet, feet_force=res.forces, contacts=res.contacts, phase=phase,
                 gait=np.full(T, gait_idx), terrain_heights=heights,
                 command=np.tile(np.asarray(command, dtype=float), (T, 1)),
-                _com=res.com, _vel=res.vel, _euler=res.euler, _omega=res.omega)
+                _com=res.com, _vel=res.vel, _euler=res.euler, _omega=res.omega, _ref=res.info["ref"])
 
 
 def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
@@ -263,36 +273,65 @@ def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):
                         foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=CheckLimits())
 
 
+def _as_guess(frames: dict) -> SolveResult:
+    """A solved window's frames as the warm start of the next window with the same schedule."""
+    return SolveResult(success=True, status="", iterations=0, solve_time=0.0, build_time=0.0,
+                       com=frames["_com"], vel=frames["_vel"], euler=frames["_euler"], omega=frames["_omega"],
+                       feet=frames["feet_pos"], forces=frames["feet_force"], contacts=frames["contacts"],
+                       info={"ref": frames["_ref"]})
+
+
+def _guess_digest(guess: SolveResult | None) -> str:
+    if guess is None:
+        return "none"
+    return _cache_key(guess.com, guess.euler, guess.omega, guess.feet, guess.forces, guess.info["ref"])
+
+
 def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str | None = None) -> dict:
-    """Solve one trajectory's windows in order. Returns frames + metadata (+ stats)."""
+    """Solve one trajectory's windows in order. Returns frames + metadata (+ stats).
+
+    Each window starts from the previous window's last knot (state, feet, swing-foot
+    velocity and forces, the latter softly continued) and is warm-started from the last
+    solved window with the same contact schedule. A failed window is retried once with
+    half the command and no warm start.
+    """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    start = initial_state()
+    start = initial_state(spec.terrain)
     phase0 = 0.0
+    heading = 0.0
     chunks: list[dict] = []
-    stats = dict(solves=0, failed=0, solve_time=0.0, build_time=0.0, statuses=[], cached=0)
+    stats = dict(solves=0, failed=0, solve_time=0.0, build_time=0.0, statuses=[], cached=0, windows=[])
     gait_of = {g: i for i, g in enumerate(GAIT_NAMES)}
+    guesses: dict[bytes, SolveResult] = {}
     for k, w in enumerate(spec.windows):
         done = False
         for attempt in range(2):
             ws = w if attempt == 0 else dataclasses.replace(w, command=tuple(0.5 * c for c in w.command))
             contacts, phase = window_schedule(ws, phase0, tcfg.dt)
-            target = window_target(start, ws, spec, k)
-            key = _cache_key(FORMAT_VERSION, asdict(tcfg), spec.terrain, ws, phase0, contacts,
-                             start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel)
+            target = window_target(start, ws, spec, k, heading)
+            guess = guesses.get(contacts.tobytes()) if attempt == 0 else None
+            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, asdict(tcfg), spec.terrain, ws, phase0, contacts,
+                             target, start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel,
+                             start.forces, _guess_digest(guess))
             path = os.path.join(cache_dir, key + ".npz") if cache_dir else None
             frames = None
+            rec = dict(window=k, gait=ws.gait, attempt=attempt, warm=guess is not None)
             if path and os.path.exists(path):
                 with np.load(path) as z:
                     if bool(z["ok"]):
-                        frames = {n: z[n] for n in z.files if n not in ("ok", "status")}
+                        frames = {n: z[n] for n in z.files if n not in ("ok", "status", "iters", "time")}
                     status = str(z["status"])
+                    rec.update(iters=int(z["iters"]) if "iters" in z.files else -1,
+                               solve_time=float(z["time"]) if "time" in z.files else 0.0)
                 stats["cached"] += 1
+                rec["cached"] = True
             else:
-                res = solve_window(contacts, start, target, spec.terrain, tcfg)
+                res = solve_window(contacts, start, target, spec.terrain, tcfg, guess=guess)
                 stats["solves"] += 1
                 stats["solve_time"] += res.solve_time
                 stats["build_time"] += res.build_time
                 status = res.status
+                rec.update(iters=res.iterations, solve_time=res.solve_time, build_time=res.build_time)
                 if res.success:
                     frames = _frames_from(res, phase, spec.terrain, gait_of[ws.gait], ws.command)
                     rep = check_frames(frames, spec.terrain, tcfg)
@@ -303,20 +342,26 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
                     stats["failed"] += 1
                 if path:
                     tmp = path + ".tmp.npz"
-                    np.savez(tmp, ok=frames is not None, status=status, **(frames or {}))
+                    np.savez(tmp, ok=frames is not None, status=status, iters=res.iterations,
+                             time=res.solve_time, **(frames or {}))
                     os.replace(tmp, path)
+            rec["status"] = status
             stats["statuses"].append(status)
+            stats["windows"].append(rec)
             if frames is not None:
                 done = True
                 break
         if not done:
             break
         chunks.append(frames)
+        guesses[contacts.tobytes()] = _as_guess(frames)
         fv = (frames["feet_pos"][-1] - frames["feet_pos"][-2]) / tcfg.dt
         fv = fv * (~frames["contacts"][-1])[:, None]
         start = StartState(com=frames["_com"][-1], vel=frames["_vel"][-1], euler=frames["_euler"][-1],
-                           omega=frames["_omega"][-1], feet=frames["feet_pos"][-1], feet_vel=fv)
+                           omega=frames["_omega"][-1], feet=frames["feet_pos"][-1], feet_vel=fv,
+                           forces=frames["feet_force"][-1])
         phase0 = float(frames["phase"][-1]) if ws.gait != "jump" else 0.0
+        heading = float(target[2]) if ws.gait != "jump" else float(start.euler[2])
     out: dict = {"spec_index": spec.index, "stats": stats, "frames": None}
     if chunks:
         merged = {n: np.concatenate([c[n] if i == len(chunks) - 1 else c[n][:-1] for i, c in enumerate(chunks)])

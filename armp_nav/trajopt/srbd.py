@@ -53,6 +53,10 @@ from armp_nav.trajopt.terrain import Terrain
 GRAVITY = 9.81
 
 
+def _force_scale() -> float:
+    return aliengo().mass * GRAVITY
+
+
 @dataclass(frozen=True)
 class TrajOptConfig:
     """Settings of one SRBD solve (defaults in one place)."""
@@ -77,6 +81,7 @@ class TrajOptConfig:
     w_force_rate: float = 2.0
     w_swing_acc: float = 200.0
     w_terminal: float = 50.0
+    w_foot: float = 20.0  # stance foot xy off its nominal body-frame place, per stance phase
 
     def __post_init__(self) -> None:
         def need(cond: bool, name: str, what: str) -> None:
@@ -97,7 +102,7 @@ class TrajOptConfig:
         need(isinstance(self.max_iter, int) and self.max_iter >= 1, "max_iter", "an int >= 1")
         need(self.max_wall_time > 0, "max_wall_time", "> 0 s")
         for name in ("w_height", "w_track", "w_rp", "w_omega", "w_acc", "w_force_rate", "w_swing_acc",
-                     "w_terminal"):
+                     "w_terminal", "w_foot"):
             need(getattr(self, name) >= 0, name, ">= 0")
 
 
@@ -112,6 +117,7 @@ class StartState:
     omega: np.ndarray
     feet: np.ndarray
     feet_vel: np.ndarray
+    forces: np.ndarray | None = None  # (4,3) world, N: the previous window's last forces, if any
 
 
 @dataclass
@@ -210,8 +216,9 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     rob = aliengo()
     lay = _Layout(contacts)
     K, dt, M = lay.K, cfg.dt, rob.mass
+    FS = _force_scale()
     x = ca.SX.sym("x", lay.n)
-    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 4 * K + 12
+    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 4 * K + 12 + 13
     P = ca.SX.sym("p", n_par)
     nt1t2 = ca.reshape(P[0:9], 3, 3).T  # rows n, t1, t2
     a_s, b_s = P[9], P[10]
@@ -224,6 +231,8 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     zref, xref, yref, yawref = (P[o + i * K:o + (i + 1) * K] for i in range(4))
     o += 4 * K
     v0 = ca.reshape(P[o:o + 12], 3, 4)
+    o += 12
+    f_prev, w_prev = P[o:o + 12], P[o + 12]  # previous window's last forces (body weights), on/off
 
     def V(sl):
         return x[sl]
@@ -237,9 +246,12 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     reach2 = (np.sqrt(l2**2 + l3**2 + 2 * l2 * l3 * np.cos(qk)) - cfg.reach_margin) ** 2
     g, lbg, ubg = [], [], []
 
-    def add(expr, lo, hi):
+    labels: list[str] = []
+
+    def add(expr, lo, hi, label=""):
         g.append(expr)
         n = expr.shape[0]
+        labels.extend([label] * n)
         lbg.extend(np.broadcast_to(lo, (n,)).tolist())
         ubg.extend(np.broadcast_to(hi, (n,)).tolist())
 
@@ -249,6 +261,10 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             h = h + rises[i] * 0.5 * (1 + ca.tanh((px - edges[i]) / (2 * cfg.edge_width)))
         return h
 
+    stance_len = np.ones((K, 4))
+    for j, runs in enumerate(lay.runs):
+        for start, stop, stance in runs:
+            stance_len[start:stop, j] = stop - start
     J = 0
     Rs = [_ca_rotation(ca, V(lay.s(k, "euler"))) for k in range(K)]
     for k in range(K):
@@ -259,45 +275,51 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
         for j in range(4):
             pj = V(lay.p(k, j))
             rel = R.T @ (pj - base) - nominal[j]
-            add(rel, -box, box)
+            add(rel, -box, box, f"box k{k} leg{j}")
+            if contacts[k, j] and cfg.w_foot:
+                # stance feet near their nominal place under the hip (Raibert-like, keeps
+                # window ends away from the box limits so the next window can continue)
+                J += cfg.w_foot / stance_len[k, j] * ca.sumsqr(rel[:2])
             # exact leg reach (knee upper limit): sagittal distance thigh joint -> toe
             d = rel + nominal[j] - rob.hip_offsets[j]
-            add(ca.vertcat(ca.sumsqr(d) - rob.hip_length**2), -np.inf, reach2)
+            add(ca.vertcat(ca.sumsqr(d) - rob.hip_length**2), -np.inf, reach2, f"reach k{k} leg{j}")
         if k < K - 1:
             ftot = 0
             tau = 0
             for j in range(4):
-                fj = V(lay.f(k, j))
+                fj = FS * V(lay.f(k, j))
                 ftot = ftot + fj
                 tau = tau + ca.cross(V(lay.p(k, j)) - com, fj)
             acc = ftot / M - ca.DM([0, 0, GRAVITY])
             com1, vel1, eul1, om1 = (V(lay.s(k + 1, p)) for p in ("com", "vel", "euler", "omega"))
-            add(vel1 - vel - dt * acc, 0, 0)
-            add(com1 - com - dt * vel1, 0, 0)
-            add(om1 - om - dt * (I_inv @ (R.T @ tau - ca.cross(om, I @ om))), 0, 0)
-            add(_ca_euler_rate_map(ca, eul) @ (eul1 - eul) / dt - om1, 0, 0)
+            add(vel1 - vel - dt * acc, 0, 0, f"dyn_v k{k}")
+            add(com1 - com - dt * vel1, 0, 0, f"dyn_c k{k}")
+            add(om1 - om - dt * (I_inv @ (R.T @ tau - ca.cross(om, I @ om))), 0, 0, f"dyn_w k{k}")
+            add(_ca_euler_rate_map(ca, eul) @ (eul1 - eul) / dt - om1, 0, 0, f"dyn_e k{k}")
             J += cfg.w_acc * ca.sumsqr(acc)
         # friction pyramid on every knot's force (swing forces are bounded to zero)
         for j in range(4):
             if contacts[k, j]:
-                fj = V(lay.f(k, j))
+                fj = V(lay.f(k, j))  # in body weights
                 fn, ft1, ft2 = (ca.dot(nt1t2[i, :].T, fj) for i in range(3))
-                add(ca.vertcat(fn), 0, cfg.max_force_factor * M * GRAVITY)
+                add(ca.vertcat(fn), 0, cfg.max_force_factor, f"fn k{k} leg{j}")
                 add(ca.vertcat(cfg.mu * fn - ft1, cfg.mu * fn + ft1, cfg.mu * fn - ft2,
-                               cfg.mu * fn + ft2), 0, np.inf)
+                               cfg.mu * fn + ft2), 0, np.inf, f"friction k{k} leg{j}")
         J += cfg.w_height * (com[2] - zref[k]) ** 2
         J += cfg.w_track * ((com[0] - xref[k]) ** 2 + (com[1] - yref[k]) ** 2 + 0.1 * (eul[2] - yawref[k]) ** 2)
         J += cfg.w_rp * (eul[0] ** 2 + 0.3 * eul[1] ** 2) + cfg.w_omega * ca.sumsqr(om)
         if k < K - 2:
             df = V(slice(lay.force + 12 * (k + 1), lay.force + 12 * (k + 2))) - \
                 V(slice(lay.force + 12 * k, lay.force + 12 * (k + 1)))
-            J += cfg.w_force_rate * ca.sumsqr(df / (M * GRAVITY))
+            J += cfg.w_force_rate * ca.sumsqr(df)
+    # force continuity across windows: the first knot's force continues the previous window's
+    J += w_prev * cfg.w_force_rate * ca.sumsqr(V(slice(lay.force, lay.force + 12)) - f_prev)
     # stance feet on their phase's level
     for i, (j, start, stop, var) in enumerate(lay.stance_phases):
         if start == 0:
             continue  # fixed to the start state by bounds
         p = x[var:var + 3]
-        add(ca.vertcat(p[2] - (levels[i] + a_s * p[0] + b_s * p[1] + rob.foot_radius)), 0, 0)
+        add(ca.vertcat(p[2] - (levels[i] + a_s * p[0] + b_s * p[1] + rob.foot_radius)), 0, 0, f"stance{i} leg{j}")
     # swing feet: above the envelope with a clearance bump; smooth
     for j, runs in enumerate(lay.runs):
         for start, stop, stance in runs:
@@ -311,9 +333,9 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
                 p = V(lay.p(k, j))
                 bump = cfg.swing_clearance * 4 * s * (1 - s) if (start > 0 and stop < K) else 0.0
                 add(ca.vertcat(p[2] - (a_s * p[0] + b_s * p[1] + envelope(p[0]) + rob.foot_radius + bump)),
-                    0, np.inf)
+                    0, np.inf, f"swing k{k} leg{j}")
             if start == 0 and L >= 2:
-                add(V(lay.p(1, j)) - V(lay.p(0, j)) - dt * v0[:, j], 0, 0)
+                add(V(lay.p(1, j)) - V(lay.p(0, j)) - dt * v0[:, j], 0, 0, f"swing_v0 leg{j}")
     for j in range(4):
         for k in range(1, K - 1):
             if not (lay.contacts[k - 1:k + 2, j].all()):
@@ -329,8 +351,14 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": cfg.max_iter,
             "ipopt.max_wall_time": cfg.max_wall_time, "ipopt.tol": 1e-6,
             "ipopt.constr_viol_tol": 1e-6, "ipopt.acceptable_iter": 0,
-            "ipopt.mu_strategy": "adaptive", "ipopt.sb": "yes"}
+            "ipopt.mu_strategy": "adaptive", "ipopt.sb": "yes",
+            # a window that needs huge Hessian regularisation is lost anyway; without this cap
+            # its iterations crawl (dozens of factorisations each) up to the wall cap
+            "ipopt.max_hessian_perturbation": 1e6}
+    import json as _json, os as _os  # TEMP experiment hook
+    opts.update(_json.loads(_os.environ.get("ARMP_IPOPT_EXTRA", "{}")))
     solver = ca.nlpsol("srbd", "ipopt", nlp, opts)
+    lay.g_labels = labels
     return solver, lay, np.array(lbg), np.array(ubg), n_par
 
 
@@ -361,16 +389,23 @@ def reference_path(start: StartState, target: np.ndarray, K: int, terrain: Terra
     return np.stack([xy[:, 0], xy[:, 1], z, yaw], axis=1)
 
 
-def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
-                 cfg: TrajOptConfig | None = None) -> SolveResult:
-    """Solve one window.
+def _rotz(yaw: np.ndarray) -> np.ndarray:
+    """(...,) yaw -> (..., 2, 2) planar rotations."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
-    contacts : (K, 4) bool schedule; start : the knot-0 state; target : (3,) final base
-    (x, y, yaw), world. Returns a :class:`SolveResult`; failure is reported, not raised.
+
+def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
+                 cfg: TrajOptConfig, guess: SolveResult | None = None):
+    """The solver and its inputs for one window: (solver, layout, x0, lbx, ubx, lbg, ubg, params, ref,
+    build_time).
+
+    ``guess``: a solved window with the same schedule (usually the previous window of the same
+    trajectory); its motion *relative to its own reference* (height offset, roll/pitch, body
+    rates, forces in the heading frame, foot placement relative to the COM) seeds the initial
+    point, laid over this window's reference. Without one the guess is the reference itself.
     """
-    cfg = cfg or TrajOptConfig()
     rob = aliengo()
-    contacts = np.asarray(contacts, dtype=bool)
     solver, lay, lbg, ubg, n_par, build_time = get_solver(contacts, terrain.n_edges, cfg)
     K = lay.K
     com_h = rob.standing_height + rob.foot_radius + rob.com_offset[2]
@@ -384,6 +419,25 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         x0[lay.s(k, "euler")] = [0.0, 0.0, ref[k, 3]]
         if k + 1 < K:
             x0[lay.s(k, "vel")] = (ref[k + 1, :3] - ref[k, :3]) / cfg.dt
+    warm = guess is not None and guess.contacts is not None and guess.com is not None \
+        and guess.contacts.shape == contacts.shape and bool(np.all(guess.contacts == contacts)) \
+        and "ref" in guess.info
+    if warm:
+        gref = np.asarray(guess.info["ref"])
+        com = ref[:, :3].copy()
+        com[:, 2] += guess.com[:, 2] - gref[:, 2]
+        dyaw = ref[:, 3] - guess.euler[:, 2]
+        Rd = _rotz(dyaw)
+        for k in range(K):
+            x0[lay.s(k, "com")] = com[k]
+            x0[lay.s(k, "euler")] = [guess.euler[k, 0], guess.euler[k, 1], ref[k, 3]]
+            x0[lay.s(k, "omega")] = guess.omega[k]
+            if k > 0:
+                x0[lay.s(k, "vel")] = (com[k] - com[k - 1]) / cfg.dt
+            for j in range(4):
+                f = lay.f(k, j)
+                gf = guess.forces[k, j] / _force_scale()
+                x0[f] = np.r_[Rd[k] @ gf[:2], gf[2]]
     for part, val in (("com", start.com), ("vel", start.vel), ("euler", start.euler), ("omega", start.omega)):
         lbx[lay.s(0, part)] = ubx[lay.s(0, part)] = x0[lay.s(0, part)] = val
     for i, val in enumerate(target[:2]):
@@ -400,7 +454,7 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         for j in range(4):
             f = lay.f(k, j)
             if contacts[k, j]:
-                x0[f.start + 2] = rob.mass * GRAVITY / n_down[k]
+                x0[f.start + 2] = 1.0 / n_down[k]
             else:
                 lbx[f] = ubx[f] = 0.0
     # feet guess, stance zones and levels
@@ -409,17 +463,20 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     for (j, start_k, stop, var) in lay.stance_phases:
         mid = (start_k + stop - 1) // 2
         R = rotation_zyx([0.0, 0.0, ref[mid, 3]])
-        guess = np.r_[ref[mid, :2], 0.0] + R @ nominal[j]
+        guess_p = np.r_[ref[mid, :2], 0.0] + R @ nominal[j]
+        if warm:
+            rel = _rotz(-guess.euler[mid, 2]) @ (guess.feet[mid, j, :2] - guess.com[mid, :2])
+            guess_p[:2] = ref[mid, :2] + _rotz(ref[mid, 3]) @ rel
         if start_k == 0:
             lbx[var:var + 3] = ubx[var:var + 3] = x0[var:var + 3] = start.feet[j]
             levels.append(terrain.level_at(start.feet[j][0]))
             continue
-        lo, hi, level = terrain.segment(guess[0], cfg.edge_margin)
-        gx = float(np.clip(guess[0], lo, hi))
+        lo, hi, level = terrain.segment(guess_p[0], cfg.edge_margin)
+        gx = float(np.clip(guess_p[0], lo, hi))
         lbx[var], ubx[var] = lo, hi
         levels.append(level)
-        x0[var:var + 3] = [gx, guess[1],
-                           level + terrain.slope[0] * gx + terrain.slope[1] * guess[1] + rob.foot_radius]
+        x0[var:var + 3] = [gx, guess_p[1],
+                           level + terrain.slope[0] * gx + terrain.slope[1] * guess_p[1] + rob.foot_radius]
     for j, runs in enumerate(lay.runs):
         for start_k, stop, stance in runs:
             if stance:
@@ -442,9 +499,27 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         terrain.normal_frame().reshape(-1), terrain.slope,
         terrain.padded_edges(cfg.edge_pad), np.asarray(terrain.rises, dtype=float),
         np.asarray(levels, dtype=float), ref[:, 2], ref[:, 0], ref[:, 1], ref[:, 3],
-        np.asarray(start.feet_vel, dtype=float).T.reshape(-1)])
+        np.asarray(start.feet_vel, dtype=float).T.reshape(-1),
+        np.zeros(12) if start.forces is None else np.asarray(start.forces, dtype=float).reshape(-1) / _force_scale(),
+        [0.0 if start.forces is None else 1.0]])
     if params.shape != (n_par,):  # internal invariant
         raise RuntimeError(f"SRBD parameter vector has {params.shape[0]} entries, expected {n_par}")
+    x0 = np.clip(x0, lbx, ubx)
+    return solver, lay, x0, lbx, ubx, lbg, ubg, params, ref, build_time
+
+
+def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
+                 cfg: TrajOptConfig | None = None, guess: SolveResult | None = None) -> SolveResult:
+    """Solve one window.
+
+    contacts : (K, 4) bool schedule; start : the knot-0 state; target : (3,) final base
+    (x, y, yaw), world. Returns a :class:`SolveResult`; failure is reported, not raised.
+    """
+    cfg = cfg or TrajOptConfig()
+    contacts = np.asarray(contacts, dtype=bool)
+    solver, lay, x0, lbx, ubx, lbg, ubg, params, ref, build_time = setup_window(
+        contacts, start, target, terrain, cfg, guess)
+    K = lay.K
     t0 = time.perf_counter()
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params)
     solve_time = time.perf_counter() - t0
@@ -452,7 +527,8 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     status = str(stats.get("return_status", "unknown"))
     ok = bool(stats.get("success", False))
     res = SolveResult(success=ok, status=status, iterations=int(stats.get("iter_count", -1)),
-                      solve_time=solve_time, build_time=build_time, contacts=contacts)
+                      solve_time=solve_time, build_time=build_time, contacts=contacts,
+                      info={"ref": ref, "warm": guess is not None})
     xs = np.asarray(sol["x"]).reshape(-1)
     if not np.all(np.isfinite(xs)):
         res.success = False
@@ -462,7 +538,7 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     res.euler = np.array([xs[lay.s(k, "euler")] for k in range(K)])
     res.omega = np.array([xs[lay.s(k, "omega")] for k in range(K)])
     res.feet = np.array([[xs[lay.p(k, j)] for j in range(4)] for k in range(K)])
-    forces = np.array([[xs[lay.f(k, j)] for j in range(4)] for k in range(K)])
+    forces = _force_scale() * np.array([[xs[lay.f(k, j)] for j in range(4)] for k in range(K)])
     forces[-1] = forces[-2] * contacts[-1][:, None]
     res.forces = forces
     return res
