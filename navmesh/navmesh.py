@@ -17,7 +17,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from navmesh import pathfind
+from navmesh import pathfind, visibility
 from navmesh.errors import InvalidPointError
 from navmesh.heightfield import Grid, boundary_edges, Spans
 from navmesh.settings import NavMeshSettings
@@ -300,16 +300,35 @@ class NavMesh:
         pa, pb = snapped[0], snapped[1]
         rects = self._rects
         ra, rb = int(rects.rect[sa]), int(rects.rect[sb])
-        if ra == rb:
+        if ra == rb:  # one rectangle is convex: the straight segment
             pts = np.vstack([pa, pb])
         else:
-            found = pathfind.corridor(rects, pa, pb, ra, rb)
-            if found is None:
-                return none
-            seq, _ = found
-            pts = self._pull(pa, pb, ra, seq)
+            pts = None
+            graph = self._corner_graph
+            if graph is not None:
+                bound = visibility.upper_bound(graph, ra, rb, pa, pb) * (1 + 1e-6) + 1e-6
+                best = visibility.shortest(self, graph, pa, pb, bound)
+                if best is not None:
+                    corners, _ = best
+                    pts = visibility.polyline(self, [pa] + [graph.xyz[c] for c in corners] + [pb])
+            if pts is None:  # too many corners for the visibility graph: Detour's corridor + funnel
+                found = pathfind.corridor(rects, pa, pb, ra, rb)
+                if found is None:
+                    return none
+                pts = self._pull(pa, pb, ra, found[0])
         length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
         return ShortestPath(a[0], b[0], pts, length)
+
+    #: above this many reflex corners find_path keeps the corridor's path alone
+    MAX_VISIBILITY_CORNERS = 2500
+
+    @cached_property
+    def _rect_index(self) -> visibility.RectIndex:
+        return visibility.rect_index(self.grid, self._spans.col, self._rects)
+
+    @cached_property
+    def _corner_graph(self) -> visibility.CornerGraph | None:
+        return visibility.build_graph(self, self.MAX_VISIBILITY_CORNERS)
 
     def _pull(self, pa: np.ndarray, pb: np.ndarray, ra: int, seq: list[int]) -> np.ndarray:
         por = self._rects.portals
