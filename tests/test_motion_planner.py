@@ -68,19 +68,22 @@ def test_frames_have_the_documented_shapes_and_stay_valid(planner, room):
 
 
 def test_stance_feet_do_not_skate(planner, room):
-    """A foot in stance in two frames stays put, unless the reach guard moved it (and counted it)."""
+    """Locked feet stay exactly put; stance feet touch the floor unless the reach guard
+    moved them (and counted it); a stance foot in two frames is locked unless it slipped."""
     planner.reset(position=(1.0, 1.5, 0.0), yaw=0.0, navmesh=room)
     prev = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
     held = 0
     for _ in range(30):
         f = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
-        both = prev.contacts & f.contacts & ~f.reach_guarded
-        still = np.all(np.abs(f.feet_pos[:, :2] - prev.feet_pos[:, :2]) < 1e-12, axis=1)
-        assert np.all(still[both])
+        assert not np.any(f.locked & ~(prev.contacts & f.contacts))
+        np.testing.assert_array_equal(f.feet_pos[f.locked, :2], prev.feet_pos[f.locked, :2])
         assert f.guard["reach"] - prev.guard["reach"] == int(f.reach_guarded.any())
-        held += int(np.sum(still & both))
+        held += int(f.locked.sum())
         down = f.contacts & ~f.reach_guarded
         np.testing.assert_allclose(f.feet_pos[down, 2], aliengo().foot_radius, atol=1e-9)
+        slipped = prev.contacts & f.contacts & ~f.locked & ~f.reach_guarded
+        moved = np.linalg.norm(f.feet_pos[:, :2] - prev.feet_pos[:, :2], axis=1)
+        assert np.all(moved[slipped] > 0)
         prev = f
     assert held > 0
 

@@ -59,7 +59,8 @@ class ARMPConfig:
     sigmas : blending responsiveness (position, direction, velocity).
     constraint : "slide" or "stop" at the navmesh boundary.
     contact_threshold : network contact output above which a foot is in stance.
-    foot_lock : keep stance feet fixed in the world (no skating).
+    foot_lock : keep stance feet fixed in the world (no skating) in the displayed frame.
+    lock_release : a locked foot is let go when the network's foot is this far (m) from it.
     height_range : allowed base height above the frame's ground, m (guard).
     max_tilt_deg : allowed trunk tilt from upright (guard).
     max_speed, max_yaw_rate : largest frame motion (m/s, rad/s) accepted from the network (guard).
@@ -71,6 +72,7 @@ class ARMPConfig:
     constraint: str = "slide"
     contact_threshold: float = 0.5
     foot_lock: bool = True
+    lock_release: float = 0.08
     height_range: tuple[float, float] = (0.22, 0.55)
     max_tilt_deg: float = 35.0
     max_speed: float = 2.0
@@ -105,7 +107,10 @@ class Frame:
     trajectory (6, 2) the blended future the network saw, world xy; target (6, 2) the
     command's target after the navmesh constraint, world xy; guard {kind: events
     since reset}; guard_events events in this frame; reach_guarded (4,) bool the feet
-    the reach guard moved in this frame (they may leave the ground or slip).
+    the reach guard moved in this frame (they may leave the ground or slip); locked (4,)
+    bool the stance feet held exactly where they were in the previous frame (a stance foot
+    in both frames that is not locked slipped: the network's foot drifted more than
+    ``ARMPConfig.lock_release`` from it).
     """
 
     t: float
@@ -121,6 +126,7 @@ class Frame:
     guard: dict
     guard_events: np.ndarray | int
     reach_guarded: np.ndarray
+    locked: np.ndarray
 
 
 class _Ground:
@@ -227,6 +233,9 @@ class ARMP:
         self._guard = {k: np.zeros(n, dtype=np.int64) for k in GUARD_KINDS}
         joints = leg_ik(fr.rot3(feet - base[:, None, :], -y))
         self._reach_guarded = np.zeros((n, 4), dtype=bool)
+        self._display_feet = feet.copy()
+        self._display_contacts = np.ones((n, 4), dtype=bool)
+        self._locked = np.zeros((n, 4), dtype=bool)
         tgt = self._pred["pos"].copy()
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
 
@@ -376,31 +385,44 @@ class ARMP:
             self._guard["tilt"] += tilt
             events += tilt
 
-        # feet: stance feet locked and on the terrain, swing feet above it
-        feet = world["feet_pos"]
+        # guard: the network's own feet must stay within the legs' reach. The network's
+        # state (guarded) is what it sees next, as PFNN / MANN feed back their prediction;
+        # foot locking and terrain contact shape the displayed frame only.
+        base, R = world["base_pos"], world["base_rot"]
+        body = np.einsum("nji,nkj->nki", R, world["feet_pos"] - base[:, None, :])  # R^T (feet - base)
+        ok = leg_ik_reachable(body, r)
+        hit = np.zeros(n, dtype=bool)
+        if not ok.all():
+            body = self._pull_feet_back(body, ok)
+            world["feet_pos"] = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
+            hit |= (~ok).any(1)
+
+        # displayed feet: stance feet locked in place and on the terrain (the height
+        # difference on stairs is taken up by the leg IK), swing feet above the terrain
+        feet = world["feet_pos"].copy()
         contact = world["contacts"] > cfg.contact_threshold
-        was = self._world["contacts"] > cfg.contact_threshold
+        prev = self._display_feet
+        lock = np.zeros((n, 4), dtype=bool)
         if cfg.foot_lock:
-            lock = contact & was
-            feet[..., :2] = np.where(lock[..., None], self._world["feet_pos"][..., :2], feet[..., :2])
+            near = np.linalg.norm(prev[..., :2] - feet[..., :2], axis=-1) < cfg.lock_release
+            lock = contact & self._display_contacts & near
+            feet[..., :2] = np.where(lock[..., None], prev[..., :2], feet[..., :2])
         fg = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(new_ground, 4)).reshape(n, 4)
         floor = fg + r.foot_radius
         feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
-        base, R = world["base_pos"], world["base_rot"]
-        body = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])  # R^T (feet - base)
-        ok = leg_ik_reachable(body, r)
-        self._reach_guarded = ~ok
-        if not ok.all():
-            body = self._pull_feet_back(body, ok)
-            feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
-            hit = (~ok).any(1)
+        dbody = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
+        dok = leg_ik_reachable(dbody, r)
+        self._reach_guarded = ~(ok & dok)
+        if not dok.all():
+            dbody = self._pull_feet_back(dbody, dok)
+            feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, dbody)
+            hit |= (~dok).any(1)
+        if hit.any():
             self._guard["reach"] += hit
             events += hit
-        joints = leg_ik(body, r)
-        world["feet_pos"] = feet
-        fv = (feet - self._world["feet_pos"]) / DT
-        world["feet_vel"] = np.where((contact & was)[..., None], 0.0, world["feet_vel"])
-        world["feet_vel"][..., 2] = np.where(contact, 0.0, fv[..., 2])
+        joints = leg_ik(dbody, r)
+        self._display_feet, self._display_contacts = feet, contact
+        self._locked = lock & ~self._reach_guarded
 
         # predicted future (next frame) to world, history, anchor
         self._pred = {
@@ -450,14 +472,15 @@ class ARMP:
     def _frame(self, joints, events, traj, target) -> Frame:
         w = self._world
         quat = fr.matrix_to_quat(w["base_rot"])
+        feet = self._display_feet
         s = (lambda a: a[0]) if self._single else (lambda a: a)
         return Frame(t=self.t, base_pos=s(w["base_pos"].copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
-                     base_angvel=s(w["base_angvel"].copy()), feet_pos=s(w["feet_pos"].copy()),
-                     contacts=s(w["contacts"] > self.config.contact_threshold), joint_angles=s(joints),
+                     base_angvel=s(w["base_angvel"].copy()), feet_pos=s(feet.copy()),
+                     contacts=s(self._display_contacts.copy()), joint_angles=s(joints),
                      trajectory=s(np.asarray(traj)), target=s(np.asarray(target)),
                      guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
                      guard_events=int(events[0]) if self._single else events,
-                     reach_guarded=s(self._reach_guarded.copy()))
+                     reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()))
 
 
 __all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS", "InvalidCommandError"]

@@ -1,0 +1,393 @@
+"""ARMP planner benchmark: path following, velocity tracking, turning, robustness, speed.
+
+Runs the planner (the shipped model unless ``--model``) and writes
+``benchmarks/results/armp.md`` with PNGs beside it:
+
+* path following through ``apartment`` (navmesh ``find_path`` from the sidecar's start
+  to ``simple_nav``, ``PathCommand``): max COM deviation from the path (paper 15.1 cm);
+* a stepped forward-velocity profile on flat ground: max error of the base's forward
+  velocity after 1 s of settling in each step, raw and averaged over 0.5 s (paper 0.065 m/s);
+* a 360-degree turn on the spot (yaw-rate command): yaw reached, drift;
+* random commands (``--random-minutes``, default 2) in apartment: divergence checks
+  (base height range, NaN) and guard events;
+* speed of the whole ``planner.step`` (targets, navmesh, blending, features, network,
+  IK): frames/s for 1 robot and robot-frames/s for 256 batched, in apartment.
+
+    python benchmarks/armp_bench.py                          # everything, shipped model
+    python benchmarks/armp_bench.py --model /tmp/m.pt --out /tmp/armp.md --random-minutes 0.5
+
+BLAS and torch threads are set to ``--threads`` (default 1: this box's 2 cores are shared)
+before numpy loads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _args():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--model", default=None, help="model file (default: the shipped one)")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "armp.md"))
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--speed", type=float, default=0.3, help="path-following speed, m/s")
+    ap.add_argument("--random-minutes", type=float, default=2.0)
+    ap.add_argument("--skip", nargs="*", default=[], choices=["path", "velocity", "turn", "random", "speed"])
+    return ap.parse_args()
+
+
+ARGS = _args() if __name__ == "__main__" else None
+if ARGS is not None:
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = str(ARGS.threads)
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+import armp_nav  # noqa: E402
+from armp_nav import scenes  # noqa: E402
+from armp_nav.motion.planner import ARMP  # noqa: E402
+from armp_nav.robot import aliengo  # noqa: E402
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _navmesh(name: str):
+    import navmesh
+
+    return navmesh.NavMesh.load(scenes.SCENES_DIR / f"{name}.navmesh")
+
+
+def com_of(frame) -> np.ndarray:
+    """(3,) whole-body COM (nominal-stance composite offset in the trunk frame)."""
+    from armp_nav.motion.frames import quat_to_matrix
+
+    return frame.base_pos + quat_to_matrix(frame.base_quat) @ aliengo().com_offset
+
+
+def dist_to_polyline(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(n,) planar distance of points (n, 2) to the polyline (m, 2)."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    L2 = np.maximum((ab ** 2).sum(1), 1e-12)
+    u = np.clip(((p[:, None] - a[None]) * ab[None]).sum(-1) / L2, 0, 1)
+    q = a[None] + u[..., None] * ab[None]
+    return np.linalg.norm(q - p[:, None], axis=-1).min(1)
+
+
+# ----------------------------------------------------------------------------- path following
+def bench_path(model, out_dir: Path, speed: float) -> dict:
+    nm = _navmesh("apartment")
+    info = scenes.load_info("apartment")
+    start = np.array(info["start"]["position"], float)
+    goal = np.array(info["goals"]["simple_nav"], float)
+    path = nm.find_path(start, goal)
+    pts = path.points
+    planner = ARMP.load(model)
+    planner.reset(position=start, yaw=info["start"]["yaw"], navmesh=nm)
+    cmd = armp_nav.PathCommand(pts, speed=speed)
+    coms, bases, guards = [], [], []
+    max_frames = int((path.geodesic_distance / max(speed, 1e-3) * 2.0 + 20) * 30)
+    reached = None
+    t0 = time.perf_counter()
+    for k in range(max_frames):
+        f = planner.step(cmd)
+        coms.append(com_of(f))
+        bases.append(f.base_pos.copy())
+        guards.append(f.guard_events)
+        if np.linalg.norm(f.base_pos[:2] - goal[:2]) < 0.2 and reached is None:
+            reached = f.t
+            break
+    wall = time.perf_counter() - t0
+    coms = np.array(coms)
+    dev = dist_to_polyline(coms[:, :2], pts[:, :2])
+    res = dict(path_m=float(path.geodesic_distance), frames=len(coms), reached_s=reached,
+               final_dist_m=float(np.linalg.norm(coms[-1, :2] - goal[:2])), max_dev_cm=float(dev.max() * 100),
+               mean_dev_cm=float(dev.mean() * 100), p95_dev_cm=float(np.percentile(dev, 95) * 100),
+               guard=f.guard, sim_s=float(f.t), wall_s=wall, speed=speed)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 6.4))
+    img = nm.get_topdown_view(0.05, 0.0)
+    ax.imshow(img, origin="upper", extent=nm.topdown_extent(0.05), cmap="Greys", alpha=0.35)
+    ax.plot(pts[:, 0], pts[:, 1], "-", color="#d62728", lw=2, label="navmesh path (target)")
+    sc = ax.scatter(coms[:, 0], coms[:, 1], c=dev * 100, s=2, cmap="viridis", label="COM (colour: deviation, cm)",
+                    zorder=3)
+    fig.colorbar(sc, ax=ax, label="COM deviation [cm]", shrink=0.7)
+    worst = int(np.argmax(dev))
+    ax.plot(*coms[worst, :2], "x", color="k", ms=10, label=f"max deviation {dev.max() * 100:.1f} cm")
+    ax.plot(*start[:2], "o", color="#2ca02c", ms=8, label="start")
+    ax.plot(*goal[:2], "*", color="#ff7f0e", ms=13, label="goal")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(f"ARMP following a navmesh path through apartment at {speed} m/s")
+    fig.tight_layout()
+    fig.savefig(out_dir / "armp_path.png", dpi=110)
+    plt.close(fig)
+    return res
+
+
+# ----------------------------------------------------------------------------- velocity steps
+PROFILE = ((2.0, 0.0), (4.0, 0.2), (4.0, 0.4), (4.0, 0.1), (4.0, 0.3), (4.0, 0.0))
+
+
+def _forward_velocity(frames) -> np.ndarray:
+    from armp_nav.motion.frames import heading_of, quat_to_matrix
+
+    q = np.array([f.base_quat for f in frames])
+    yaw = heading_of(quat_to_matrix(q))
+    v = np.array([f.base_vel for f in frames])
+    return np.cos(yaw) * v[:, 0] + np.sin(yaw) * v[:, 1]
+
+
+def bench_velocity(model, out_dir: Path) -> dict:
+    planner = ARMP.load(model)
+    planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
+    frames, cmd_v = [], []
+    for dur, v in PROFILE:
+        for _ in range(int(round(dur * 30))):
+            frames.append(planner.step(armp_nav.VelocityCommand(v, 0.0, 0.0)))
+            cmd_v.append(v)
+    cmd_v = np.array(cmd_v)
+    vf = _forward_velocity(frames)
+    w = 15
+    avg = np.convolve(vf, np.ones(w) / w, mode="same")
+    t = np.arange(len(vf)) / 30.0
+    settled = np.zeros(len(vf), bool)
+    t_start = 0.0
+    per_step = []
+    for dur, v in PROFILE:
+        sel = (t >= t_start + 1.0) & (t < t_start + dur - w / 60.0)
+        settled |= sel
+        per_step.append(dict(cmd=v, max_err_avg=float(np.abs(avg[sel] - v).max()),
+                             mean_avg=float(avg[sel].mean())))
+        t_start += dur
+    res = dict(max_err_raw=float(np.abs(vf - cmd_v)[settled].max()),
+               max_err_avg=float(np.abs(avg - cmd_v)[settled].max()),
+               rms_err_avg=float(np.sqrt(np.mean((avg - cmd_v)[settled] ** 2))), per_step=per_step,
+               guard=frames[-1].guard)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 3.8))
+    ax.plot(t, cmd_v, "k--", lw=1.5, label="command vx")
+    ax.plot(t, vf, color="#1f77b4", lw=0.6, alpha=0.6, label="base forward velocity")
+    ax.plot(t, avg, color="#d62728", lw=1.6, label="0.5 s average")
+    ax.fill_between(t, -0.05, 0.5, where=settled, color="#2ca02c", alpha=0.08, label="scored (after 1 s)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("m/s")
+    ax.set_title(f"stepped velocity: max error {res['max_err_avg']:.3f} m/s (0.5 s avg), "
+                 f"{res['max_err_raw']:.3f} m/s raw")
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "armp_velocity.png", dpi=110)
+    plt.close(fig)
+    return res
+
+
+# ----------------------------------------------------------------------------- turn on the spot
+def bench_turn(model, out_dir: Path, rate: float = 0.5) -> dict:
+    from armp_nav.motion.frames import heading_of, quat_to_matrix
+
+    planner = ARMP.load(model)
+    planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
+    n = int(round(2 * np.pi / rate * 30))
+    fs = [planner.step(armp_nav.VelocityCommand(0.0, 0.0, rate)) for _ in range(n)]
+    yaw = np.unwrap(heading_of(quat_to_matrix(np.array([f.base_quat for f in fs]))))
+    xy = np.array([f.base_pos[:2] for f in fs])
+    res = dict(commanded_deg=360.0, reached_deg=float(np.degrees(yaw[-1])), drift_m=float(np.linalg.norm(xy[-1])),
+               max_drift_m=float(np.linalg.norm(xy, axis=1).max()), seconds=n / 30, guard=fs[-1].guard)
+    plt = _plt()
+    fig, axs = plt.subplots(1, 2, figsize=(9, 3.6))
+    t = np.arange(n) / 30
+    axs[0].plot(t, np.degrees(rate * t), "k--", label="command")
+    axs[0].plot(t, np.degrees(yaw), label="ARMP heading")
+    axs[0].set_xlabel("t [s]")
+    axs[0].set_ylabel("yaw [deg]")
+    axs[0].legend()
+    axs[1].plot(xy[:, 0], xy[:, 1])
+    axs[1].set_aspect("equal")
+    axs[1].set_title("base xy drift [m]")
+    fig.tight_layout()
+    fig.savefig(out_dir / "armp_turn.png", dpi=110)
+    plt.close(fig)
+    return res
+
+
+# ----------------------------------------------------------------------------- random commands
+def bench_random(model, minutes: float, seed: int = 0) -> dict:
+    nm = _navmesh("apartment")
+    info = scenes.load_info("apartment")
+    planner = ARMP.load(model)
+    planner.reset(position=info["start"]["position"], yaw=0.0, navmesh=nm)
+    rng = np.random.default_rng(seed)
+    n = int(minutes * 60 * 30)
+    heights, nonfinite = [], 0
+    cmd = armp_nav.VelocityCommand()
+    t0 = time.perf_counter()
+    for k in range(n):
+        if k % 60 == 0:
+            cmd = armp_nav.VelocityCommand(float(rng.uniform(-0.1, 0.5)), float(rng.uniform(-0.15, 0.15)),
+                                           float(rng.uniform(-0.6, 0.6)))
+        f = planner.step(cmd)
+        ground = nm.height_at(f.base_pos - [0, 0, 0.3])
+        heights.append(f.base_pos[2] - (ground if np.isfinite(ground) else 0.0))
+        nonfinite += int(not (np.isfinite(f.base_pos).all() and np.isfinite(f.joint_angles).all()))
+    h = np.array(heights)
+    return dict(minutes=minutes, frames=n, nonfinite_frames=nonfinite, base_height_min=float(h.min()),
+                base_height_max=float(h.max()), guard=f.guard, wall_s=time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- speed
+def bench_speed(model, batch: int = 256) -> dict:
+    import torch
+
+    nm = _navmesh("apartment")
+    info = scenes.load_info("apartment")
+    planner = ARMP.load(model)
+    planner.reset(position=info["start"]["position"], yaw=0.0, navmesh=nm)
+    cmd = armp_nav.VelocityCommand(0.3, 0.0, 0.2)
+    for _ in range(30):
+        planner.step(cmd)
+    n1 = 600
+    t0 = time.perf_counter()
+    for _ in range(n1):
+        planner.step(cmd)
+    single = n1 / (time.perf_counter() - t0)
+    # network alone, single sample (numpy), for scale
+    X = np.random.default_rng(0).normal(size=(1, planner.model.cfg.n_in)).astype(np.float32)
+    t0 = time.perf_counter()
+    for _ in range(n1):
+        planner._np_net(X)
+    net_single = n1 / (time.perf_counter() - t0)
+    rng = np.random.default_rng(1)
+    starts = nm.sample_points(batch, rng)
+    bp = ARMP.load(model)
+    bp.reset(position=starts, yaw=rng.uniform(-np.pi, np.pi, batch), navmesh=nm)
+    for _ in range(5):
+        bp.step(cmd)
+    nb = 60
+    t0 = time.perf_counter()
+    for _ in range(nb):
+        bp.step(cmd)
+    batched = nb * batch / (time.perf_counter() - t0)
+    Xb = torch.randn(batch, planner.model.cfg.n_in)
+    with torch.inference_mode():
+        t0 = time.perf_counter()
+        for _ in range(nb):
+            planner.model(Xb)
+        net_batched = nb * batch / (time.perf_counter() - t0)
+    return dict(single_fps=single, batched_robot_fps=batched, batch=batch, net_single_fps=net_single,
+                net_batched_robot_fps=net_batched, torch_threads=torch.get_num_threads())
+
+
+# ----------------------------------------------------------------------------- report
+def main() -> int:
+    a = ARGS
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    import torch
+
+    torch.set_num_threads(a.threads)
+    model = a.model
+    probe = ARMP.load(model)
+    man = probe.manifest
+    results: dict = {}
+    t0 = time.perf_counter()
+    if "path" not in a.skip:
+        results["path"] = bench_path(model, out.parent, a.speed)
+        print("path", json.dumps(results["path"]), flush=True)
+    if "velocity" not in a.skip:
+        results["velocity"] = bench_velocity(model, out.parent)
+        print("velocity", json.dumps(results["velocity"]), flush=True)
+    if "turn" not in a.skip:
+        results["turn"] = bench_turn(model, out.parent)
+        print("turn", json.dumps(results["turn"]), flush=True)
+    if "random" not in a.skip:
+        results["random"] = bench_random(model, a.random_minutes)
+        print("random", json.dumps(results["random"]), flush=True)
+    if "speed" not in a.skip:
+        results["speed"] = bench_speed(model)
+        print("speed", json.dumps(results["speed"]), flush=True)
+    total = time.perf_counter() - t0
+    (out.with_suffix(".json")).write_text(json.dumps(results, indent=1))
+    out.write_text(report(results, man, a, total))
+    print(out)
+    return 0
+
+
+def _g(d: dict) -> str:
+    return ", ".join(f"{k} {v}" for k, v in d.items())
+
+
+def report(r: dict, man: dict, a, total: float) -> str:
+    lib = man.get("library", {})
+    fig = man.get("figures", {})
+    L = ["# ARMP planner benchmark", "",
+         f"`python benchmarks/armp_bench.py{' --model ' + a.model if a.model else ''} --threads {a.threads}"
+         f" --random-minutes {a.random_minutes}` ({total:.0f} s), {platform.processor() or platform.machine()}, "
+         f"{os.cpu_count()} CPUs (shared), BLAS/torch threads {a.threads}.", "",
+         "## Model", "",
+         f"- `{a.model or 'armp_nav/data/armp_model.pt'}`: {man.get('parameters', '?')} parameters, "
+         f"trained by `{man.get('command', '?')}`",
+         f"- library: {lib.get('n_traj')} trajectories, {lib.get('motion_s', 0) / 60:.1f} min of motion "
+         f"({', '.join(lib.get('kinds', []))}; gaits {', '.join(lib.get('gaits', []))}); "
+         f"rebuild: `{lib.get('rebuild', '?')}`",
+         f"- training: {fig.get('epochs')} epochs, best validation MSE {fig.get('best_val', float('nan')):.4f} "
+         f"(epoch {fig.get('best_epoch')}), {fig.get('train_seconds', 0):.0f} s of training", ""]
+    if "path" in r:
+        p = r["path"]
+        L += ["## Path following (apartment, navmesh path start -> simple_nav)", "",
+              "| path | speed | max COM deviation | mean | p95 | reached | final distance | guard |",
+              "|---|---|---|---|---|---|---|---|",
+              f"| {p['path_m']:.1f} m | {p['speed']} m/s | **{p['max_dev_cm']:.1f} cm** (paper 15.1, goal <= 10) | "
+              f"{p['mean_dev_cm']:.1f} cm | {p['p95_dev_cm']:.1f} cm | "
+              f"{'%.1f s' % p['reached_s'] if p['reached_s'] else 'no (%.0f s run)' % p['sim_s']} | "
+              f"{p['final_dist_m']:.2f} m | {_g(p['guard'])} |", "", "![path](armp_path.png)", ""]
+    if "velocity" in r:
+        v = r["velocity"]
+        rows = " | ".join(f"{s['cmd']:.1f}: {s['mean_avg']:.3f} (err {s['max_err_avg']:.3f})" for s in v["per_step"])
+        L += ["## Stepped velocity profile (flat ground, vx steps 0 / 0.2 / 0.4 / 0.1 / 0.3 / 0 m/s)", "",
+              f"- max |error| after 1 s of settling: **{v['max_err_avg']:.3f} m/s** on the 0.5 s average "
+              f"(paper 0.065, goal <= 0.05); {v['max_err_raw']:.3f} m/s on the raw base velocity "
+              f"(gait oscillation included); RMS {v['rms_err_avg']:.3f} m/s",
+              f"- per step, command: settled mean (max error): {rows}", f"- guard: {_g(v['guard'])}", "",
+              "![velocity](armp_velocity.png)", ""]
+    if "turn" in r:
+        t = r["turn"]
+        L += ["## 360-degree turn on the spot (yaw rate 0.5 rad/s for 12.6 s)", "",
+              f"- heading reached {t['reached_deg']:.0f} deg of 360; base drift {t['drift_m']:.2f} m "
+              f"(max {t['max_drift_m']:.2f} m); guard: {_g(t['guard'])}", "", "![turn](armp_turn.png)", ""]
+    if "random" in r:
+        q = r["random"]
+        L += [f"## Random velocity commands ({q['minutes']} min in apartment, a new command every 2 s)", "",
+              f"- non-finite frames: {q['nonfinite_frames']} of {q['frames']}; base height above the navmesh "
+              f"in [{q['base_height_min']:.3f}, {q['base_height_max']:.3f}] m; guard events: {_g(q['guard'])}", ""]
+    if "speed" in r:
+        s = r["speed"]
+        L += ["## Speed of the whole planner step (apartment navmesh, CPU)", "",
+              "| | whole step | network alone |", "|---|---|---|",
+              f"| 1 robot (numpy network) | **{s['single_fps']:.0f} frames/s** (target 2,000) | "
+              f"{s['net_single_fps']:.0f} frames/s |",
+              f"| {s['batch']} robots batched (torch network) | **{s['batched_robot_fps']:.0f} robot-frames/s** "
+              f"(target 20,000) | {s['net_batched_robot_fps']:.0f} robot-frames/s |", ""]
+    return "\n".join(L) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
