@@ -204,7 +204,7 @@ def test_wall_with_gap_geodesic_is_the_known_detour(gap_room):
     c2 = np.array([GAP_WALL_X[1], GAP_Y[0]])
     expected = _detour_length(a[:2], b[:2], c1, c2, R)
     assert 7.7 < expected < 8.0  # sanity of the hand formula itself
-    assert path.geodesic_distance == pytest.approx(expected, rel=0.025)
+    assert path.geodesic_distance == pytest.approx(expected, rel=0.01)  # the eroded corner is a staircase
     assert path.geodesic_distance >= expected - 1e-6 - CS  # never shorter than the true optimum
     # the path goes through the gap, never through the wall
     seg = path.points
@@ -566,3 +566,52 @@ def test_segments_navigable_needs_the_end_surface(stairs):
     assert stairs.segments_navigable(a, [X_UPPER + 1.0, 1.0, H_UPPER])
     assert not stairs.segments_navigable(a, [X_UPPER + 1.0, 1.0, 0.0])
     assert not stairs.segments_navigable([30.0, 1.0, 0.0], a)  # start off the navmesh
+
+
+@pytest.fixture(scope="module")
+def cluttered():
+    parts = room(8.0, 6.0) + [
+        box([1.5, 1.0, -0.1], [2.5, 2.2, 0.8]),
+        box([4.0, 0.0, -0.1], [4.2, 3.5, 1.0]),
+        box([5.5, 3.0, -0.1], [6.8, 3.6, 0.8]),
+        box([2.5, 4.0, -0.1], [3.1, 4.6, 0.8]),
+    ]
+    return navmesh.bake(scene(parts))
+
+
+def test_find_path_is_never_longer_than_a_grid_path(cluttered):
+    """Any valid path bounds the geodesic from above: an 8-connected walk over linked
+    cells (scipy's Dijkstra, independent of find_path) is one."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from navmesh.heightfield import diagonal_neighbours
+
+    nm = cluttered
+    links = nm._spans.links
+    nbrs = np.concatenate([links, diagonal_neighbours(links)], axis=1)
+    w = np.array([1, 1, 1, 1, 2**0.5, 2**0.5, 2**0.5, 2**0.5]) * nm.cell_size
+    src, k = np.nonzero(nbrs >= 0)
+    g = coo_matrix((w[k], (src, nbrs[src, k])), shape=(nm.num_cells,) * 2).tocsr()
+    centers = nm.cell_centers()
+    rng = np.random.default_rng(5)
+    idx = rng.choice(nm.num_cells, size=(25, 2), replace=False)
+    dist = dijkstra(g, indices=idx[:, 0])
+    for row, (i, j) in enumerate(idx):
+        p = nm.find_path(centers[i], centers[j])
+        assert p.found
+        assert p.geodesic_distance <= dist[row, j] + 1e-9
+        assert p.geodesic_distance >= np.linalg.norm(centers[j] - centers[i]) - 1e-9
+        assert nm.segments_navigable(p.points[:-1], p.points[1:]).all()
+
+
+def test_find_path_is_never_longer_than_rrt_star(cluttered):
+    from armp_nav.planning import NavMeshSpace, RRTStar
+
+    rng = np.random.default_rng(2)
+    for seed in range(3):
+        a, b = cluttered.sample_points(2, rng)
+        p = cluttered.find_path(a, b)
+        r = RRTStar(NavMeshSpace(cluttered), seed=seed).plan(a, b, max_iterations=3000)
+        xy = lambda q: np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1).sum()  # noqa: E731
+        assert r.success and xy(p.points) <= xy(r.points) + 1e-6
