@@ -33,7 +33,7 @@ TARGETS = {  # (motion, render, num_envs) -> target SPS from issue 6
 }
 
 
-def make(motion: str, render: bool, num_envs: int, scene: str, width: int):
+def make(motion: str, render: bool, num_envs: int, scene: str, width: int, model: str | None = None):
     import gymnasium as gym
 
     import armp_nav  # noqa: F401
@@ -42,14 +42,17 @@ def make(motion: str, render: bool, num_envs: int, scene: str, width: int):
         "pointgoal_with_gps_compass", "proprio")
     kw = dict(scene=scene, motion=motion, action_mode="velocity", time_step=0.5, sensors=sensors, width=width,
               height=width)
+    if motion == "armp":
+        kw["armp_model"] = model
     if num_envs == 1:
         return gym.make("armp_nav/PointNav-v0", **kw)
     return gym.make_vec("armp_nav/PointNav-v0", num_envs=num_envs, **kw)
 
 
-def measure(motion: str, render: bool, num_envs: int, scene: str, width: int, seconds: float) -> dict:
+def measure(motion: str, render: bool, num_envs: int, scene: str, width: int, seconds: float,
+            model: str | None = None) -> dict:
     t0 = time.perf_counter()
-    env = make(motion, render, num_envs, scene, width)
+    env = make(motion, render, num_envs, scene, width, model)
     vector = num_envs > 1
     env.reset(seed=0)
     env.action_space.seed(0)
@@ -74,11 +77,11 @@ def _step(env, vector: bool) -> None:
         env.reset()
 
 
-def armp_ok() -> tuple[bool, str]:
+def armp_ok(model: str | None) -> tuple[bool, str]:
     try:
         from armp_nav.motion.planner import ARMP
 
-        ARMP.load()
+        ARMP.load(model)
         return True, ""
     except Exception as exc:  # noqa: BLE001
         return False, f"{type(exc).__name__}: {exc}"
@@ -91,12 +94,20 @@ def main(argv=None) -> int:
     p.add_argument("--width", type=int, default=128, help="camera width = height, px")
     p.add_argument("--seconds", type=float, default=4.0, help="measuring time per configuration")
     p.add_argument("--quick", action="store_true", help="1 s per configuration")
+    p.add_argument("--armp-model", default=None, help="ARMP model file (default: the shipped model)")
+    p.add_argument("--torch-threads", type=int, default=1,
+                   help="torch intra-op threads (default 1: on a shared 2-core box 2 threads ran the batched "
+                   "network 2.7x slower)")
     p.add_argument("--write", action="store_true", help="write benchmarks/results/env.md")
     args = p.parse_args(argv)
     secs = 1.0 if args.quick else args.seconds
+    if args.torch_threads:
+        import torch
+
+        torch.set_num_threads(args.torch_threads)
     motions = ["teleport", "armp"] if args.motion == "both" else [args.motion]
     rows = []
-    ok, why = armp_ok()
+    ok, why = armp_ok(args.armp_model)
     for motion in motions:
         for render in (False, True):
             for n in (1, 4, 16):
@@ -104,7 +115,7 @@ def main(argv=None) -> int:
                 if motion == "armp" and not ok:
                     rows.append((key, None, why))
                     continue
-                r = measure(motion, render, n, args.scene, args.width, secs)
+                r = measure(motion, render, n, args.scene, args.width, secs, args.armp_model)
                 rows.append((key, r, ""))
                 target = TARGETS.get(key)
                 print(f"{motion:9s} render={'rgbd' if render else 'none':4s} envs={n:2d}  {r['sps']:9.1f} SPS"
@@ -116,6 +127,7 @@ def main(argv=None) -> int:
         f"actions, 0.5 s steps, {args.width} x {args.width} RGB-D where rendered (pybullet TinyRenderer), "
         f"{secs:.0f} s per row; vector rows use the batched `PointNavVectorEnv` (`gym.make_vec`).",
         f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}.",
+        f"ARMP model: {args.armp_model or 'the shipped model'}; torch threads: {args.torch_threads}.",
         "",
         "| motion | rendering | envs | SPS (agent-steps/s) | target |",
         "|---|---|---:|---:|---:|",

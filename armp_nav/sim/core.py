@@ -217,6 +217,7 @@ class PointNavSim:
             "floor": self.floor_name(float(self.backend.state.position[i, 2])),
             "path_length": float(t.path_length[i]),
             "motion_frames": int(t.motion_frames[i]),
+            "unreachable_steps": int(t.unreachable[i]),
             "episode_id": e.episode_id if e is not None else "",
         }
         for k, v in self.guard_totals.items():
@@ -237,6 +238,7 @@ class PointNavSim:
             "floor": np.array([self.floors[int(k)][0] for k in fl], dtype=object),
             "path_length": t.path_length.copy(),
             "motion_frames": t.motion_frames.copy(),
+            "unreachable_steps": t.unreachable.copy(),
             "episode_id": np.array([e.episode_id if e is not None else "" for e in self.current], dtype=object),
         }
         for k, v in self.guard_totals.items():

@@ -10,6 +10,8 @@ and :class:`PointNavTask`, the per-episode bookkeeping for ``n`` agents.
 * reward — ``slack_reward + (previous distance - distance) + success_reward * success``
   (habitat-baselines' ``NavRLEnv``).
 * STOP ends the episode (``terminated``); the time limit is ``register(max_episode_steps)``.
+* A position the navmesh cannot connect to the goal (only ARMP can put the body there)
+  keeps the previous distance and counts in ``unreachable``, so rewards stay finite.
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ class PointNavTask:
         self.motion_frames = np.zeros(n, np.int64)
         self.success = np.zeros(n, bool)
         self.stopped = np.zeros(n, bool)
+        self.unreachable = np.zeros(n, np.int64)
         self._last = np.zeros((n, 3))
 
     def geodesic(self, positions: np.ndarray, goals: np.ndarray) -> np.ndarray:
@@ -88,6 +91,7 @@ class PointNavTask:
         self.motion_frames[index] = 0
         self.success[index] = False
         self.stopped[index] = False
+        self.unreachable[index] = 0
         self._last[index] = positions
 
     def update(self, positions: np.ndarray, stop: np.ndarray, collided: np.ndarray, frames: np.ndarray,
@@ -99,7 +103,12 @@ class PointNavTask:
         d = self.distance.copy()
         if moved.any():
             idx = np.nonzero(moved)[0]
-            d[idx] = self.geodesic(positions[idx], self.goal[idx])
+            new = self.geodesic(positions[idx], self.goal[idx])
+            # a point the navmesh cannot connect to the goal (a robot pushed off its island)
+            # keeps the last distance, and the event is counted
+            bad = ~np.isfinite(new)
+            self.unreachable[idx[bad]] += 1
+            d[idx[~bad]] = new[~bad]
         if walked is None:
             walked = np.linalg.norm(positions - self._last, axis=1)
         self.path_length += walked
