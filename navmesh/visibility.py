@@ -50,6 +50,7 @@ class RectIndex:
     nb: np.ndarray  # (E,) rectangle across
     z0: np.ndarray  # (E,) heights at lo / hi
     z1: np.ndarray
+    dz: np.ndarray  # (E,) height change per metre along the portal
 
 
 def rect_index(grid: Grid, col: np.ndarray, rects: Rects) -> RectIndex:
@@ -84,7 +85,9 @@ def rect_index(grid: Grid, col: np.ndarray, rects: Rects) -> RectIndex:
     group = rect * 4 + side
     key = group * stride + lo2
     order = np.argsort(key, kind="stable")
-    return RectIndex(box, stride, group[order], key[order], lo2[order], hi2[order], nb[order], z0[order], z1[order])
+    lo2, hi2, z0, z1 = lo2[order], hi2[order], z0[order], z1[order]
+    dz = (z1 - z0) / np.maximum(hi2 - lo2, 1e-12)
+    return RectIndex(box, stride, group[order], key[order], lo2, hi2, nb[order], z0, z1, dz)
 
 
 def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarray, b: np.ndarray, record: bool = False):
@@ -122,7 +125,8 @@ def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarra
         if done.any():
             i = active[done]
             visible[i[cur[i] == rb[i]]] = True
-            length[i] += np.linalg.norm(b[i] - prev[i], axis=1)
+            q = b[i] - prev[i]
+            length[i] += np.sqrt(np.einsum("ij,ij->i", q, q))
             go = ~done
             active, r, tx, ty, texit = active[go], r[go], tx[go], ty[go], texit[go]
             if active.size == 0:
@@ -142,8 +146,11 @@ def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarra
             z = np.where(use, z2, z)
         keep = nb >= 0
         j = i[keep]
-        pt = np.column_stack([e[keep], z[keep]])
-        length[j] += np.linalg.norm(pt - prev[j], axis=1)
+        pt = np.empty((len(j), 3))
+        pt[:, :2] = e[keep]
+        pt[:, 2] = z[keep]
+        q = pt - prev[j]
+        length[j] += np.sqrt(np.einsum("ij,ij->i", q, q))
         prev[j] = pt
         t[j] = texit[keep]
         cur[j] = nb[keep]
@@ -160,10 +167,11 @@ def _lookup(ix: RectIndex, rect: np.ndarray, side: np.ndarray, along: np.ndarray
         return np.full(len(rect), -1), np.zeros(len(rect))
     group = rect * 4 + side
     pos = np.searchsorted(ix.key, group * ix.stride + along + _TOL, side="right") - 1
-    pos = np.clip(pos, 0, len(ix.key) - 1)
-    inside = (ix.group[pos] == group) & (ix.lo[pos] - _TOL <= along) & (along <= ix.hi[pos] + _TOL)
-    f = np.clip((along - ix.lo[pos]) / np.maximum(ix.hi[pos] - ix.lo[pos], 1e-12), 0.0, 1.0)
-    z = ix.z0[pos] + f * (ix.z1[pos] - ix.z0[pos])
+    pos[pos < 0] = 0
+    lo = ix.lo[pos]
+    inside = (ix.group[pos] == group) & (lo - _TOL <= along) & (along <= ix.hi[pos] + _TOL)
+    z0 = ix.z0[pos]
+    z = z0 + (along - lo) * ix.dz[pos]
     return np.where(inside, ix.nb[pos], -1), z
 
 
