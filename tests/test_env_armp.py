@@ -31,8 +31,10 @@ def model(tmp_path_factory) -> str:
     return out
 
 
-def test_check_env_with_armp(model):
-    env = gym.make(ENV_ID, scene="obstacle_corridor", motion="armp", armp_model=model, width=32, height=32)
+@pytest.mark.parametrize("mode", ["velocity", "discrete", "waypoint"])
+def test_check_env_with_armp(model, mode):
+    env = gym.make(ENV_ID, scene="obstacle_corridor", motion="armp", armp_model=model, action_mode=mode,
+                   width=32, height=32)
     check_env(env.unwrapped, skip_render_check=True)
     env.close()
 

@@ -33,6 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="a named goal of the scene or X Y Z (default: the scene's first goal)")
     p.add_argument("--motion", default="auto", choices=("auto", "armp", "teleport"),
                    help="motion backend (auto: armp when its model loads, else teleport)")
+    p.add_argument("--armp-model", default=None, help="ARMP model file (default: the shipped model)")
     p.add_argument("--width", type=int, default=128, help="egocentric camera width (px)")
     p.add_argument("--height", type=int, default=128, help="egocentric camera height (px)")
     p.add_argument("--speed", type=float, default=0.5, help="walking speed along the path, m/s")
@@ -155,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidCommandError(f"--every must be >= 1, got {args.every}")
     motion, note = args.motion, ""
     if motion == "auto":
-        ok, why = _armp_available(None)
+        ok, why = _armp_available(args.armp_model)
         motion = "armp" if ok else "teleport"
         if not ok:
             note = f"ARMP is not available ({why}); using the teleport backend"
@@ -163,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     env = PointNavEnv(
         scene=args.scene, motion=motion, action_mode="waypoint", waypoint_range=max(1.0, 1.5 * args.lookahead),
         waypoint_speed=args.speed, time_step=args.time_step, width=args.width, height=args.height,
-        sensors=("pointgoal_with_gps_compass", "proprio"),
+        sensors=("pointgoal_with_gps_compass", "proprio"), armp_model=args.armp_model,
     )
     sim = env.sim
     nm, info = sim.navmesh, sim.info

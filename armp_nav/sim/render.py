@@ -208,19 +208,28 @@ class SceneRenderer:
             self.pose(state, i)
         yaw = state.yaw[i]
         target = state.base_pos[i]
-        eye = target + np.array([-distance * math.cos(yaw), -distance * math.sin(yaw), elevation])
-        # stay on the robot's side of walls and ceilings: pull the camera in to 85 % of the
-        # first surface between the trunk and the camera
-        d = eye - target
-        length = float(np.linalg.norm(d))
-        hit, _, _ = self._mesh.ray.intersects_location(target[None], (d / length)[None], multiple_hits=False)
-        if len(hit):
-            near = float(np.linalg.norm(hit - target, axis=1).min())
-            if near < length:
-                eye = target + d * (0.85 * near / length)
+        eye = self._follow_eye(target, yaw, distance, elevation)
         view = self.pb.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
         proj = self.pb.computeProjectionMatrixFOV(60.0, width / height, 0.05, 30.0)
         return self._image(view, proj, width, height, False)[0]
+
+    def _follow_eye(self, target: np.ndarray, yaw: float, distance: float, elevation: float) -> np.ndarray:
+        """The follow camera's eye: behind and above ``target``; where a wall or ceiling is
+        in the way, a closer and higher spot, else the first spot pulled in to 85 % of the
+        first surface between the trunk and the camera."""
+        back = np.array([-math.cos(yaw), -math.sin(yaw), 0.0])
+        first = None
+        for scale_d, scale_e in ((1.0, 1.0), (0.6, 1.3), (0.25, 1.6)):
+            eye = target + back * distance * scale_d + np.array([0.0, 0.0, elevation * scale_e])
+            d = eye - target
+            length = float(np.linalg.norm(d))
+            hit, _, _ = self._mesh.ray.intersects_location(target[None], (d / length)[None], multiple_hits=False)
+            near = float(np.linalg.norm(hit - target, axis=1).min()) if len(hit) else np.inf
+            if near >= length:
+                return eye
+            if first is None:
+                first = target + d * (0.85 * near / length)
+        return first
 
     def close(self) -> None:
         if self.cid is not None:
