@@ -8,6 +8,9 @@ Runs the planner (the shipped model unless ``--model``) and writes
 * a stepped forward-velocity profile on flat ground: max error of the base's forward
   velocity after 1 s of settling in each step, raw and averaged over 0.5 s (paper 0.065 m/s);
 * a 360-degree turn on the spot (yaw-rate command): yaw reached, drift;
+* climbing the house's 8 x 0.21 m stairs (``find_path`` start -> upper_room, ``PathCommand``);
+* walking at the corridor's 0.2 x 0.4 m obstacle from 3 approach distances: crossed?
+  feet or trunk inside the obstacle?
 * random commands (``--random-minutes``, default 2) in apartment: divergence checks
   (base height range, NaN) and guard events;
 * speed of the whole ``planner.step`` (targets, navmesh, blending, features, network,
@@ -40,7 +43,8 @@ def _args():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--speed", type=float, default=0.3, help="path-following speed, m/s")
     ap.add_argument("--random-minutes", type=float, default=2.0)
-    ap.add_argument("--skip", nargs="*", default=[], choices=["path", "velocity", "turn", "random", "speed"])
+    ap.add_argument("--skip", nargs="*", default=[],
+                    choices=["path", "velocity", "turn", "stairs", "jump", "random", "speed"])
     return ap.parse_args()
 
 
@@ -229,6 +233,105 @@ def bench_turn(model, out_dir: Path, rate: float = 0.5) -> dict:
     return res
 
 
+# ----------------------------------------------------------------------------- stairs
+def bench_stairs(model, out_dir: Path, speed: float = 0.25) -> dict:
+    nm = _navmesh("two_story_house")
+    info = scenes.load_info("two_story_house")
+    start = np.array(info["start"]["position"], float)
+    goal = np.array(info["goals"]["upper_room"], float)
+    path = nm.find_path(start, goal)
+    planner = ARMP.load(model)
+    planner.reset(position=start, yaw=info["start"]["yaw"], navmesh=nm)
+    cmd = armp_nav.PathCommand(path.points, speed=speed)
+    fs = []
+    for _ in range(int((path.geodesic_distance / speed * 2 + 20) * 30)):
+        f = planner.step(cmd)
+        fs.append(f)
+        if np.linalg.norm(f.base_pos[:2] - goal[:2]) < 0.25 and f.base_pos[2] > 1.68:
+            break
+    base = np.array([f.base_pos for f in fs])
+    feet = np.array([f.feet_pos for f in fs])
+    st = info["features"]["stairs"]
+    on = (base[:, 0] > st["x_range"][0] - 0.5) & (base[:, 0] < st["x_range"][1] + 0.5) & \
+         (base[:, 1] > st["y_range"][0] - 0.3)
+    upper = base[:, 2] > 1.68 + 0.25
+    res = dict(path_m=float(path.geodesic_distance), reached_upper=bool(upper.any()),
+               reached_goal=bool(np.linalg.norm(base[-1, :2] - goal[:2]) < 0.25 and upper[-1]),
+               seconds=len(fs) / 30, max_base_z=float(base[:, 2].max()), guard=fs[-1].guard,
+               final_xy=base[-1, :2].round(2).tolist())
+    plt = _plt()
+    fig, axs = plt.subplots(1, 2, figsize=(11, 3.8))
+    sel = on if on.any() else slice(None)
+    axs[0].plot(base[sel, 0], base[sel, 2], label="base")
+    for j, n in enumerate(("FR", "FL", "RR", "RL")):
+        axs[0].plot(feet[sel, j, 0], feet[sel, j, 2], lw=0.7, label=f"{n} foot")
+    xs = np.array([0.0] + [a for r in st["tread_x_ranges"] for a in r] + [7.0])
+    zs = np.array([0.0] + [h for h in st["tread_heights"] for _ in (0, 1)] + [1.68])
+    axs[0].step(xs, zs, "k", where="post", lw=1.5, label="treads")
+    axs[0].set_xlim(st["x_range"][0] - 0.6, st["x_range"][1] + 0.6)
+    axs[0].set_xlabel("x [m]")
+    axs[0].set_ylabel("z [m]")
+    axs[0].legend(fontsize=7)
+    axs[0].set_title("stairs: base and feet heights")
+    axs[1].plot(np.arange(len(base)) / 30, base[:, 2])
+    axs[1].set_xlabel("t [s]")
+    axs[1].set_ylabel("base z [m]")
+    axs[1].set_title(f"reached upper floor: {res['reached_upper']}, goal: {res['reached_goal']}")
+    fig.tight_layout()
+    fig.savefig(out_dir / "armp_stairs.png", dpi=110)
+    plt.close(fig)
+    return res
+
+
+# ----------------------------------------------------------------------------- obstacle
+def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return np.all((p > lo) & (p < hi), axis=-1)
+
+
+def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0.3) -> dict:
+    from armp_nav.motion.frames import quat_to_matrix
+
+    nm = _navmesh("obstacle_corridor")
+    ob = scenes.load_info("obstacle_corridor")["features"]["obstacle"]
+    r = aliengo()
+    lo = np.array([ob["x"][0], ob["y"][0], 0.0])
+    hi = np.array([ob["x"][1], ob["y"][1], ob["height"]])
+    # trunk collision box sampled on its surface (body frame)
+    g = np.stack(np.meshgrid(*[np.linspace(-0.5, 0.5, 5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    g = g[np.abs(g).max(1) >= 0.5] * r.trunk_size
+    out = []
+    plt = _plt()
+    fig, axs = plt.subplots(len(distances), 1, figsize=(9, 2.6 * len(distances)), sharex=True)
+    for ax, d in zip(np.atleast_1d(axs), distances):
+        x0 = ob["x"][0] - d
+        planner = ARMP.load(model)
+        planner.reset(position=(x0, 0.0, 0.0), yaw=0.0, navmesh=nm)
+        fs = [planner.step(armp_nav.VelocityCommand(speed, 0.0, 0.0))
+              for _ in range(int((d + 0.4 + 1.5) / speed * 30))]
+        base = np.array([f.base_pos for f in fs])
+        feet = np.array([f.feet_pos for f in fs])
+        R = quat_to_matrix(np.array([f.base_quat for f in fs]))
+        trunk = base[:, None] + np.einsum("tij,kj->tki", R, g)
+        feet_in = _inside(feet, lo, hi - [0, 0, 0.0] + [0, 0, r.foot_radius - 0.01])
+        trunk_in = _inside(trunk, lo, hi)
+        crossed = bool(base[-1, 0] > ob["x"][1] + 0.3)
+        out.append(dict(distance_m=d, crossed=crossed, foot_frames_inside=int(feet_in.any(1).sum()),
+                        trunk_frames_inside=int(trunk_in.any(1).sum()), max_base_z=float(base[:, 2].max()),
+                        final_x=float(base[-1, 0]), guard=fs[-1].guard))
+        ax.fill_between([ob["x"][0], ob["x"][1]], 0, ob["height"], color="#d62728", alpha=0.4, label="obstacle")
+        ax.plot(base[:, 0], base[:, 2], "k", label="base")
+        for j in range(4):
+            ax.plot(feet[:, j, 0], feet[:, j, 2], lw=0.7)
+        ax.set_ylabel("z [m]")
+        ax.set_title(f"start {d} m before: crossed {crossed}, frames with a foot inside "
+                     f"{out[-1]['foot_frames_inside']}, trunk inside {out[-1]['trunk_frames_inside']}", fontsize=9)
+    np.atleast_1d(axs)[-1].set_xlabel("x [m]")
+    fig.tight_layout()
+    fig.savefig(out_dir / "armp_jump.png", dpi=110)
+    plt.close(fig)
+    return dict(runs=out)
+
+
 # ----------------------------------------------------------------------------- random commands
 def bench_random(model, minutes: float, seed: int = 0) -> dict:
     nm = _navmesh("apartment")
@@ -318,6 +421,12 @@ def main() -> int:
     if "turn" not in a.skip:
         results["turn"] = bench_turn(model, out.parent)
         print("turn", json.dumps(results["turn"]), flush=True)
+    if "stairs" not in a.skip:
+        results["stairs"] = bench_stairs(model, out.parent)
+        print("stairs", json.dumps(results["stairs"]), flush=True)
+    if "jump" not in a.skip:
+        results["jump"] = bench_jump(model, out.parent)
+        print("jump", json.dumps(results["jump"]), flush=True)
     if "random" not in a.skip:
         results["random"] = bench_random(model, a.random_minutes)
         print("random", json.dumps(results["random"]), flush=True)
@@ -373,6 +482,20 @@ def report(r: dict, man: dict, a, total: float) -> str:
         L += ["## 360-degree turn on the spot (yaw rate 0.5 rad/s for 12.6 s)", "",
               f"- heading reached {t['reached_deg']:.0f} deg of 360; base drift {t['drift_m']:.2f} m "
               f"(max {t['max_drift_m']:.2f} m); guard: {_g(t['guard'])}", "", "![turn](armp_turn.png)", ""]
+    if "stairs" in r:
+        q = r["stairs"]
+        L += ["## Stairs (two_story_house, find_path start -> upper_room over the 8 x 0.21 m stairs, 0.25 m/s)", "",
+              f"- reached the upper floor: **{q['reached_upper']}**; reached the goal: {q['reached_goal']} "
+              f"({q['seconds']:.0f} s, path {q['path_m']:.1f} m, max base z {q['max_base_z']:.2f} m, "
+              f"final xy {q['final_xy']}); guard: {_g(q['guard'])}", "", "![stairs](armp_stairs.png)", ""]
+    if "jump" in r:
+        L += ["## The 0.2 x 0.4 m obstacle (obstacle_corridor, VelocityCommand(0.3, 0, 0))", "",
+              "| start before the obstacle | crossed | frames with a foot inside | frames with the trunk inside "
+              "| max base z | guard |", "|---|---|---|---|---|---|"]
+        for q in r["jump"]["runs"]:
+            L.append(f"| {q['distance_m']} m | {q['crossed']} | {q['foot_frames_inside']} | "
+                     f"{q['trunk_frames_inside']} | {q['max_base_z']:.2f} m | {_g(q['guard'])} |")
+        L += ["", "Legs other than the toe spheres are not checked.", "", "![jump](armp_jump.png)", ""]
     if "random" in r:
         q = r["random"]
         L += [f"## Random velocity commands ({q['minutes']} min in apartment, a new command every 2 s)", "",

@@ -50,9 +50,15 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
 
 def rotz(yaw: np.ndarray) -> np.ndarray:
     """(...,) -> (..., 3, 3) rotation about z."""
+    yaw = np.asarray(yaw, dtype=float)
     c, s = np.cos(yaw), np.sin(yaw)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    R = np.zeros(yaw.shape + (3, 3))
+    R[..., 0, 0] = c
+    R[..., 0, 1] = -s
+    R[..., 1, 0] = s
+    R[..., 1, 1] = c
+    R[..., 2, 2] = 1.0
+    return R
 
 
 def heading_of(R: np.ndarray) -> np.ndarray:
@@ -62,14 +68,27 @@ def heading_of(R: np.ndarray) -> np.ndarray:
 
 def rot2(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Rotate planar vectors ``v (n, ..., 2)`` by ``yaw (n,)`` (counter-clockwise)."""
-    c = np.cos(yaw).reshape((-1,) + (1,) * (v.ndim - 2))
-    s = np.sin(yaw).reshape(c.shape)
-    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], -1)
+    shape = (-1,) + (1,) * (v.ndim - 2)
+    c = np.cos(yaw).reshape(shape)
+    s = np.sin(yaw).reshape(shape)
+    out = np.empty(np.broadcast_shapes(v.shape, c.shape + (1,)))
+    x, y = v[..., 0], v[..., 1]
+    out[..., 0] = c * x - s * y
+    out[..., 1] = s * x + c * y
+    return out
 
 
 def rot3(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Rotate 3-vectors ``v (n, ..., 3)`` about z by ``yaw (n,)``."""
-    return np.concatenate([rot2(v[..., :2], yaw), v[..., 2:3]], -1)
+    shape = (-1,) + (1,) * (v.ndim - 2)
+    c = np.cos(yaw).reshape(shape)
+    s = np.sin(yaw).reshape(shape)
+    out = np.empty(np.broadcast_shapes(v.shape, c.shape + (1,)))
+    x, y = v[..., 0], v[..., 1]
+    out[..., 0] = c * x - s * y
+    out[..., 1] = s * x + c * y
+    out[..., 2] = v[..., 2]
+    return out
 
 
 def rot6d(R: np.ndarray) -> np.ndarray:
