@@ -77,6 +77,49 @@ def _step(env, vector: bool) -> None:
         env.reset()
 
 
+def components(scene: str, width: int, model: str | None, armp: bool) -> list[tuple[str, float]]:
+    """Mean milliseconds of the pieces one env step is made of (for the table's notes)."""
+    from armp_nav import scenes
+    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.sim.backends import TeleportBackend
+    from armp_nav.sim.config import EnvConfig
+    from armp_nav.sim.render import SceneRenderer
+
+    nm, _ = load_navmesh(scene)
+    rng = np.random.default_rng(0)
+    a = nm.sample_points(60, rng)
+    b = nm.sample_points(60, rng)
+    out = []
+
+    def timed(label, fn, reps):
+        fn()
+        t = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        out.append((label, (time.perf_counter() - t) / reps * 1e3))
+
+    it = iter(range(10**9))
+    timed("navmesh find_path (geodesic distance_to_goal), one agent", lambda: nm.find_path(a[next(it) % 60], b[next(it) % 60]), 60)
+    step = np.array([0.25, 0.0, 0.0])
+    timed("navmesh try_step 0.25 m, one agent", lambda: nm.try_step(a[0], a[0] + step), 60)
+    timed("navmesh try_step 0.25 m, 16 agents batched", lambda: nm.try_step(a[:16], a[:16] + step), 30)
+    back = TeleportBackend(nm, 1, EnvConfig())
+    back.reset(a[:1], np.zeros(1))
+    r = SceneRenderer(scenes.load(scene), width, width)
+    timed(f"egocentric RGB-D {width} x {width} (TinyRenderer)", lambda: r.egocentric(back.state), 20)
+    r.close()
+    if armp:
+        from armp_nav.motion.commands import VelocityCommand
+        from armp_nav.motion.planner import ARMP
+
+        for n in (1, 16):
+            pl = ARMP.load(model)
+            pl.reset(position=a[:n], yaw=np.zeros(n), navmesh=nm)
+            cmd = VelocityCommand(0.5, 0.0, 0.0)
+            timed(f"ARMP planner frame, batch {n} (x15 per 0.5 s step)", lambda: pl.step(cmd), 30)
+    return out
+
+
 def armp_ok(model: str | None) -> tuple[bool, str]:
     try:
         from armp_nav.motion.planner import ARMP
@@ -137,6 +180,12 @@ def main(argv=None) -> int:
         sps = f"{r['sps']:.0f}" if r else f"n/a ({note})"
         lines.append(f"| {motion} | {'RGB-D ' + str(args.width) if render else 'none'} | {n} | {sps} | "
                      f"{'' if target is None else f'>= {target}'} |")
+    lines += ["", "Where the time goes (mean ms per call, same machine, same run):", "",
+              "| piece | ms |", "|---|---:|"]
+    for label, ms in components(args.scene, args.width, args.armp_model, ok and "armp" in motions):
+        lines.append(f"| {label} | {ms:.2f} |")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines += ["", f"Load average at the end: {load:.1f} (other jobs share the CPUs; rerun for a quiet number)."]
     text = "\n".join(lines) + "\n"
     print()
     print(text)
