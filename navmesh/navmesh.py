@@ -309,8 +309,7 @@ class NavMesh:
                 bound = visibility.upper_bound(graph, ra, rb, pa, pb) * (1 + 1e-6) + 1e-6
                 best = visibility.shortest(self, graph, pa, pb, bound)
                 if best is not None:
-                    corners, _ = best
-                    pts = visibility.polyline(self, [pa] + [graph.xyz[c] for c in corners] + [pb])
+                    pts = best[0]
             if pts is None:  # too many corners for the visibility graph: Detour's corridor + funnel
                 found = pathfind.corridor(rects, pa, pb, ra, rb)
                 if found is None:

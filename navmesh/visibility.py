@@ -94,7 +94,8 @@ def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarra
     """Walk segments a -> b (n, 3) from rectangle ``ra`` and see whether they end in ``rb``.
 
     Returns (visible (n,) bool, length (n,) m along the surface, crossings) where
-    crossings, when ``record``, is a list per segment of the (3,) portal crossing points.
+    crossings, when ``record``, is ``(ray (k,), point (k, 3))``: every portal crossing,
+    in walking order within each ray.
     """
     n = len(ra)
     org = np.asarray(grid.origin)
@@ -105,7 +106,8 @@ def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarra
     prev = a.copy()
     length = np.zeros(n)
     visible = np.zeros(n, dtype=bool)
-    crossings: list[list[np.ndarray]] | None = [[] for _ in range(n)] if record else None
+    rec_ray: list[np.ndarray] = []
+    rec_pt: list[np.ndarray] = []
     movx, movy = d[:, 0] != 0, d[:, 1] != 0
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(d != 0, 1.0 / d, 0.0)
@@ -155,10 +157,16 @@ def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarra
         t[j] = texit[keep]
         cur[j] = nb[keep]
         if record:
-            for k, q in zip(j.tolist(), pt):
-                crossings[k].append(q)
+            rec_ray.append(j)
+            rec_pt.append(pt)
         active = j
-    return visible, length, crossings
+    if not record:
+        return visible, length, None
+    if rec_ray:
+        ray, pts = np.concatenate(rec_ray), np.concatenate(rec_pt)
+        order = np.argsort(ray, kind="stable")  # iterations are in walking order
+        return visible, length, (ray[order], pts[order])
+    return visible, length, (np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
 
 
 def _lookup(ix: RectIndex, rect: np.ndarray, side: np.ndarray, along: np.ndarray):
@@ -184,6 +192,9 @@ class CornerGraph:
     pred: np.ndarray  # (C, C) predecessors
     rect_start: np.ndarray  # (R + 1,) CSR offsets: corners on each rectangle's boundary
     rect_corner: np.ndarray  # corner ids
+    edge_id: dict  # (i, j) with i < j -> edge index
+    edge_start: np.ndarray  # (E + 1,) CSR offsets into edge_pts
+    edge_pts: np.ndarray  # (K, 3) portal crossings of each edge walked from i to j
 
 
 def corners(grid: Grid, col: np.ndarray, z: np.ndarray, links: np.ndarray, island: np.ndarray):
@@ -240,19 +251,25 @@ def build_graph(nm, max_corners: int, batch: int = 20000) -> CornerGraph | None:
     u = xyz[jj, :2] - xyz[ii, :2]
     ok = tangent(quad[ii], u) & tangent(quad[jj], u) & (np.abs(u).sum(axis=1) > 0)
     ii, jj = ii[ok], jj[ok]
-    src, dst, w = [], [], []
+    src, dst, w, counts, pts = [], [], [], [], []
     for k in range(0, len(ii), batch):
         a, b = xyz[ii[k : k + batch]], xyz[jj[k : k + batch]]
         a2, b2 = nudged(a, b, eps)
         ra, rb = locate_rect(nm, a2), locate_rect(nm, b2)
-        vis, length, _ = walk(ix, nm.grid, ra, rb, a2, b2)
+        vis, length, (ray, cpts) = walk(ix, nm.grid, ra, rb, a2, b2, record=True)
         vis &= (ra >= 0) & (rb >= 0)
         src.append(ii[k : k + batch][vis])
         dst.append(jj[k : k + batch][vis])
         w.append(length[vis] + 2 * eps)
+        keep = vis[ray]
+        counts.append(np.bincount(ray[keep], minlength=len(a))[vis])
+        pts.append(cpts[keep])
     src = np.concatenate(src) if src else np.zeros(0, dtype=np.int64)
     dst = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int64)
     w = np.concatenate(w) if w else np.zeros(0)
+    edge_start = np.concatenate([[0], np.cumsum(np.concatenate(counts))]) if counts else np.zeros(1, dtype=np.int64)
+    edge_pts = np.concatenate(pts) if pts else np.zeros((0, 3))
+    edge_id = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(src.tolist(), dst.tolist()))}
     g = coo_matrix((np.maximum(w, 1e-12), (src, dst)), shape=(C, C)).tocsr()
     dist, pred = dijkstra(g, directed=False, return_predecessors=True)
     # the rectangles each corner bounds (it sees all of them: they are convex)
@@ -269,7 +286,7 @@ def build_graph(nm, max_corners: int, batch: int = 20000) -> CornerGraph | None:
     order = np.argsort(owner_r[keep], kind="stable")
     rc = owner_c[keep][order]
     rs = np.searchsorted(owner_r[keep][order], np.arange(nm._rects.count + 1))
-    return CornerGraph(xyz, quad, isl, dist, pred, rs, rc)
+    return CornerGraph(xyz, quad, isl, dist, pred, rs, rc, edge_id, edge_start.astype(np.int64), edge_pts)
 
 
 def upper_bound(g: CornerGraph, ra: int, rb: int, a: np.ndarray, b: np.ndarray) -> float:
@@ -287,9 +304,9 @@ def upper_bound(g: CornerGraph, ra: int, rb: int, a: np.ndarray, b: np.ndarray) 
 def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np.inf):
     """Corner sequence of the shortest a -> b path (no longer than ``bound``), or None.
 
-    Returns (list of corner indices, length); an empty list means the straight
-    segment.  The straight segment and every start and goal leg are walked in one
-    batch.
+    Returns (path points (m, 3) with every portal crossing, length); the straight
+    segment and every start and goal leg are walked in one batch, and the corner to
+    corner pieces come from the crossings stored with the graph.
     """
     ix = nm._rect_index
     eps = 1e-6 * nm.grid.cell_size
@@ -305,10 +322,15 @@ def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np
     ends = np.vstack([b[None], g.xyz[ka], np.broadcast_to(b, (len(kb), 3))])
     s2, e2 = nudged(starts, ends, eps)
     r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
-    vis, L, _ = walk(ix, nm.grid, r1, r2, s2, e2)
+    vis, L, (ray, cpts) = walk(ix, nm.grid, r1, r2, s2, e2, record=True)
     vis &= (r1 >= 0) & (r2 >= 0)
+    starts_of = np.searchsorted(ray, np.arange(len(r1) + 1))
+
+    def leg(k: int) -> np.ndarray:
+        return cpts[starts_of[k] : starts_of[k + 1]]
+
     if vis[0]:
-        return [], float(L[0])
+        return np.vstack([a[None], leg(0), b[None]]), float(L[0])
     va, vb = vis[1 : 1 + len(ka)], vis[1 + len(ka) :]
     ia, ib = ka[va], kb[vb]
     if ia.size == 0 or ib.size == 0:
@@ -326,7 +348,15 @@ def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np
         if p < 0:
             return None
         seq.append(p)
-    return seq[::-1], best
+    seq = seq[::-1]
+    out = [a[None], leg(1 + int(np.nonzero(ka == i)[0][0]))]
+    for u, v in zip(seq[:-1], seq[1:]):
+        out.append(g.xyz[u][None])
+        e = g.edge_id[(min(u, v), max(u, v))]
+        piece = g.edge_pts[g.edge_start[e] : g.edge_start[e + 1]]
+        out.append(piece if u < v else piece[::-1])
+    out += [g.xyz[j][None], leg(1 + len(ka) + int(np.nonzero(kb == j)[0][0])), b[None]]
+    return np.vstack(out), best
 
 
 def polyline(nm, pts: list[np.ndarray]) -> np.ndarray:
@@ -335,9 +365,10 @@ def polyline(nm, pts: list[np.ndarray]) -> np.ndarray:
     eps = 1e-6 * nm.grid.cell_size
     P, Q = np.array(pts[:-1]), np.array(pts[1:])
     P2, Q2 = nudged(P, Q, eps)
-    _, _, cr = walk(ix, nm.grid, locate_rect(nm, P2), locate_rect(nm, Q2), P2, Q2, record=True)
-    out = [pts[0]]
+    _, _, (ray, cpts) = walk(ix, nm.grid, locate_rect(nm, P2), locate_rect(nm, Q2), P2, Q2, record=True)
+    bounds = np.searchsorted(ray, np.arange(len(P) + 1))
+    out = [np.asarray(pts[0])[None]]
     for k in range(len(P)):
-        out.extend(cr[k])
-        out.append(pts[k + 1])
-    return np.array(out)
+        out.append(cpts[bounds[k] : bounds[k + 1]])
+        out.append(np.asarray(pts[k + 1])[None])
+    return np.vstack(out)
