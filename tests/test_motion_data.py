@@ -266,3 +266,10 @@ def test_validation_split_is_by_trajectory():
     assert 0 < val.mean() < 1
     one = split_by_trajectory(np.zeros(100, int), np.arange(100), 0.1, np.random.default_rng(0))
     assert one[90:].all() and not one[:90].any()
+
+
+def test_matrix_to_quat_near_half_turns():
+    rot = Rotation.from_euler("ZYX", [[np.pi, 0.05, -0.03], [np.pi, 0.0, 0.0], [-np.pi + 1e-9, 0.2, 0.1],
+                                      [0.0, np.pi, 0.0], [0.3, 0.2, np.pi - 1e-7]])
+    q = fr.matrix_to_quat(rot.as_matrix())
+    np.testing.assert_allclose(fr.quat_to_matrix(q), rot.as_matrix(), atol=1e-9)

@@ -29,6 +29,27 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations -> (..., 4) (x, y, z, w) with w >= 0.
+
+    Each component's magnitude from the diagonal, the signs from the off-diagonal
+    differences (w >= 0), cheap for small batches; near half turns (w ~ 0), where those
+    signs degenerate, Shepperd's method.
+    """
+    R = np.asarray(R, dtype=float)
+    d0, d1, d2 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    q = np.empty(R.shape[:-2] + (4,))
+    q[..., 3] = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + d0 + d1 + d2))
+    q[..., 0] = np.copysign(0.5 * np.sqrt(np.maximum(0.0, 1.0 + d0 - d1 - d2)), R[..., 2, 1] - R[..., 1, 2])
+    q[..., 1] = np.copysign(0.5 * np.sqrt(np.maximum(0.0, 1.0 - d0 + d1 - d2)), R[..., 0, 2] - R[..., 2, 0])
+    q[..., 2] = np.copysign(0.5 * np.sqrt(np.maximum(0.0, 1.0 - d0 - d1 + d2)), R[..., 1, 0] - R[..., 0, 1])
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    near_pi = q[..., 3] < 1e-3  # the signs above degenerate near half turns: use Shepperd there
+    if np.any(near_pi):
+        q[near_pi] = _shepperd(R[near_pi])
+    return q
+
+
+def _shepperd(R: np.ndarray) -> np.ndarray:
     """(..., 3, 3) -> (..., 4) (x, y, z, w) with w >= 0 (Shepperd's method, batched)."""
     R = np.asarray(R, dtype=float)
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
@@ -46,6 +67,7 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return q * np.where(q[..., 3:4] < 0, -1.0, 1.0)
+
 
 
 def rotz(yaw: np.ndarray) -> np.ndarray:

@@ -50,6 +50,7 @@ SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
 GUARD_KINDS = ("nan", "step", "height", "tilt", "reach")
 _HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
 _NF = len(FUTURE_OFFSETS)
+_CENTRE = int(np.argmin(np.abs(GROUND_SAMPLES)))  # the ground sample under the base
 
 
 @dataclass(frozen=True)
@@ -130,11 +131,23 @@ class Frame:
 
 
 class _Ground:
-    """Heights and target constraints from a navmesh, or a flat plane without one."""
+    """Heights and target constraints from a navmesh, or a flat plane without one.
+
+    ``constrain`` skips ``try_step`` for robots whose targets all lie within their
+    anchor's clearance (distance to the navmesh boundary, less ``CLEARANCE_MARGIN``):
+    inside that disc nothing can block or deflect a straight step, so ``try_step``
+    would return the target unchanged. The clearance is queried again only when its
+    lower bound (last clearance minus the anchor's motion since) gets too small.
+    """
+
+    CLEARANCE_MARGIN = 0.08
 
     def __init__(self, navmesh, z0: np.ndarray):
         self.nm = navmesh
         self.z0 = z0
+        n = len(z0)
+        self._clear = np.full(n, -np.inf)  # clearance at _clear_at
+        self._clear_at = np.zeros((n, 2))
 
     def heights(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
         """(m, 2) world xy, (m,) query heights -> (m,) surface height, NaN off the navmesh."""
@@ -142,13 +155,27 @@ class _Ground:
             return np.broadcast_to(zq, xy.shape[:1]).astype(float).copy()
         return self.nm.height_at(np.column_stack([xy, zq]))
 
-    def constrain(self, a: np.ndarray, b_xy: np.ndarray, mode: str) -> np.ndarray:
-        """Hold targets on the navmesh: a (m, 3) start points, b_xy (m, 2) -> (m, 2)."""
+    def constrain(self, anchor: np.ndarray, b_xy: np.ndarray, mode: str) -> np.ndarray:
+        """Hold targets on the navmesh. anchor (n, 3) start points; b_xy (n, k, 2) world -> (n, k, 2)."""
         if self.nm is None:
             return b_xy
-        b = np.column_stack([b_xy, a[:, 2]])
-        out = self.nm.try_step(a, b) if mode == "slide" else self.nm.try_step_no_sliding(a, b)
-        return out[:, :2]
+        n, k = b_xy.shape[:2]
+        reach = np.linalg.norm(b_xy - anchor[:, None, :2], axis=-1).max(1) + self.CLEARANCE_MARGIN
+        lb = self._clear - np.linalg.norm(anchor[:, :2] - self._clear_at, axis=1)
+        need = reach >= lb
+        if need.any():
+            idx = np.nonzero(need)[0]
+            self._clear[idx] = self.nm.distance_to_closest_obstacle(anchor[idx])
+            self._clear_at[idx] = anchor[idx, :2]
+            need[idx] = reach[idx] >= self._clear[idx]
+        out = b_xy.copy()
+        idx = np.nonzero(need)[0]
+        if idx.size:
+            a = np.repeat(anchor[idx], k, 0)
+            b = np.column_stack([b_xy[idx].reshape(-1, 2), a[:, 2]])
+            res = self.nm.try_step(a, b) if mode == "slide" else self.nm.try_step_no_sliding(a, b)
+            out[idx] = res[:, :2].reshape(len(idx), k, 2)
+        return out
 
 
 class ARMP:
@@ -208,7 +235,7 @@ class ARMP:
         self._ground = _Ground(navmesh, p[:, 2].copy())
         self.t = 0.0
         r = self.robot
-        ground = self._ground_ref(p[:, :2], y, p[:, 2])
+        ground, _ = self._ground_ref(p[:, :2], y, p[:, 2])
         ground = np.where(np.isfinite(ground), ground, p[:, 2])
         self._origin = np.column_stack([p[:, :2], ground])
         self._yaw = y
@@ -240,12 +267,15 @@ class ARMP:
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
 
     # ------------------------------------------------------------------ helpers
-    def _ground_ref(self, xy: np.ndarray, yaw: np.ndarray, zq: np.ndarray) -> np.ndarray:
+    def _ground_ref(self, xy: np.ndarray, yaw: np.ndarray, zq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ground_ref (n,), NaN where no sample is known; centre_ok (n,) whether the
+        navmesh is under the base itself)."""
         pts = xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(yaw)[:, None, :]
         h = self._ground.heights(pts.reshape(-1, 2), np.repeat(zq, len(GROUND_SAMPLES))).reshape(len(xy), -1)
         ok = np.isfinite(h)
         cnt = ok.sum(1)
-        return np.where(cnt > 0, np.where(ok, h, 0.0).sum(1) / np.maximum(cnt, 1), np.nan)
+        ground = np.where(cnt > 0, np.where(ok, h, 0.0).sum(1) / np.maximum(cnt, 1), np.nan)
+        return ground, ok[:, _CENTRE]
 
     def _foot_ground(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
         h = self._ground.heights(xy, zq)
@@ -305,8 +335,7 @@ class ARMP:
 
         # 1. target on the navmesh
         t_pos, t_yaw, t_vel = self._targets(cmds)
-        a = np.repeat(self._anchor, _NF, 0)
-        c_pos = self._ground.constrain(a, t_pos.reshape(-1, 2), cfg.constraint).reshape(n, _NF, 2)
+        c_pos = self._ground.constrain(self._anchor, t_pos, cfg.constraint)
         moved = np.linalg.norm(c_pos - t_pos, axis=-1) > 1e-4
         if moved.any():
             prev = np.concatenate([origin[:, None, :2], c_pos[:, :-1]], 1)
@@ -359,9 +388,7 @@ class ARMP:
         # 5. next frame and world state
         new_xy = origin[:, :2] + fr.rot2(d[:, None, :2], yaw)[:, 0]
         new_yaw = yaw + d[:, 2]
-        new_ground = self._ground_ref(new_xy, new_yaw, origin[:, 2])
-        centre_ok = np.isfinite(self._ground.heights(new_xy, origin[:, 2])) if self._ground.nm is not None \
-            else np.ones(n, bool)
+        new_ground, centre_ok = self._ground_ref(new_xy, new_yaw, origin[:, 2])
         new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
         new_origin = np.column_stack([new_xy, new_ground])
         ystate = Y[:, :STATE.size]
