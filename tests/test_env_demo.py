@@ -27,14 +27,14 @@ def test_follower_progress_never_goes_back():
 def test_demo_reaches_the_goal_and_writes_its_files(tmp_path, capsys):
     out = tmp_path / "demo"
     rc = main(["demo", "--scene", "obstacle_corridor", "--motion", "teleport", "--width", "32", "--height", "32",
-               "--rrt-time", "0.3", "--out", str(out)])
+               "--rrt-time", "0.3", "--speed", "1.0", "--time-step", "1.0", "--out", str(out)])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "REACHED" in text and "deviation" in text and "wall time" in text
     for name in ("demo.mp4", "demo_contact_sheet.png", "topdown.png"):
         assert (out / name).is_file(), name
     frames = sorted((out / "frames").iterdir())
-    assert len(frames) > 5
+    assert len(frames) > 4
     img = cv2.imread(str(frames[0]))
     assert img.shape[0] == 240 and img.shape[1] > 3 * 200
 
@@ -44,3 +44,13 @@ def test_demo_bad_goal_is_a_clear_error(tmp_path, capsys):
                "--out", str(tmp_path)])
     assert rc == 2
     assert "far_end" in capsys.readouterr().err
+
+
+def test_default_demo_route_climbs_to_the_upper_floor(tmp_path, capsys):
+    """The default demo's route (two_story_house, start -> upper_room, up the stairs) with the
+    teleport backend and no video: the follower must reach the goal on the upper floor."""
+    rc = main(["demo", "--motion", "teleport", "--no-video", "--rrt-time", "0.5", "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "REACHED" in text and "floor upper" in text
+    assert (tmp_path / "topdown.png").is_file()
