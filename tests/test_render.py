@@ -135,3 +135,18 @@ def test_env_rgb_array_render_has_three_panels():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.shape[0] == 240 and frame.shape[1] > 3 * 200
     env.close()
+
+
+def test_rgb_array_frames_work_with_gymnasium_render_wrappers():
+    import gymnasium as gym
+    from gymnasium.wrappers import RenderCollection
+
+    import armp_nav  # noqa: F401
+
+    env = RenderCollection(gym.make("armp_nav/PointNav-v0", scene="obstacle_corridor", motion="teleport",
+                                    render_mode="rgb_array", width=32, height=32))
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    frames = env.render()
+    assert len(frames) == 2 and all(f.shape == frames[0].shape and f.dtype == np.uint8 for f in frames)
+    env.close()
