@@ -20,13 +20,10 @@ def pyplot():
 
 def floors_of(nm, info: dict | None = None) -> list[tuple[str, float]]:
     """``[(name, height)]`` sorted by height: a scene sidecar's floors, else the
-    navmesh's flat levels of at least 4 m^2."""
-    floors = [(str(f.get("name", f"floor{i}")), float(f["height"])) for i, f in enumerate((info or {}).get("floors", []))]
-    if not floors:
-        floors = [(f"z={h:.2f}", float(h)) for h in nm.floor_heights(min_area=4.0)]
-    if not floors:
-        floors = [("floor", float(nm.bounds[0, 2]))]
-    return sorted(floors, key=lambda f: f[1])
+    navmesh's flat levels (see :func:`armp_nav.planning.loading.scene_floors`)."""
+    from armp_nav.planning.loading import scene_floors
+
+    return scene_floors(nm, info)
 
 
 def floor_index(z: np.ndarray, heights: Sequence[float], margin: float = 0.3) -> np.ndarray:
@@ -92,11 +89,16 @@ def plot_floors(
             ax.legend(loc="best", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def save_figure(fig, out: str | Path) -> Path:
+    """tight_layout, write the PNG (creating its folder), close the figure."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
     fig.savefig(out)
-    plt.close(fig)
+    pyplot().close(fig)
     return out
 
 
@@ -133,9 +135,4 @@ def plot_heights(
         ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)

@@ -468,22 +468,9 @@ class NavMesh:
         s = self._spans
         rect = pathfind.rectangles(self.grid, s.col, pathfind.level_links(s.z, s.links, 1e-6))
         nrect = int(rect.max()) + 1 if len(rect) else 0
-        ix = s.col % self.grid.nx
-        iy = s.col // self.grid.nx
-        x0 = np.full(nrect, np.iinfo(np.int64).max)
-        y0 = np.full(nrect, np.iinfo(np.int64).max)
-        x1 = np.full(nrect, -1)
-        y1 = np.full(nrect, -1)
-        np.minimum.at(x0, rect, ix)
-        np.minimum.at(y0, rect, iy)
-        np.maximum.at(x1, rect, ix)
-        np.maximum.at(y1, rect, iy)
+        X0, X1, Y0, Y1 = pathfind.rect_bounds(self.grid, s.col, rect, nrect).T
         zr = np.zeros(nrect)
         zr[rect] = s.z
-        cs = self.grid.cell_size
-        ox, oy = self.grid.origin
-        X0, X1 = ox + x0 * cs, ox + (x1 + 1) * cs
-        Y0, Y1 = oy + y0 * cs, oy + (y1 + 1) * cs
         v = np.stack(
             [np.stack([X0, Y0, zr], 1), np.stack([X1, Y0, zr], 1), np.stack([X1, Y1, zr], 1), np.stack([X0, Y1, zr], 1)],
             axis=1,

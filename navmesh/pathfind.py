@@ -104,6 +104,19 @@ def rectangles(grid: Grid, col: np.ndarray, links: np.ndarray) -> np.ndarray:
     return rect.astype(np.int64)
 
 
+def rect_bounds(grid: Grid, col: np.ndarray, rect: np.ndarray, count: int) -> np.ndarray:
+    """(count, 4) world box ``x0, x1, y0, y1`` of each rectangle of cells."""
+    ix = col % grid.nx
+    iy = col // grid.nx
+    lo = np.full((count, 2), np.iinfo(np.int64).max)
+    hi = np.full((count, 2), -1)
+    np.minimum.at(lo, rect, np.column_stack([ix, iy]))
+    np.maximum.at(hi, rect, np.column_stack([ix, iy]))
+    cs = grid.cell_size
+    ox, oy = grid.origin
+    return np.column_stack([ox + lo[:, 0] * cs, ox + (hi[:, 0] + 1) * cs, oy + lo[:, 1] * cs, oy + (hi[:, 1] + 1) * cs])
+
+
 def level_links(z: np.ndarray, links: np.ndarray, tol: float) -> np.ndarray:
     """Links whose rise is at most ``tol`` (others -1): rectangles cut at steps."""
     nb = np.maximum(links, 0)

@@ -31,7 +31,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from navmesh.heightfield import Grid, diagonal_neighbours
-from navmesh.pathfind import Rects
+from navmesh.pathfind import Rects, rect_bounds
 
 _TOL = 1e-7  # m, slack when matching an exit point to a portal
 _QUADS = ((0, 1, 1, 1), (2, 1, -1, 1), (2, 3, -1, -1), (0, 3, 1, -1))  # (x link, y link, sx, sy)
@@ -54,22 +54,9 @@ class RectIndex:
 
 
 def rect_index(grid: Grid, col: np.ndarray, rects: Rects) -> RectIndex:
-    r = rects.rect
-    R = rects.count
-    ix = col % grid.nx
-    iy = col // grid.nx
-    big = np.iinfo(np.int64).max
-    x0 = np.full(R, big)
-    y0 = np.full(R, big)
-    x1 = np.full(R, -1)
-    y1 = np.full(R, -1)
-    np.minimum.at(x0, r, ix)
-    np.minimum.at(y0, r, iy)
-    np.maximum.at(x1, r, ix)
-    np.maximum.at(y1, r, iy)
+    box = rect_bounds(grid, col, rects.rect, rects.count)
     cs = grid.cell_size
     ox, oy = grid.origin
-    box = np.column_stack([ox + x0 * cs, ox + (x1 + 1) * cs, oy + y0 * cs, oy + (y1 + 1) * cs])
     p = rects.portals
     other = 1 - p.axis
     org = np.array([ox, oy])

@@ -8,6 +8,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from armp_nav.planning.rrt_star import PlanResult
+from armp_nav.topdown import floor_index as floor_of
 
 __all__ = ["floor_of", "plot_navmesh_plan", "plot_map2d_plan"]
 
@@ -19,13 +20,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def floor_of(z: np.ndarray, heights: Sequence[float], margin: float = 0.3) -> np.ndarray:
-    """``(n,)`` index of the floor each height belongs to: the highest floor at or
-    below ``z + margin`` (stairs and ramps count to the floor they start from)."""
-    h = np.asarray(heights, float)
-    return np.clip(np.searchsorted(h, np.asarray(z, float) + margin, side="right") - 1, 0, len(h) - 1)
 
 
 def _draw_common(ax, result: PlanResult, keep_edge: np.ndarray, on_floor_path: np.ndarray, start, goal, xy=slice(0, 2)):
