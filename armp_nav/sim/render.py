@@ -141,6 +141,11 @@ class SceneRenderer:
         self.joints = [names[f"{n}_{p}_joint"] for n in LEG_NAMES for p in ("hip", "upper", "lower")]
         # pybullet places the base's inertial frame; the state gives the trunk link frame
         self._com = np.array(pb.getDynamicsInfo(self.robot, -1, physicsClientId=self.cid)[3])
+        # the robot's own colours, to hide it from its head camera (it cannot see itself
+        # there: the toes stay behind and below the 45-degree lower edge of the view) and
+        # show it again for the follow camera; hiding saves about a quarter of the render
+        self._robot_colors = [(d[1], tuple(d[7])) for d in pb.getVisualShapeData(self.robot, physicsClientId=self.cid)]
+        self._robot_visible = True
         self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
         self._proj = pb.computeProjectionMatrixFOV(self.vfov, self.width / self.height, NEAR_PLANE, self.max_depth)
 
@@ -173,6 +178,14 @@ class SceneRenderer:
         pb.resetJointStatesMultiDof(self.robot, self.joints, [[float(a)] for a in state.joint_angles[i]],
                                     physicsClientId=self.cid)
 
+    def _show_robot(self, visible: bool) -> None:
+        if visible == self._robot_visible:
+            return
+        for link, rgba in self._robot_colors:
+            color = list(rgba) if visible else [rgba[0], rgba[1], rgba[2], 0.0]
+            self.pb.changeVisualShape(self.robot, link, rgbaColor=color, physicsClientId=self.cid)
+        self._robot_visible = visible
+
     # ------------------------------------------------------------------ cameras
     def _image(self, view, proj, width: int, height: int, want_depth: bool):
         pb = self.pb
@@ -197,6 +210,7 @@ class SceneRenderer:
         """Agent ``i``'s head camera -> (rgb (H, W, 3) uint8, depth (H, W, 1) float32 m or None)."""
         if pose:
             self.pose(state, i)
+        self._show_robot(False)
         eye, fwd, up = self.head_camera(state, i)
         view = self.pb.computeViewMatrix(eye.tolist(), (eye + fwd).tolist(), up.tolist())
         return self._image(view, self._proj, self.width, self.height, depth)
@@ -206,6 +220,7 @@ class SceneRenderer:
         """A follow camera behind and above agent ``i``, looking at its trunk -> (h, w, 3) uint8."""
         if pose:
             self.pose(state, i)
+        self._show_robot(True)
         yaw = state.yaw[i]
         target = state.base_pos[i]
         eye = self._follow_eye(target, yaw, distance, elevation)
