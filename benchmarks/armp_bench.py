@@ -11,7 +11,7 @@ Runs the planner (the shipped model unless ``--model``) and writes
 * climbing the house's 8 x 0.21 m stairs (``find_path`` start -> upper_room, ``PathCommand``);
 * walking at the corridor's 0.2 x 0.4 m obstacle from 3 approach distances: crossed?
   feet or trunk inside the obstacle?
-* random commands (``--random-minutes``, default 2) in apartment: divergence checks
+* random commands (``--random-minutes``, default 10) in apartment: divergence checks
   (base height range, NaN) and guard events;
 * speed of the whole ``planner.step`` (targets, navmesh, blending, features, network,
   IK): frames/s for 1 robot and robot-frames/s for 256 batched, in apartment.
@@ -42,7 +42,7 @@ def _args():
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "armp.md"))
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--speed", type=float, default=0.3, help="path-following speed, m/s")
-    ap.add_argument("--random-minutes", type=float, default=2.0)
+    ap.add_argument("--random-minutes", type=float, default=10.0)
     ap.add_argument("--skip", nargs="*", default=[],
                     choices=["path", "velocity", "turn", "stairs", "jump", "random", "speed"])
     return ap.parse_args()
@@ -408,8 +408,15 @@ def main() -> int:
 
     torch.set_num_threads(a.threads)
     model = a.model
+    t_load = time.perf_counter()
     probe = ARMP.load(model)
+    load_s = time.perf_counter() - t_load  # includes importing torch
+    t_load = time.perf_counter()
+    ARMP.load(model)
+    reload_s = time.perf_counter() - t_load
     man = probe.manifest
+    path = Path(model) if model else ROOT / "armp_nav" / "data" / "armp_model.pt"
+    results_load = dict(load_s=load_s, reload_s=reload_s, file_mb=path.stat().st_size / 1e6)
     results: dict = {}
     t0 = time.perf_counter()
     if "path" not in a.skip:
@@ -434,6 +441,7 @@ def main() -> int:
         results["speed"] = bench_speed(model)
         print("speed", json.dumps(results["speed"]), flush=True)
     total = time.perf_counter() - t0
+    results["load"] = results_load
     (out.with_suffix(".json")).write_text(json.dumps(results, indent=1))
     out.write_text(report(results, man, a, total))
     print(out)
@@ -458,7 +466,9 @@ def report(r: dict, man: dict, a, total: float) -> str:
          f"({', '.join(lib.get('kinds', []))}; gaits {', '.join(lib.get('gaits', []))}); "
          f"rebuild: `{lib.get('rebuild', '?')}`",
          f"- training: {fig.get('epochs')} epochs, best validation MSE {fig.get('best_val', float('nan')):.4f} "
-         f"(epoch {fig.get('best_epoch')}), {fig.get('train_seconds', 0):.0f} s of training", ""]
+         f"(epoch {fig.get('best_epoch')}), {fig.get('train_seconds', 0):.0f} s of training",
+         f"- file {r['load']['file_mb']:.1f} MB; `ARMP.load` {r['load']['load_s']:.2f} s in a fresh process "
+         f"(importing torch included), {r['load']['reload_s']:.2f} s once torch is loaded", ""]
     if "path" in r:
         p = r["path"]
         L += ["## Path following (apartment, navmesh path start -> simple_nav)", "",

@@ -221,3 +221,23 @@ def test_bad_starts_raise_typed_errors(planner, room):
         ARMPConfig(constraint="bounce")
     with pytest.raises(InvalidConfigError, match="BlendSigmas.position"):
         BlendSigmas(position=0.0)
+
+
+@pytest.mark.parametrize("mode", ["slide", "stop"])
+def test_constraint_shortcuts_agree_with_try_step(mode):
+    """The clearance shortcuts of the target constraint give what try_step gives."""
+    from armp_nav.motion.planner import _Ground
+
+    parts = [_box([0, 0, -0.1], [5, 4, 0]), _box([-0.1, -0.1, -0.1], [5.1, 0, 1]), _box([-0.1, 4, -0.1], [5.1, 4.1, 1]),
+             _box([-0.1, 0, -0.1], [0, 4, 1]), _box([5, 0, -0.1], [5.1, 4, 1]), _box([2.2, 1.5, -0.1], [2.8, 2.5, 1])]
+    nm = navmesh.bake(trimesh.util.concatenate(parts))
+    rng = np.random.default_rng(0)
+    anchors = nm.sample_points(200, rng)
+    targets = anchors[:, None, :2] + rng.normal(scale=0.5, size=(200, 6, 2))
+    g = _Ground(nm, anchors[:, 2])
+    got = g.constrain(anchors, targets, mode)
+    a = np.repeat(anchors, 6, 0)
+    b = np.column_stack([targets.reshape(-1, 2), a[:, 2]])
+    ref = (nm.try_step(a, b) if mode == "slide" else nm.try_step_no_sliding(a, b))[:, :2].reshape(200, 6, 2)
+    np.testing.assert_allclose(got, ref, atol=1e-9)
+    assert np.abs(ref - targets).max() > 0.1  # some targets were really constrained

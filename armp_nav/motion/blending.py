@@ -21,11 +21,12 @@ from armp_nav.errors import InvalidConfigError
 
 @dataclass(frozen=True)
 class BlendSigmas:
-    """Responsiveness of the blend per feature (each > 0)."""
+    """Responsiveness of the blend per feature (each > 0). The defaults were picked on
+    ``benchmarks/armp_bench.py``'s stepped-velocity run (0.3 beat 0.5, 1 and 2 there)."""
 
-    position: float = 0.5
-    direction: float = 0.5
-    velocity: float = 0.5
+    position: float = 0.3
+    direction: float = 0.3
+    velocity: float = 0.3
 
     def __post_init__(self) -> None:
         for n in ("position", "direction", "velocity"):

@@ -136,7 +136,9 @@ class _Ground:
     ``constrain`` skips ``try_step`` for robots whose targets all lie within their
     anchor's clearance (distance to the navmesh boundary, less ``CLEARANCE_MARGIN``):
     inside that disc nothing can block or deflect a straight step, so ``try_step``
-    would return the target unchanged. The clearance is queried again only when its
+    would return the target unchanged. Failing that, a target on the navmesh whose
+    own clearance disc overlaps the anchor's (``|a - b| < c_a + c_b - margin``) is
+    reached unchanged too: the segment lies in the two boundary-free discs. The clearance is queried again only when its
     lower bound (last clearance minus the anchor's motion since) gets too small.
     """
 
@@ -168,6 +170,16 @@ class _Ground:
             self._clear[idx] = self.nm.distance_to_closest_obstacle(anchor[idx])
             self._clear_at[idx] = anchor[idx, :2]
             need[idx] = reach[idx] >= self._clear[idx]
+        if need.any():
+            # second chance per target: the segment a -> b lies in the union of the
+            # boundary-free discs around a and b when |a - b| <= c_a + c_b (b on the navmesh)
+            idx = np.nonzero(need)[0]
+            b3 = np.column_stack([b_xy[idx].reshape(-1, 2), np.repeat(anchor[idx, 2], k)])
+            cb = self.nm.distance_to_closest_obstacle(b3).reshape(len(idx), k)
+            nav = self.nm.is_navigable(b3).reshape(len(idx), k)
+            dist = np.linalg.norm(b_xy[idx] - anchor[idx, None, :2], axis=-1)
+            free = nav & (dist + self.CLEARANCE_MARGIN < self._clear[idx, None] + cb)
+            need[idx] = ~free.all(1)
         out = b_xy.copy()
         idx = np.nonzero(need)[0]
         if idx.size:
