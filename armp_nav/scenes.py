@@ -44,10 +44,19 @@ from navmesh.meshio import MESH_SUFFIXES, Y_UP_TO_Z_UP, load_scene
 
 SHIPPED_SCENES: tuple[str, ...] = ("apartment", "obstacle_corridor", "two_story_house")
 
-#: the repository's top-level ``scenes/`` folder; ``ARMP_NAV_SCENES_DIR`` overrides it
-SCENES_DIR: Path = Path(
-    os.environ.get("ARMP_NAV_SCENES_DIR") or (Path(__file__).resolve().parents[1] / "scenes")
-)
+def _default_scenes_dir() -> Path:
+    """The checkout's top-level ``scenes/`` (editable installs), else the copy a wheel
+    installs under ``<prefix>/share/armp_nav/scenes``."""
+    repo = Path(__file__).resolve().parents[1] / "scenes"
+    if repo.is_dir():
+        return repo
+    import sys
+
+    return Path(sys.prefix) / "share" / "armp_nav" / "scenes"
+
+
+#: the repository's top-level ``scenes/`` folder (or a wheel's copy); ``ARMP_NAV_SCENES_DIR`` overrides it
+SCENES_DIR: Path = Path(os.environ.get("ARMP_NAV_SCENES_DIR") or _default_scenes_dir())
 
 FORMAT_VERSION = 1
 WALL_THICKNESS = 0.1
