@@ -36,7 +36,9 @@ def tiny_library(tmp_path_factory):
 def test_tiny_library_builds_and_passes_independent_check(tiny_library):
     out, summary, _ = tiny_library
     lib = load_library(out)
-    assert summary["n_traj"] >= 1 and summary["failed"] == 0
+    assert summary["n_traj"] >= 2 and summary["failed"] == 0
+    assert summary["n_mirrored"] == summary["n_traj"] // 2  # every trajectory and its mirror image
+    assert [m["mirrored_of"] for m in lib.meta[1::2]] == [m["traj_id"] for m in lib.meta[::2]]
     a = lib.arrays
     n = a["traj_id"].shape[0]
     assert lib.fps == 30.0
@@ -96,6 +98,20 @@ def test_stair_window_ends_one_step_higher():
     assert res.com[-1, 2] - start.com[2] == pytest.approx(STAIR_RISE, abs=0.05)
     assert np.all(res.feet[-1, :, 0] > 0.35)
     assert np.allclose(res.feet[-1, :, 2], STAIR_RISE + 0.0265, atol=3e-3)
+
+
+def test_force_is_continuous_across_window_joins():
+    """The first knot's force continues the previous window's last: without that term the
+    join is a jump of about 140 N, three times the largest step inside a window."""
+    wins = (WindowSpec("trot", 2.0, (0.4, 0.0, 0.2), 2.0), WindowSpec("trot", 2.0, (0.5, 0.05, 0.0), 2.0))
+    r = build_trajectory(TrajectorySpec(0, "locomotion", 0, make_terrain("flat"), wins), TCFG)
+    assert r["stats"]["failed"] == 0, r["stats"]["statuses"]
+    fr = r["frames"]
+    step = np.linalg.norm(np.diff(fr["feet_force"], axis=0), axis=-1)
+    step = np.where(fr["contacts"][1:] & fr["contacts"][:-1], step, 0.0).max(1)  # (T-1,) N
+    inside = step[:58].max()
+    assert step[59:61].max() < 1.5 * inside, (step[59:61], inside)
+    assert r["stats"]["windows"][1]["warm"]  # the second window started from the first's solution
 
 
 def test_infeasible_task_is_a_reported_failure_not_an_exception():

@@ -16,6 +16,7 @@ def register(subparsers) -> None:
     p.add_argument("--executor", choices=("process", "ray"), default="process")
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     p.add_argument("--max-iter", type=int, default=None, help="IPOPT iteration cap per solve")
+    p.add_argument("--no-mirror", action="store_true", help="do not add left/right mirrored copies")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_build)
     s = subparsers.add_parser("show-trajectory", help="plot one library trajectory to a PNG")
@@ -30,10 +31,10 @@ def _build(args: argparse.Namespace) -> int:
     from armp_nav.trajopt.srbd import TrajOptConfig
 
     cfg = LibraryConfig(minutes=args.minutes, seed=args.seed, workers=args.workers,
-                        executor=args.executor, address=args.address)
+                        executor=args.executor, address=args.address, mirror=not args.no_mirror)
     tcfg = TrajOptConfig() if args.max_iter is None else TrajOptConfig(max_iter=args.max_iter)
     summary = build_library(args.out, cfg, tcfg, progress=not args.no_progress)
-    keys = ("n_traj", "motion_s", "solves", "failed", "cached", "wall_s")
+    keys = ("n_traj", "n_mirrored", "motion_s", "solves", "failed", "cached", "wall_s")
     print(json.dumps({k: summary[k] for k in keys}))
     return 0
 

@@ -22,18 +22,27 @@ File format (``format_version`` 1, numpy ``.npz``, all frames at ``fps`` = 30)::
     gait_names      (G,)      str
     meta_json       ()        str, JSON list, one dict per trajectory: gait(s),
                               terrain (kind, edges, rises, slope), seed, windows,
-                              frames, solve statistics
+                              frames, solve statistics (per window: status,
+                              iterations, seconds), ``mirrored`` (bool) and
+                              ``mirrored_of`` (traj_id of the original, -1)
     build_json      ()        str, JSON: LibraryConfig, TrajOptConfig, totals
 
 Trajectories are lists of windows (``window_s`` seconds each) solved in order,
 each starting from the previous window's final knot (position, velocity,
 orientation, angular velocity, feet and swing-foot velocity), so stitched motion is
-continuous; the shared knot is kept once. A window whose solve fails or whose
+continuous (forces too, softly: the first knot's force is pulled towards the previous
+window's last); the shared knot is kept once. Each window is warm-started from the last
+solved window of the trajectory with the same contact schedule. A jump lands into the
+next window's commanded speed. A window whose solve fails or whose
 frames fail :func:`armp_nav.trajopt.check.check_motion` is retried once with half
 the command and otherwise ends its trajectory there (its prefix is kept if at
 least ``min_traj_s`` long). Solved windows are cached under ``<out>.cache/`` keyed
 by a hash of everything that determines them, so an interrupted build resumes.
 The same seed and settings give the same file.
+
+With ``mirror`` (the default) every kept trajectory is followed by its left/right mirror
+image (:mod:`armp_nav.trajopt.mirror`), re-checked like a solve; ``mirrored_of`` in its
+metadata names the original.
 """
 
 from __future__ import annotations
@@ -52,11 +61,12 @@ from armp_nav.errors import InvalidConfigError, LibraryFileError
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
+from armp_nav.trajopt.mirror import mirror_frames
 from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
-SOLVER_VERSION = 2  # bump when a change to the problem invalidates cached windows
+SOLVER_VERSION = 3  # bump when a change to the problem invalidates cached windows
 TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
 TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
 
@@ -84,7 +94,7 @@ class LibraryConfig:
     workers: int = 1
     executor: str = "process"
     address: str | None = None
-    mirror: bool = False  # reserved: left/right mirroring is not implemented yet
+    mirror: bool = True  # also store each trajectory's left/right mirror image (re-checked)
 
     def __post_init__(self) -> None:
         def need(cond: bool, name: str, what: str) -> None:
@@ -171,23 +181,24 @@ def _plan_raw(i: int, kind: str, n_win: int, cfg: LibraryConfig, rng: np.random.
     if kind in ("stairs_up", "stairs_down"):
         # approach, then one window per step, then walk off; steps start 0.5 m ahead
         n_steps = int(np.clip(n_win - 2, 1, 8))
-        freq = float(rng.uniform(1.6, 2.0))
+        # whole cycles per window: 1.5 or 2 Hz up; down 2 or 2.5 Hz (at 1.5 Hz the third window
+        # down, both front feet a step below the hind ones, often does not converge)
+        freq = float(rng.uniform(1.6, 2.0) if kind == "stairs_up" else rng.uniform(1.8, 2.6))
         wins = [WindowSpec("trot", freq, (0.25, 0.0, 0.0), W)]
         wins += [WindowSpec("trot", freq, (0.15, 0.0, 0.0), W) for _ in range(n_steps)]
         wins += [WindowSpec("trot", freq, (0.25, 0.0, 0.0), W)]
         return TrajectorySpec(i, kind, seed, make_terrain(kind, x0=0.75, n_steps=n_steps), tuple(wins))
-    # jump: trot towards the box from a random distance, two-hop over it, trot on
-    freq = 2.0
-    # from rest the two-hop jump solves reliably; after a trot approach it often fails
-    # (see the module notes), so half the jumps start standing 0.45 m before the box
-    n_before = int(rng.integers(0, 2)) if n_win > 2 else 0
-    approach = float(rng.uniform(0.25, 0.6)) if n_before else 0.0
-    speed = approach / (max(n_before, 1) * W)
+    # jump: stand or trot towards the box (0-2 windows at 0.2-0.5 m/s, ending 0.35-0.55 m
+    # before it), two-hop over it landing into the next window's speed, trot on
+    freq = float(rng.uniform(1.8, 2.5))
+    n_before = int(rng.integers(0, 3)) if n_win > 2 else 0
+    speed = float(rng.uniform(0.2, 0.5)) if n_before else 0.0
+    gap = float(rng.uniform(0.35, 0.55)) if n_before else 0.45
     wins = [WindowSpec("trot", freq, (speed, 0.0, 0.0), W) for _ in range(n_before)]
     wins.append(WindowSpec("jump", freq, (0.0, 0.0, 0.0), 1.5))
     wins += [WindowSpec("trot", freq, (float(rng.uniform(0.1, 0.4)), 0.0, 0.0), W)
              for _ in range(max(1, n_win - n_before - 1))]
-    x_box = approach + 0.45
+    x_box = speed * W * n_before + gap
     return TrajectorySpec(i, kind, seed, make_terrain("box", x0=x_box), tuple(wins), jump_window=n_before)
 
 
@@ -273,6 +284,15 @@ def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):
                         foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=CheckLimits())
 
 
+def _jump_end_velocity(spec: TrajectorySpec, k: int, target: np.ndarray) -> np.ndarray:
+    """(3,) world: a jump lands into the next window's commanded speed (standing if none)."""
+    if k + 1 >= len(spec.windows):
+        return np.zeros(3)
+    vx, vy, _ = spec.windows[k + 1].command
+    c, s = np.cos(target[2]), np.sin(target[2])
+    return np.array([c * vx - s * vy, s * vx + c * vy, 0.0])
+
+
 def _as_guess(frames: dict) -> SolveResult:
     """A solved window's frames as the warm start of the next window with the same schedule."""
     return SolveResult(success=True, status="", iterations=0, solve_time=0.0, build_time=0.0,
@@ -310,9 +330,10 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
             contacts, phase = window_schedule(ws, phase0, tcfg.dt)
             target = window_target(start, ws, spec, k, heading)
             guess = guesses.get(contacts.tobytes()) if attempt == 0 else None
+            end_vel = _jump_end_velocity(spec, k, target) if ws.gait == "jump" else None
             key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, asdict(tcfg), spec.terrain, ws, phase0, contacts,
                              target, start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel,
-                             start.forces, _guess_digest(guess))
+                             start.forces, _guess_digest(guess), end_vel)
             path = os.path.join(cache_dir, key + ".npz") if cache_dir else None
             frames = None
             rec = dict(window=k, gait=ws.gait, attempt=attempt, warm=guess is not None)
@@ -326,7 +347,7 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
                 stats["cached"] += 1
                 rec["cached"] = True
             else:
-                res = solve_window(contacts, start, target, spec.terrain, tcfg, guess=guess)
+                res = solve_window(contacts, start, target, spec.terrain, tcfg, guess=guess, end_vel=end_vel)
                 stats["solves"] += 1
                 stats["solve_time"] += res.solve_time
                 stats["build_time"] += res.build_time
@@ -436,19 +457,35 @@ def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = Non
             bar.set_postfix(solves=tot["solves"], failed=tot["failed"], motion_s=f"{tot['motion_s']:.0f}")
             bar.update(1)
     wall = time.perf_counter() - t0
+    by_case = _by_case(specs, results, tcfg)
     arrays: dict[str, list] = {}
     meta = []
+    mirror_dropped = 0
+
+    def keep(fr: dict, m: dict) -> None:
+        tid = len(meta)
+        meta.append(dict(m, traj_id=tid))
+        arrays.setdefault("traj_id", []).append(np.full(fr["base_pos"].shape[0], tid))
+        for n, v in fr.items():
+            arrays.setdefault(n, []).append(v)
+
     for i in range(len(specs)):
         r = results[i]
         fr = r["frames"]
         if fr is None or fr["base_pos"].shape[0] * tcfg.dt < cfg.min_traj_s:
             continue
-        tid = len(meta)
-        m = dict(r["meta"], traj_id=tid, stats={k: v for k, v in r["stats"].items()})
-        meta.append(m)
-        arrays.setdefault("traj_id", []).append(np.full(fr["base_pos"].shape[0], tid))
-        for n, v in fr.items():
-            arrays.setdefault(n, []).append(v)
+        m = dict(r["meta"], mirrored=False, mirrored_of=-1, stats={k: v for k, v in r["stats"].items()})
+        keep(fr, m)
+        if cfg.mirror:
+            terrain = _terrain_of(m["terrain"])
+            fm, tm = mirror_frames(fr, terrain, GAIT_NAMES, TERRAIN_OFFSETS)
+            if not check_frames(fm, tm, tcfg).ok:
+                mirror_dropped += 1
+                continue
+            mm = dict(m, mirrored=True, mirrored_of=meta[-1]["traj_id"],
+                      terrain=dict(m["terrain"], slope=list(tm.slope)),
+                      commands=[[c[0], -c[1], -c[2]] for c in m["commands"]])
+            keep(fm, mm)
     if not meta:
         raise LibraryFileError("no trajectory survived the solves and checks; nothing to write")
     data = {n: np.concatenate(v) for n, v in arrays.items()}
@@ -456,6 +493,7 @@ def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = Non
     data["contacts"] = data["contacts"].astype(bool)
     summary = dict(library=asdict(cfg), trajopt=asdict(tcfg), wall_s=wall, n_traj=len(meta),
                    n_frames=int(data["traj_id"].shape[0]), motion_s=float(data["traj_id"].shape[0] * tcfg.dt),
+                   by_case=by_case, n_mirrored=sum(bool(m["mirrored"]) for m in meta), mirror_dropped=mirror_dropped,
                    **{k: tot[k] for k in ("solves", "failed", "cached")})
     tmp = out + ".tmp.npz"
     np.savez_compressed(tmp, format_version=np.int64(FORMAT_VERSION), fps=np.float64(1.0 / tcfg.dt),
@@ -464,6 +502,25 @@ def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = Non
                         **data)
     os.replace(tmp, out if out.endswith(".npz") else out)
     return summary
+
+
+def _by_case(specs: list[TrajectorySpec], results: dict[int, dict], tcfg: TrajOptConfig) -> dict[str, dict]:
+    """Per "gait/terrain kind": windows tried, failed attempts, solve seconds, motion seconds kept."""
+    out: dict[str, dict] = {}
+    for spec in specs:
+        r = results[spec.index]
+        for rec in r["stats"]["windows"]:
+            w = spec.windows[rec["window"]]
+            c = out.setdefault(f"{w.gait}/{spec.terrain.kind}",
+                               dict(windows=0, attempts=0, failed=0, solve_s=0.0, motion_s=0.0))
+            c["attempts"] += 1
+            c["windows"] += rec["attempt"] == 0
+            c["solve_s"] += rec.get("solve_time", 0.0)
+            if rec["status"] == "Solve_Succeeded":
+                c["motion_s"] += w.duration
+            else:
+                c["failed"] += 1
+    return out
 
 
 def _feet_vel(feet: np.ndarray, tid: np.ndarray, dt: float) -> np.ndarray:
@@ -495,9 +552,13 @@ class Library:
         return {k: v[sel] for k, v in self.arrays.items() if v.ndim >= 1 and v.shape[0] == n}
 
     def terrain(self, i: int) -> Terrain:
-        t = self.meta[i]["terrain"]
-        forbidden = ((t["edges"][0], t["edges"][1]),) if t["kind"] == "box" else ()
-        return Terrain(t["kind"], tuple(t["slope"]), tuple(t["edges"]), tuple(t["rises"]), forbidden)
+        return _terrain_of(self.meta[i]["terrain"])
+
+
+def _terrain_of(t: dict) -> Terrain:
+    """The :class:`Terrain` of a trajectory's ``meta["terrain"]`` dict."""
+    forbidden = ((t["edges"][0], t["edges"][1]),) if t["kind"] == "box" else ()
+    return Terrain(t["kind"], tuple(t["slope"]), tuple(t["edges"]), tuple(t["rises"]), forbidden)
 
 
 def load_library(path: str) -> Library:

@@ -3,7 +3,9 @@
 Model: M c'' = sum_j f_j - M g ;  I w_b' + w_b x I w_b = R^T sum_j (p_j - c) x f_j,
 with c the whole-body COM (world), R the trunk orientation, w_b the body-frame
 angular velocity, I the composite inertia at the nominal stance (body frame, about
-the COM) and M the whole-body mass, all from :mod:`armp_nav.robot`. The torque is
+the COM; its tiny xy/yz products are dropped so that left/right mirrored solutions stay
+solutions, see :mod:`armp_nav.trajopt.mirror`) and M the whole-body mass, all from
+:mod:`armp_nav.robot`. The torque is
 written about the COM, in the world frame, then rotated into the body frame.
 
 Parameterisation (our choice, equivalent to TOWR's phase-based Hermite splines at
@@ -72,7 +74,7 @@ class TrajOptConfig:
     goal_tol: float = 0.02  # m and rad
     reach_margin: float = 0.005  # m kept from the leg's full extension
     max_iter: int = 150
-    max_wall_time: float = 20.0  # s per solve
+    max_wall_time: float = 10.0  # s per solve, a safety net: the iteration cap normally ends a solve first
     w_height: float = 20.0
     w_track: float = 0.5
     w_rp: float = 1.0
@@ -138,6 +140,13 @@ class SolveResult:
     forces: np.ndarray | None = None
     contacts: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+
+
+def mirror_symmetric_inertia(inertia: np.ndarray) -> np.ndarray:
+    """(3,3) the inertia with its xy and yz products (below 1e-3 kg m^2 for the Aliengo)
+    zeroed: the part a left/right reflection keeps, so mirrored solutions stay solutions."""
+    S = np.diag([1.0, -1.0, 1.0])
+    return 0.5 * (inertia + S @ inertia @ S)
 
 
 def rotation_zyx(euler: np.ndarray) -> np.ndarray:
@@ -218,7 +227,7 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     K, dt, M = lay.K, cfg.dt, rob.mass
     FS = _force_scale()
     x = ca.SX.sym("x", lay.n)
-    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 4 * K + 12 + 13
+    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 4 * K + 12 + 13 + 3
     P = ca.SX.sym("p", n_par)
     nt1t2 = ca.reshape(P[0:9], 3, 3).T  # rows n, t1, t2
     a_s, b_s = P[9], P[10]
@@ -233,15 +242,19 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     v0 = ca.reshape(P[o:o + 12], 3, 4)
     o += 12
     f_prev, w_prev = P[o:o + 12], P[o + 12]  # previous window's last forces (body weights), on/off
+    v_end = P[o + 13:o + 16]  # wanted final COM velocity, world
 
     def V(sl):
         return x[sl]
 
-    I = ca.DM(rob.inertia)
-    I_inv = ca.DM(np.linalg.inv(rob.inertia))
+    I_sym = mirror_symmetric_inertia(rob.inertia)
+    I = ca.DM(I_sym)
+    I_inv = ca.DM(np.linalg.inv(I_sym))
     c_off = ca.DM(rob.com_offset)
     nominal = rob.nominal_feet
-    box = np.asarray(cfg.foot_box)
+    # the lateral box gives up twice the COM's offset from the mid-plane, so the mirrored
+    # trajectory (whose trunk origin hangs off the reflected COM) still fits it
+    box = np.asarray(cfg.foot_box) - np.array([0.0, 2.0 * abs(rob.com_offset[1]) + 1e-4, 0.0])
     l2, l3, qk = rob.thigh_length, rob.calf_length, rob.joint_upper[2]
     reach2 = (np.sqrt(l2**2 + l3**2 + 2 * l2 * l3 * np.cos(qk)) - cfg.reach_margin) ** 2
     g, lbg, ubg = [], [], []
@@ -343,8 +356,7 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
                 J += cfg.w_swing_acc * ca.sumsqr(acc)
     # terminal: the window must hand over a state the next window can continue from
     vN, omN, cN = V(lay.s(K - 1, "vel")), V(lay.s(K - 1, "omega")), V(lay.s(K - 1, "com"))
-    v_ref = ca.vertcat(xref[K - 1] - xref[K - 2], yref[K - 1] - yref[K - 2], zref[K - 1] - zref[K - 2]) / dt
-    J += cfg.w_terminal * (ca.sumsqr(vN - v_ref) + ca.sumsqr(omN) + 10 * (cN[2] - zref[K - 1]) ** 2)
+    J += cfg.w_terminal * (ca.sumsqr(vN - v_end) + ca.sumsqr(omN) + 10 * (cN[2] - zref[K - 1]) ** 2)
     eN = V(lay.s(K - 1, "euler"))
     J += cfg.w_terminal * (eN[0] ** 2 + eN[1] ** 2)
     nlp = {"x": x, "p": P, "f": J, "g": ca.vertcat(*g)}
@@ -355,8 +367,6 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             # a window that needs huge Hessian regularisation is lost anyway; without this cap
             # its iterations crawl (dozens of factorisations each) up to the wall cap
             "ipopt.max_hessian_perturbation": 1e6}
-    import json as _json, os as _os  # TEMP experiment hook
-    opts.update(_json.loads(_os.environ.get("ARMP_IPOPT_EXTRA", "{}")))
     solver = ca.nlpsol("srbd", "ipopt", nlp, opts)
     lay.g_labels = labels
     return solver, lay, np.array(lbg), np.array(ubg), n_par
@@ -396,7 +406,7 @@ def _rotz(yaw: np.ndarray) -> np.ndarray:
 
 
 def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
-                 cfg: TrajOptConfig, guess: SolveResult | None = None):
+                 cfg: TrajOptConfig, guess: SolveResult | None = None, end_vel: np.ndarray | None = None):
     """The solver and its inputs for one window: (solver, layout, x0, lbx, ubx, lbg, ubg, params, ref,
     build_time).
 
@@ -404,6 +414,8 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     trajectory); its motion *relative to its own reference* (height offset, roll/pitch, body
     rates, forces in the heading frame, foot placement relative to the COM) seeds the initial
     point, laid over this window's reference. Without one the guess is the reference itself.
+    ``end_vel``: (3,) world, the final COM velocity the terminal cost asks for; by default the
+    reference's (a jump window asks for the next window's speed instead of its own average).
     """
     rob = aliengo()
     solver, lay, lbg, ubg, n_par, build_time = get_solver(contacts, terrain.n_edges, cfg)
@@ -501,7 +513,8 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         np.asarray(levels, dtype=float), ref[:, 2], ref[:, 0], ref[:, 1], ref[:, 3],
         np.asarray(start.feet_vel, dtype=float).T.reshape(-1),
         np.zeros(12) if start.forces is None else np.asarray(start.forces, dtype=float).reshape(-1) / _force_scale(),
-        [0.0 if start.forces is None else 1.0]])
+        [0.0 if start.forces is None else 1.0],
+        (ref[-1, :3] - ref[-2, :3]) / cfg.dt if end_vel is None else np.asarray(end_vel, dtype=float)])
     if params.shape != (n_par,):  # internal invariant
         raise RuntimeError(f"SRBD parameter vector has {params.shape[0]} entries, expected {n_par}")
     x0 = np.clip(x0, lbx, ubx)
@@ -509,7 +522,8 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
 
 
 def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
-                 cfg: TrajOptConfig | None = None, guess: SolveResult | None = None) -> SolveResult:
+                 cfg: TrajOptConfig | None = None, guess: SolveResult | None = None,
+                 end_vel: np.ndarray | None = None) -> SolveResult:
     """Solve one window.
 
     contacts : (K, 4) bool schedule; start : the knot-0 state; target : (3,) final base
@@ -518,7 +532,7 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     cfg = cfg or TrajOptConfig()
     contacts = np.asarray(contacts, dtype=bool)
     solver, lay, x0, lbx, ubx, lbg, ubg, params, ref, build_time = setup_window(
-        contacts, start, target, terrain, cfg, guess)
+        contacts, start, target, terrain, cfg, guess, end_vel)
     K = lay.K
     t0 = time.perf_counter()
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params)
