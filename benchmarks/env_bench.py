@@ -182,8 +182,22 @@ def main(argv=None) -> int:
                      f"{'' if target is None else f'>= {target}'} |")
     lines += ["", "Where the time goes (mean ms per call, same machine, same run):", "",
               "| piece | ms |", "|---|---:|"]
-    for label, ms in components(args.scene, args.width, args.armp_model, ok and "armp" in motions):
+    parts = components(args.scene, args.width, args.armp_model, ok and "armp" in motions)
+    for label, ms in parts:
         lines.append(f"| {label} | {ms:.2f} |")
+    ms = dict(parts)
+    fp = ms["navmesh find_path (geodesic distance_to_goal), one agent"]
+    ts = ms["navmesh try_step 0.25 m, one agent"]
+    lines += ["", "Bounds these pieces set (an env step = one geodesic per moved agent + one try_step batch "
+              "[+ 15 planner frames for armp]):", "",
+              f"- teleport, one env: at most {1000 / (fp + ts):.0f} SPS from find_path + try_step alone; "
+              f"16 envs: at most {1000 / (fp + ms['navmesh try_step 0.25 m, 16 agents batched'] / 16):.0f} SPS "
+              "(find_path is one call per agent)."]
+    for n in (1, 16):
+        key = f"ARMP planner frame, batch {n} (x15 per 0.5 s step)"
+        if key in ms:
+            lines.append(f"- armp, {n} env{'s' if n > 1 else ''}: at most {1000 * n / (15 * ms[key]):.0f} SPS from the "
+                         f"planner's {ms[key]:.2f} ms per batched frame alone.")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines += ["", f"Load average at the end: {load:.1f} (other jobs share the CPUs; rerun for a quiet number)."]
     text = "\n".join(lines) + "\n"
