@@ -318,3 +318,14 @@ def test_own_vector_env_autoresets_next_step():
     with pytest.raises(ValueError, match="action space"):
         envs.step(np.array([1, 2, 3]))
     envs.close()
+
+
+def test_unconnectable_position_keeps_rewards_finite(room):
+    from armp_nav.sim.tasks import PointNavTask
+
+    env = make_room_env(room)
+    task = PointNavTask(env.sim.navmesh, 1, 0.2, 2.5, -0.01)
+    task.reset(np.array([0]), np.array([[1.0, 1.5, 0.0]]), np.array([[3.0, 1.5, 0.0]]))
+    r = task.update(np.array([[50.0, 50.0, 0.0]]), np.array([False]), np.array([False]), np.array([1]))
+    assert np.isfinite(r).all() and r[0] == pytest.approx(-0.01)
+    assert task.unreachable[0] == 1 and task.distance[0] == pytest.approx(2.0)
