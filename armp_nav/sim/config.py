@@ -148,6 +148,8 @@ class EnvConfig:
         sensors = (self.sensors,) if isinstance(self.sensors, str) else tuple(self.sensors)
         for s in sensors:
             check_choice("sensors entry", s, SENSORS)
+        if not sensors:
+            raise InvalidConfigError(f"sensors must name at least one of {', '.join(map(repr, SENSORS))}")
         if len(set(sensors)) != len(sensors):
             raise InvalidConfigError(f"sensors lists a sensor twice: {sensors}")
         object.__setattr__(self, "sensors", sensors)
