@@ -18,6 +18,7 @@ from armp_nav.errors import ArmpNavError
 from navmesh.errors import NavMeshError
 
 COMMAND_MODULES: tuple[str, ...] = (
+    "armp_nav.commands.benchmark",
     "armp_nav.commands.demo",
     "armp_nav.commands.scenes",
     "armp_nav.commands.plan",

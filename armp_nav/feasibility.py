@@ -73,6 +73,7 @@ class FeasibilityReport:
     kinematic_feasible: np.ndarray  # (T,) bool
     slip: np.ndarray  # (T, 4) m, distance from the contact's first frame while in stance
     penetration: np.ndarray  # (T, 4) m, >= 0; NaN where no surface height is known
+    moving: np.ndarray | None = None  # (T,) bool: the base moves (> 2 cm/s or 0.02 rad/s)
     extras: dict = field(default_factory=dict)
 
     def summary(self) -> dict[str, float]:
@@ -87,7 +88,23 @@ class FeasibilityReport:
             "max_slip_cm": float(100 * self.slip.max(initial=0.0)),
             "max_penetration_cm": float(100 * pen.max(initial=0.0)) if pen.size else float("nan"),
             "feasible_fraction": float((self.dynamic_feasible & self.kinematic_feasible)[inner].mean()),
+            **self._moving_summary(inner),
             **{k: float(v) for k, v in self.extras.items()},
+        }
+
+
+    def _moving_summary(self, inner: slice) -> dict[str, float]:
+        """Feasibility over the frames in which the base moves: a robot that holds still
+        is trivially feasible, so a teleporting one is judged on its jumps."""
+        if self.moving is None:
+            return {}
+        mv = self.moving.copy()
+        if len(mv) > 2:
+            mv[0] = mv[-1] = False
+        ok = self.dynamic_feasible & self.kinematic_feasible
+        return {
+            "moving_frames": float(mv.sum()),
+            "feasible_fraction_moving": float(ok[mv].mean()) if mv.any() else float("nan"),
         }
 
 
@@ -246,7 +263,12 @@ def evaluate(
     kin = kinematic_check(motion)
     sl = slip(motion)
     pen = penetration(motion, surface_below) if surface_below is not None else np.full((T, 4), np.nan)
-    return FeasibilityReport(fps, ok, rf, rt, kin, sl, pen)
+    base = np.asarray(motion["base_pos"], float)
+    v = np.zeros(T)
+    if T >= 3:
+        v[1:-1] = np.linalg.norm(base[2:] - base[:-2], axis=1) * fps / 2
+    w = np.linalg.norm(_body_angular_velocity(quat_to_matrix(motion["base_quat"]), fps), axis=1)
+    return FeasibilityReport(fps, ok, rf, rt, kin, sl, pen, moving=(v > 0.02) | (w > 0.02))
 
 
 def library_motions(path: str, ids=None):

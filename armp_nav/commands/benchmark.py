@@ -1,0 +1,57 @@
+"""``armp-nav benchmark nav``: run an episode set with the oracle agent and print the
+navigation table (success, SPL, soft SPL, time to goal, path-length ratio, collisions,
+feasible fraction, foot slip, guard events, wall time) per split."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from armp_nav.errors import InvalidCommandError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("benchmark", help="benchmarks (nav: the navigation benchmark)")
+    sub = p.add_subparsers(dest="benchmark", metavar="BENCHMARK")
+    nav = sub.add_parser("nav", help="run a PointNav episode set with the oracle agent")
+    nav.add_argument("--episodes", required=True, nargs="+", help="Habitat PointNav .json.gz file(s)")
+    nav.add_argument("--motion", choices=("armp", "teleport"), default="armp")
+    nav.add_argument("--executor", choices=("local", "ray"), default="local")
+    nav.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
+    nav.add_argument("--workers", type=int, default=1)
+    nav.add_argument("--limit", type=int, default=None, help="first N episodes of each file")
+    nav.add_argument("--time-step", type=float, default=0.5)
+    nav.add_argument("--max-steps", type=int, default=400)
+    nav.add_argument("--no-feasibility", action="store_true", help="skip the per-frame feasibility check")
+    nav.add_argument("--out", default=None, help="write per-episode results and the summary as JSON")
+    nav.set_defaults(func=run_nav)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def run_nav(args: argparse.Namespace) -> int:
+    from armp_nav import navbench
+    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.sim import episodes as ep
+
+    if args.limit is not None and args.limit < 1:
+        raise InvalidCommandError(f"--limit must be >= 1, got {args.limit}")
+    eps = []
+    for f in args.episodes:
+        items = ep.read(f)[: args.limit]
+        for scene in sorted({e.scene_id for e in items}):
+            nm, _ = load_navmesh(scene)
+            ep.validate([e for e in items if e.scene_id == scene], nm, scene, source=str(f))
+        eps += items
+    cfg = navbench.NavBenchConfig(motion=args.motion, time_step=args.time_step, max_steps=args.max_steps,
+                                  feasibility=not args.no_feasibility)
+    t0 = time.perf_counter()
+    results = navbench.run(eps, cfg, executor=args.executor, workers=args.workers, address=args.address)
+    summary = navbench.summarize(results)
+    print(navbench.table(summary, f"{args.motion}, {len(eps)} episodes, {time.perf_counter() - t0:.1f} s wall"))
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps({"config": vars(args) | {"func": None}, "summary": summary,
+                                              "episodes": results}, indent=1, default=str))
+    return 0

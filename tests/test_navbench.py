@@ -1,0 +1,51 @@
+"""The navigation benchmark runner on shipped episodes with the teleport backend."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from armp_nav import navbench
+from armp_nav.cli import main
+from armp_nav.errors import InvalidConfigError
+from armp_nav.scenes import SCENES_DIR
+from armp_nav.sim import episodes as ep
+
+CORRIDOR = SCENES_DIR / "episodes" / "obstacle_corridor" / "same_floor.json.gz"
+HOUSE_CROSS = SCENES_DIR / "episodes" / "two_story_house" / "cross_floor.json.gz"
+
+
+def test_oracle_reaches_goals_and_teleport_is_infeasible():
+    eps = ep.read(HOUSE_CROSS)[:2]
+    res = navbench.run(eps, navbench.NavBenchConfig(motion="teleport"), progress=False)
+    assert [r["episode_id"] for r in res] == [e.episode_id for e in eps]
+    for r in res:
+        assert r["success"] == 1.0 and 0.9 < r["spl"] <= 1.0
+        # every frame in which a teleporting robot moves is a jump nothing physical makes
+        assert r["feasible_fraction"] == 0.0
+        assert r["max_slip_cm"] > 25.0
+    s = navbench.summarize(res)
+    assert s["all"]["episodes"] == 2 and s["cross_floor"]["success"] == 1.0
+    assert "| cross_floor |" in navbench.table(s)
+
+
+def test_cli_writes_results(tmp_path, capsys):
+    out = tmp_path / "nav.json"
+    rc = main(["benchmark", "nav", "--episodes", str(CORRIDOR), "--motion", "teleport", "--limit", "1",
+               "--no-feasibility", "--out", str(out)])
+    assert rc == 0
+    data = json.loads(out.read_text())
+    assert len(data["episodes"]) == 1 and data["summary"]["all"]["success"] == 1.0
+    assert "| all |" in capsys.readouterr().out
+
+
+def test_bad_config():
+    with pytest.raises(InvalidConfigError, match="motion='walk'"):
+        navbench.NavBenchConfig(motion="walk")
+    with pytest.raises(InvalidConfigError, match="executor='slurm'"):
+        navbench.run([], navbench.NavBenchConfig(), executor="slurm")
+    with pytest.raises(InvalidConfigError, match="workers must be"):
+        navbench.run([], navbench.NavBenchConfig(), workers=0)
+    assert np.isnan(navbench.summarize([{"success": float("nan")}])["all"]["success"])
