@@ -18,7 +18,9 @@ checked on its own, from the motion alone (no solver forces are read):
   the clearance of swing feet over the surface.
 
 Accelerations are central differences of the positions at ``fps``; body angular
-velocity comes from consecutive orientations.  Motions are dicts of arrays as in the
+velocity comes from consecutive orientations.  As a central difference spans frames
+k-1..k+1, a foot in contact in any of them may push at frame k (touch-down and
+lift-off fall between samples).  Motions are dicts of arrays as in the
 motion library (``base_pos (T,3)``, ``base_quat (T,4)`` x y z w, ``feet_pos (T,4,3)``
 world, ``contacts (T,4)`` bool); ARMP frames and teleport poses are put in the same
 form by :func:`motion_from_frames`.
@@ -171,6 +173,10 @@ def dynamic_check(motion: dict, fps: float, cfg: FeasibilityConfig, normals: np.
     need = np.concatenate([rob.mass * (acc + [0.0, 0.0, GRAVITY]), np.einsum("tij,tj->ti", R, tau_b)], axis=1)
     if normals is None:
         normals = np.broadcast_to([0.0, 0.0, 1.0], (T, 4, 3))
+    # the central differences span frames k-1..k+1: a foot in contact in any of them may push
+    con = con.copy()
+    if T >= 3:
+        con[1:-1] = con[:-2] | con[1:-1] | con[2:]
     res_f = np.zeros(T)
     res_t = np.zeros(T)
     over = np.zeros(T, dtype=bool)
