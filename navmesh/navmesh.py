@@ -21,7 +21,7 @@ from navmesh import pathfind, visibility
 from navmesh.errors import InvalidPointError
 from navmesh.heightfield import Grid, boundary_edges, Spans
 from navmesh.settings import NavMeshSettings
-from navmesh.stepping import move_along_surface, segment_clear
+from navmesh.stepping import move_along_surface, move_one, segment_clear
 
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
 DEFAULT_MAX_Y_DELTA = 0.5
@@ -239,6 +239,12 @@ class NavMesh:
             raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
         span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
         out = pa.copy()
+        if len(pa) == 1:  # plain floats beat numpy's per-call cost for one query
+            if span[0] >= 0:
+                x, y, s = move_one(self.grid, self._spans.col, self._spans.links, int(span[0]),
+                                   (pa[0, 0], pa[0, 1]), (pb[0, 0], pb[0, 1]), slide)
+                out[0] = (x, y, self._spans.z[s])
+            return out[0] if (single_a and single_b) else out
         on = np.nonzero(span >= 0)[0]
         if on.size:
             xy, end_span = move_along_surface(

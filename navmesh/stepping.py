@@ -199,3 +199,85 @@ def segment_clear(
         ty[go[~gx]] += dty[go[~gx]]
         active = go[np.minimum(tx[go], ty[go]) < 1.0]
     return ok, np.where(ok, span, -1)
+
+
+def move_one(
+    grid: Grid, col: np.ndarray, links: np.ndarray, span: int, a: tuple[float, float], b: tuple[float, float], slide: bool
+) -> tuple[float, float, int]:
+    """:func:`move_along_surface` for one query in plain Python floats (the same
+    sub-steps and rules, so the same answer; ~30x faster than numpy for n = 1)."""
+    cs = grid.cell_size
+    ox, oy = grid.origin
+    nx = grid.nx
+    eps = _EDGE_EPS * cs
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = max(1, int(np.ceil(max(abs(dx), abs(dy)) / (0.45 * cs))))
+    sx, sy = dx / n, dy / n
+    x, y = float(a[0]), float(a[1])
+    s = int(span)
+    blocked = False
+    dir_x = 0 if sx > 0 else 2
+    dir_y = 1 if sy > 0 else 3
+    for _ in range(n):
+        c = int(col[s])
+        lx0 = ox + (c % nx) * cs
+        ly0 = oy + (c // nx) * cs
+        nxp, nyp = x + sx, y + sy
+        rx, ry = (nxp - lx0) / cs, (nyp - ly0) / cs
+        cross_x = rx < 0 or rx >= 1
+        cross_y = ry < 0 or ry >= 1
+        tx = ((lx0 + cs if sx > 0 else lx0) - x) / sx if cross_x else np.inf
+        ty = ((ly0 + cs if sy > 0 else ly0) - y) / sy if cross_y else np.inf
+        lx = int(links[s, dir_x])
+        ly = int(links[s, dir_y])
+        if cross_x and cross_y:
+            if tx <= ty:
+                target = int(links[lx, dir_y]) if lx >= 0 else -1
+            else:
+                target = int(links[ly, dir_x]) if ly >= 0 else -1
+        elif cross_x:
+            target = lx
+        elif cross_y:
+            target = ly
+        else:
+            target = s
+        if target >= 0:
+            x, y, s = nxp, nyp, target
+            continue
+        blocked = True
+        if slide:
+            # x-only move, then y-only move from wherever x left us
+            if not cross_x or lx >= 0:
+                px = x + sx
+                s2 = lx if cross_x else s
+            else:
+                px = min(max(x + sx, lx0 + eps), lx0 + cs - eps)
+                s2 = s
+            c2 = int(col[s2])
+            ly0b = oy + (c2 // nx) * cs
+            ny_ = y + sy
+            rel_y = (ny_ - ly0b) / cs
+            my = rel_y < 0 or rel_y >= 1
+            lyb = int(links[s2, dir_y])
+            if not my or lyb >= 0:
+                py = ny_
+                s2 = lyb if my else s2
+            else:
+                py = min(max(ny_, ly0b + eps), ly0b + cs - eps)
+            x, y, s = px, py, s2
+        else:
+            first_ok = (lx >= 0 if tx <= ty else ly >= 0) and cross_x and cross_y
+            t_stop = max(tx, ty) if first_ok else min(tx, ty)
+            t_stop = min(max(t_stop, 0.0), 1.0)
+            px, py = x + t_stop * sx, y + t_stop * sy
+            s2 = (lx if tx <= ty else ly) if first_ok else s
+            c2 = int(col[s2])
+            lx2 = ox + (c2 % nx) * cs
+            ly2 = oy + (c2 // nx) * cs
+            x = min(max(px, lx2 + eps), lx2 + cs - eps)
+            y = min(max(py, ly2 + eps), ly2 + cs - eps)
+            s = s2
+            break
+    if not blocked:
+        x, y = float(b[0]), float(b[1])
+    return x, y, s

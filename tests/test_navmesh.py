@@ -615,3 +615,14 @@ def test_find_path_is_never_longer_than_rrt_star(cluttered):
         r = RRTStar(NavMeshSpace(cluttered), seed=seed).plan(a, b, max_iterations=3000)
         xy = lambda q: np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1).sum()  # noqa: E731
         assert r.success and xy(p.points) <= xy(r.points) + 1e-6
+
+
+def test_single_try_step_fast_path_matches_the_batch(gap_room):
+    rng = np.random.default_rng(3)
+    a = gap_room.sample_points(400, rng)
+    b = a + np.column_stack([rng.normal(0, 0.6, (400, 2)), np.zeros(400)])
+    b[:50, 1] = a[:50, 1]  # along grid rows: crossings exactly at cell corners happen
+    for fn in (gap_room.try_step, gap_room.try_step_no_sliding):
+        batch = fn(a, b)
+        one = np.array([fn(a[i], b[i]) for i in range(len(a))])
+        np.testing.assert_array_equal(one, batch)
