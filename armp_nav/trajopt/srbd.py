@@ -66,7 +66,7 @@ class TrajOptConfig:
     dt: float = 1.0 / 30.0
     mu: float = 0.6
     max_force_factor: float = 3.0  # per-foot normal force bound, in body weights
-    foot_box: tuple[float, float, float] = (0.15, 0.10, 0.08)  # half sizes, body frame, m
+    foot_box: tuple[float, float, float] = (0.15, 0.10, 0.11)  # half sizes, body frame, m (z: stairs down)
     swing_clearance: float = 0.05  # m, peak of the minimum-height bump of a swing
     edge_margin: float = 0.04  # m, stance feet distance from step edges
     edge_pad: float = 0.05  # m, swing envelope steps moved outward by this
@@ -89,6 +89,11 @@ class TrajOptConfig:
         def need(cond: bool, name: str, what: str) -> None:
             if not cond:
                 raise InvalidConfigError(f"TrajOptConfig.{name} must be {what}, got {getattr(self, name)!r}")
+
+        try:  # a list is fine as input, but the config is a (hashable) solver-cache key
+            object.__setattr__(self, "foot_box", tuple(float(b) for b in self.foot_box))
+        except TypeError:
+            need(False, "foot_box", "three half sizes in (0, 0.3] m")
 
         need(0 < self.dt <= 1.0 / 30.0 + 1e-12, "dt", "in (0, 1/30] s (coarser knots clip obstacles)")
         need(0 < self.mu <= 2.0, "mu", "in (0, 2]")
@@ -366,7 +371,10 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             "ipopt.mu_strategy": "adaptive", "ipopt.sb": "yes",
             # a window that needs huge Hessian regularisation is lost anyway; without this cap
             # its iterations crawl (dozens of factorisations each) up to the wall cap
-            "ipopt.max_hessian_perturbation": 1e6}
+            "ipopt.max_hessian_perturbation": 1e6,
+            # nor one whose adaptive barrier parameter runs away (mu -> 1e2..1e5): its KKT
+            # systems get slow to factorise; capped, it fails in ~150 fast iterations
+            "ipopt.mu_max": 1.0}
     solver = ca.nlpsol("srbd", "ipopt", nlp, opts)
     lay.g_labels = labels
     return solver, lay, np.array(lbg), np.array(ubg), n_par
