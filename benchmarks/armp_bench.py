@@ -43,6 +43,8 @@ def _args():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--speed", type=float, default=0.3, help="path-following speed, m/s")
     ap.add_argument("--random-minutes", type=float, default=10.0)
+    ap.add_argument("--speed-threads", type=int, nargs="+", default=[1, 2],
+                    help="torch thread counts for the batched speed runs (numpy stays at --threads)")
     ap.add_argument("--skip", nargs="*", default=[],
                     choices=["path", "velocity", "turn", "stairs", "jump", "random", "speed"])
     return ap.parse_args()
@@ -438,8 +440,12 @@ def main() -> int:
         results["random"] = bench_random(model, a.random_minutes)
         print("random", json.dumps(results["random"]), flush=True)
     if "speed" not in a.skip:
-        results["speed"] = bench_speed(model)
-        print("speed", json.dumps(results["speed"]), flush=True)
+        results["speed"] = []
+        for th in a.speed_threads:
+            torch.set_num_threads(th)
+            results["speed"].append(bench_speed(model))
+            print("speed", json.dumps(results["speed"][-1]), flush=True)
+        torch.set_num_threads(a.threads)
     total = time.perf_counter() - t0
     results["load"] = results_load
     (out.with_suffix(".json")).write_text(json.dumps(results, indent=1))
@@ -512,13 +518,18 @@ def report(r: dict, man: dict, a, total: float) -> str:
               f"- non-finite frames: {q['nonfinite_frames']} of {q['frames']}; base height above the navmesh "
               f"in [{q['base_height_min']:.3f}, {q['base_height_max']:.3f}] m; guard events: {_g(q['guard'])}", ""]
     if "speed" in r:
-        s = r["speed"]
         L += ["## Speed of the whole planner step (apartment navmesh, CPU)", "",
-              "| | whole step | network alone |", "|---|---|---|",
-              f"| 1 robot (numpy network) | **{s['single_fps']:.0f} frames/s** (target 2,000) | "
-              f"{s['net_single_fps']:.0f} frames/s |",
-              f"| {s['batch']} robots batched (torch network) | **{s['batched_robot_fps']:.0f} robot-frames/s** "
-              f"(target 20,000) | {s['net_batched_robot_fps']:.0f} robot-frames/s |", ""]
+              "Whole step = command target, navmesh constraint, blending, features, terrain queries, network, "
+              "guard, foot locking, leg IK. The single robot runs the float32 numpy network "
+              f"(BLAS threads {a.threads}); the batch runs torch with the thread count given.", "",
+              "| torch threads | 1 robot: whole step | 1 robot: network alone | 256 robots: whole step "
+              "| 256 robots: network alone |", "|---|---|---|---|---|"]
+        for s in r["speed"]:
+            L.append(f"| {s['torch_threads']} | **{s['single_fps']:.0f} frames/s** | {s['net_single_fps']:.0f} | "
+                     f"**{s['batched_robot_fps']:.0f} robot-frames/s** | {s['net_batched_robot_fps']:.0f} |")
+        L += ["", "Targets: >= 2,000 frames/s single, >= 20,000 robot-frames/s batched. The box's 2 cores are "
+              "shared with other work, so these numbers move with its load (`uptime` load average "
+              f"{os.getloadavg()[0]:.1f} at the end of this run).", ""]
     return "\n".join(L) + "\n"
 
 

@@ -76,13 +76,14 @@ def synthetic_library(path, specs) -> str:
     for i, spec in enumerate(specs):
         spec = dict(spec)
         tk = spec.pop("terrain", {"kind": "flat"})
+        extra = spec.pop("meta", {})
         terrain = make_terrain(tk["kind"], **{k: v for k, v in tk.items() if k != "kind"})
         fr_ = analytic_trot(terrain=terrain, **spec)
         fr_["traj_id"] = np.full(len(fr_["base_pos"]), i)
         chunks.append(fr_)
         meta.append(dict(kind="locomotion", seed=i, gaits=["trot"], frames=len(fr_["base_pos"]), traj_id=i,
                          terrain=dict(kind=terrain.kind, edges=list(terrain.edges), rises=list(terrain.rises),
-                                      slope=list(terrain.slope))))
+                                      slope=list(terrain.slope)), **extra))
     data = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
     build = dict(n_traj=len(meta), motion_s=len(data["traj_id"]) / FPS, solves=0, failed=0, wall_s=0.0,
                  library=dict(seed=0))
@@ -273,3 +274,16 @@ def test_matrix_to_quat_near_half_turns():
                                       [0.0, np.pi, 0.0], [0.3, 0.2, np.pi - 1e-7]])
     q = fr.matrix_to_quat(rot.as_matrix())
     np.testing.assert_allclose(fr.quat_to_matrix(q), rot.as_matrix(), atol=1e-9)
+
+
+def test_a_mirrored_library_is_not_mirrored_again_and_stays_grouped(tmp_path):
+    path = synthetic_library(tmp_path / "m.npz", [
+        dict(vx=0.3, vy=0.0, wz=0.3, seconds=2.0),
+        dict(vx=0.3, vy=0.0, wz=-0.3, seconds=2.0, meta={"mirrored": True, "mirrored_of": 0}),
+        dict(vx=0.2, vy=0.0, wz=0.0, seconds=2.0)])
+    lib = load_library(path)
+    ds = build_dataset(lib, mirror=True)
+    assert len(ds) == len(lib.arrays["traj_id"]) - 3  # no second mirror
+    assert sorted(np.unique(ds.traj)) == [0, 2] and ds.mirrored.sum() == 60
+    val = split_by_trajectory(ds.traj, ds.frame, 0.3, np.random.default_rng(0))
+    assert val[ds.traj == 0].all() or not val[ds.traj == 0].any()

@@ -241,3 +241,16 @@ def test_constraint_shortcuts_agree_with_try_step(mode):
     ref = (nm.try_step(a, b) if mode == "slide" else nm.try_step_no_sliding(a, b))[:, :2].reshape(200, 6, 2)
     np.testing.assert_allclose(got, ref, atol=1e-9)
     assert np.abs(ref - targets).max() > 0.1  # some targets were really constrained
+
+
+def test_velocity_feedback_leads_a_lagging_robot(model_path):
+    reach = []
+    for k in (0.0, 1.0):
+        p = ARMP.load(model_path, ARMPConfig(velocity_feedback=k))
+        p.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
+        for _ in range(20):  # from standing, the robot lags a 0.4 m/s command
+            f = p.step(armp_nav.VelocityCommand(0.4, 0.0, 0.0))
+        reach.append(f.target[-1, 0] - f.base_pos[0])
+    assert reach[1] > reach[0] + 0.01
+    with pytest.raises(InvalidConfigError, match="velocity_feedback must be in"):
+        ARMPConfig(velocity_feedback=-1.0)

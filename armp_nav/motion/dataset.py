@@ -171,10 +171,16 @@ def _state_parts(state: np.ndarray) -> dict[str, np.ndarray]:
 
 def build_dataset(library, mirror: bool = True) -> Dataset:
     """Pairs from a loaded :class:`~armp_nav.trajopt.library.Library`, plus their
-    left/right mirror images when ``mirror`` (the library is built one-sided)."""
+    left/right mirror images when ``mirror`` and the library holds none of its own
+    (a library built with ``LibraryConfig.mirror`` stores them as trajectories with
+    ``mirrored_of``). ``traj`` of every pair is its group: the original trajectory's
+    id, so that a validation split by trajectory keeps an original and its mirror together."""
     heights = {i: library.terrain(i).height for i in range(len(library.meta))}
     ds = library_pairs(library.arrays, heights)
-    if not mirror:
+    group = np.array([m["mirrored_of"] if m.get("mirrored") else i for i, m in enumerate(library.meta)])
+    ds.mirrored = np.array([bool(m.get("mirrored")) for m in library.meta])[ds.traj]
+    ds.traj = group[ds.traj]
+    if not mirror or ds.mirrored.any():
         return ds
     return Dataset(np.concatenate([ds.X, INPUT.mirror(ds.X)]), np.concatenate([ds.Y, OUTPUT.mirror(ds.Y)]),
                    np.concatenate([ds.traj, ds.traj]), np.concatenate([ds.frame, ds.frame]),

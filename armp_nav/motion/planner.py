@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError
+from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError, UnreachableTargetError
 from armp_nav.motion import frames as fr
 from armp_nav.motion.blending import BlendSigmas, blend_trajectory
 from armp_nav.motion.commands import (
@@ -50,6 +50,7 @@ SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
 GUARD_KINDS = ("nan", "step", "height", "tilt", "reach")
 _HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
 _NF = len(FUTURE_OFFSETS)
+_FB_FRAMES = 15  # velocity feedback averages this many frames
 _CENTRE = int(np.argmin(np.abs(GROUND_SAMPLES)))  # the ground sample under the base
 
 
@@ -67,6 +68,8 @@ class ARMPConfig:
     max_speed, max_yaw_rate : largest frame motion (m/s, rad/s) accepted from the network (guard).
     numpy_max_batch : batches up to this size run the numpy network, larger ones torch.
     path_search : m of path ahead of the current progress searched for the nearest point.
+    velocity_feedback : gain on a velocity command's tracking error added to its target
+        (0: the paper's open-loop target).
     """
 
     sigmas: BlendSigmas = field(default_factory=BlendSigmas)
@@ -80,6 +83,7 @@ class ARMPConfig:
     max_yaw_rate: float = 4.0
     numpy_max_batch: int = 8
     path_search: float = 1.0
+    velocity_feedback: float = 0.0
 
     def __post_init__(self) -> None:
         if self.constraint not in ("slide", "stop"):
@@ -91,6 +95,8 @@ class ARMPConfig:
             raise InvalidConfigError(f"ARMPConfig.height_range must be (lo, hi) with 0 < lo < hi, got {self.height_range}")
         if not 0 < self.max_tilt_deg < 90:
             raise InvalidConfigError(f"ARMPConfig.max_tilt_deg must be in (0, 90), got {self.max_tilt_deg}")
+        if not 0.0 <= self.velocity_feedback <= 2.0:
+            raise InvalidConfigError(f"ARMPConfig.velocity_feedback must be in [0, 2], got {self.velocity_feedback}")
         if not (self.max_speed > 0 and self.max_yaw_rate > 0):
             raise InvalidConfigError("ARMPConfig.max_speed and max_yaw_rate must be > 0, "
                                      f"got {self.max_speed}, {self.max_yaw_rate}")
@@ -303,14 +309,16 @@ class ARMP:
         at = FUTURE_OFFSETS - 1
         first = cmds[0]
         if isinstance(first, VelocityCommand) and all(c is first for c in cmds):
-            p, w, v = velocity_targets(xy, yaw, *(np.full(n, x) for x in (first.vx, first.vy, first.yaw_rate)))
+            vx, vy = self._feedback(np.full(n, first.vx), np.full(n, first.vy), slice(None))
+            p, w, v = velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate))
             return p[:, at], w[:, at], v[:, at]
         kinds = np.array([0 if isinstance(c, VelocityCommand) else 1 if isinstance(c, HeadingCommand) else 2
                           for c in cmds])
         idx = np.nonzero(kinds == 0)[0]
         if idx.size:
-            p, w, v = velocity_targets(xy[idx], yaw[idx], *(np.array([getattr(cmds[i], a) for i in idx])
-                                                            for a in ("vx", "vy", "yaw_rate")))
+            vx, vy, wz = (np.array([getattr(cmds[i], a) for i in idx]) for a in ("vx", "vy", "yaw_rate"))
+            vx, vy = self._feedback(vx, vy, idx)
+            p, w, v = velocity_targets(xy[idx], yaw[idx], vx, vy, wz)
             pos[idx], tyaw[idx], vel[idx] = p[:, at], w[:, at], v[:, at]
         idx = np.nonzero(kinds == 1)[0]
         if idx.size:
@@ -327,6 +335,19 @@ class ARMP:
             p, w, v = path_targets(c, float(yaw[i]), s)
             pos[i], tyaw[i], vel[i] = p[0, at], w[0, at], v[0, at]
         return pos, tyaw, vel
+
+    def _feedback(self, vx: np.ndarray, vy: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray]:
+        """Commanded local velocity plus ``velocity_feedback`` x its error over the last
+        0.5 s (clipped to +-0.15 m/s): the target leads a robot that lags its command."""
+        k = self.config.velocity_feedback
+        if k == 0.0 or self._count < _FB_FRAMES:
+            return vx, vy
+        c = self._count
+        slots = (c - np.arange(_FB_FRAMES)) % _HIST
+        v = fr.rot2(self._hist_vel[idx][:, slots].mean(1)[:, None, :], -self._yaw[idx])[:, 0]
+        ex = np.clip(k * (vx - v[:, 0]), -0.15, 0.15)
+        ey = np.clip(k * (vy - v[:, 1]), -0.15, 0.15)
+        return vx + ex, vy + ey
 
     def _network(self, X: np.ndarray) -> np.ndarray:
         if X.shape[0] <= self.config.numpy_max_batch:
@@ -450,16 +471,19 @@ class ARMP:
         floor = fg + r.foot_radius
         feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
         dbody = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
-        dok = leg_ik_reachable(dbody, r)
-        self._reach_guarded = ~(ok & dok)
-        if not dok.all():
+        try:
+            joints = leg_ik(dbody, r)
+            dok = np.ones((n, 4), dtype=bool)
+        except UnreachableTargetError:  # rare: pull the displayed feet back too
+            dok = leg_ik_reachable(dbody, r)
             dbody = self._pull_feet_back(dbody, dok)
             feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, dbody)
             hit |= (~dok).any(1)
+            joints = leg_ik(dbody, r)
+        self._reach_guarded = ~(ok & dok)
         if hit.any():
             self._guard["reach"] += hit
             events += hit
-        joints = leg_ik(dbody, r)
         self._display_feet, self._display_contacts = feet, contact
         self._locked = lock & ~self._reach_guarded
 

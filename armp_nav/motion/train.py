@@ -145,6 +145,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     history: list[dict] = []
     best = {"val": float("inf"), "epoch": -1, "state": None}
     start_epoch = 0
+    commands: list[str] = []
     if resume and os.path.exists(ckpt_path):
         ck = _load_checkpoint(ckpt_path)
         if ck["library_sha256"] != lib_sha:
@@ -158,12 +159,14 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         history, start_epoch = ck["history"], ck["epoch"] + 1
+        commands = list(ck.get("commands", []))
         torch.set_rng_state(ck["torch_rng"])  # dropout masks continue as in an uninterrupted run
         best = {"val": ck["best_val"], "epoch": ck["best_epoch"], "state": ck["best_state"]}
 
     n = Xt.shape[0]
     steps = (n + cfg.batch_size - 1) // cfg.batch_size
     png = os.path.splitext(out)[0] + ".loss.png"
+    commands.append(command)
     bar = tqdm(total=max(cfg.epochs - start_epoch, 0) * steps, disable=not progress, unit="batch",
                desc="train", dynamic_ncols=True)
     train_time = sum(h.get("seconds", 0.0) for h in history)
@@ -195,7 +198,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
         if val_loss < best["val"]:
             best = {"val": val_loss, "epoch": epoch + 1,
                     "state": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}}
-        _save_checkpoint(ckpt_path, model, opt, sched, epoch, history, best, lib_sha, cfg)
+        _save_checkpoint(ckpt_path, model, opt, sched, epoch, history, best, lib_sha, cfg, commands)
         plot_losses(history, png, f"ARMP: {os.path.basename(library_path)}, {len(tr)} train / {len(va)} val pairs")
     bar.close()
 
@@ -205,6 +208,8 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     _, per_block = evaluate(model, Xv, Yv)
     manifest = {
         "command": command,
+        "commands": commands,  # every invocation that contributed epochs (resumes included)
+        "code_commit": _git_commit(),
         "library": {"path": os.path.abspath(library_path), "sha256": lib_sha, "n_traj": len(lib.meta),
                     "n_frames": int(len(lib.arrays["traj_id"])),
                     "motion_s": float(len(lib.arrays["traj_id"]) / lib.fps),
@@ -220,7 +225,9 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
         "parameters": model.num_parameters(),
         "layout": layout_record(),
         "dataset": {"pairs": len(ds), "train_pairs": len(tr), "val_pairs": len(va),
-                    "val_trajectories": sorted(int(t) for t in np.unique(va.traj)), "mirrored": cfg.mirror},
+                    "val_trajectories": sorted(int(t) for t in np.unique(va.traj)), "mirrored": cfg.mirror,
+                    "mirrored_pairs": int(ds.mirrored.sum()),
+                    "library_mirrored": bool(any(m.get("mirrored") for m in lib.meta))},
         "figures": {"epochs": len(history), "best_epoch": best["epoch"], "best_val": best["val"],
                     "final_train": history[-1]["train"] if history else None,
                     "final_val": history[-1]["val"] if history else None,
@@ -251,18 +258,30 @@ def evaluate(model: MANN, Xn: torch.Tensor, Yn: torch.Tensor, batch: int = 4096)
     return float(mse.mean()), per
 
 
+def _git_commit() -> str | None:
+    """The repository commit of this code, if it runs from a git checkout."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=os.path.dirname(__file__), capture_output=True,
+                             text=True, timeout=5)
+        return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def _cfg_dict(cfg: TrainConfig, ignore=()) -> dict:
     d = asdict(cfg)
     d["hidden"] = list(d["hidden"])
     return {k: v for k, v in d.items() if k not in ignore}
 
 
-def _save_checkpoint(path, model, opt, sched, epoch, history, best, lib_sha, cfg) -> None:
+def _save_checkpoint(path, model, opt, sched, epoch, history, best, lib_sha, cfg, commands) -> None:
     payload = {"format": CHECKPOINT_FORMAT, "layout": layout_record(), "config": model.cfg.to_dict(),
                "model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                "epoch": epoch, "history": history, "best_val": best["val"], "best_epoch": best["epoch"],
                "best_state": best["state"], "library_sha256": lib_sha,
-               "train_config": _cfg_dict(cfg, ignore=("epochs", "device")), "torch_rng": torch.get_rng_state()}
+               "train_config": _cfg_dict(cfg, ignore=("epochs", "device")), "torch_rng": torch.get_rng_state(), "commands": commands}
     tmp = path + ".tmp"
     torch.save(payload, tmp)
     os.replace(tmp, path)
