@@ -66,7 +66,7 @@ from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotati
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
-SOLVER_VERSION = 4  # bump when a change to the problem invalidates cached windows
+SOLVER_VERSION = 7  # bump when a change to the problem invalidates cached windows
 TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
 TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
 
@@ -210,8 +210,10 @@ def initial_state(terrain: Terrain | None = None) -> StartState:
     if terrain is not None:
         feet[:, 2] += terrain.height(feet[:, :2])
     base = np.array([0.0, 0.0, feet[:, 2].mean() + rob.standing_height])
+    forces = np.zeros((4, 3))
+    forces[:, 2] = rob.mass * 9.81 / 4.0  # standing still: the first forces continue these
     return StartState(com=base + rob.com_offset, vel=np.zeros(3), euler=np.zeros(3), omega=np.zeros(3),
-                      feet=feet, feet_vel=np.zeros((4, 3)))
+                      feet=feet, feet_vel=np.zeros((4, 3)), forces=forces)
 
 
 def window_target(start: StartState, w: WindowSpec, spec: TrajectorySpec, k: int,

@@ -30,7 +30,7 @@ chosen before solving); swing feet above a padded, smoothed terrain envelope plu
 a clearance bump; friction pyramid in the terrain frame, pushing-only normal force
 below ``max_force``; the window's first knot equal to the given state; final base
 xy / yaw within ``goal_tol`` of the target. Costs: base-height tracking, a weak
-reference-path pull, roll/pitch, angular rate, base acceleration, force rate and
+reference-path pull, roll and pitch (against the terrain's pitch under the hips), angular rate, base acceleration, force rate and
 swing-foot acceleration.
 
 One casadi solver is built per (schedule, horizon, dt, terrain kind, number of
@@ -232,7 +232,7 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     K, dt, M = lay.K, cfg.dt, rob.mass
     FS = _force_scale()
     x = ca.SX.sym("x", lay.n)
-    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 4 * K + 12 + 13 + 3
+    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 5 * K + 12 + 13 + 3
     P = ca.SX.sym("p", n_par)
     nt1t2 = ca.reshape(P[0:9], 3, 3).T  # rows n, t1, t2
     a_s, b_s = P[9], P[10]
@@ -242,8 +242,8 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     o += 2 * n_edges
     levels = P[o:o + len(lay.stance_phases)]
     o += len(lay.stance_phases)
-    zref, xref, yref, yawref = (P[o + i * K:o + (i + 1) * K] for i in range(4))
-    o += 4 * K
+    zref, xref, yref, yawref, pref = (P[o + i * K:o + (i + 1) * K] for i in range(5))
+    o += 5 * K
     v0 = ca.reshape(P[o:o + 12], 3, 4)
     o += 12
     f_prev, w_prev = P[o:o + 12], P[o + 12]  # previous window's last forces (body weights), on/off
@@ -280,9 +280,11 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
         return h
 
     stance_len = np.ones((K, 4))
+    foot_cost = np.zeros((K, 4), dtype=bool)  # stance knots whose foot is a free variable
     for j, runs in enumerate(lay.runs):
         for start, stop, stance in runs:
             stance_len[start:stop, j] = stop - start
+            foot_cost[start:stop, j] = stance and start > 0 and stop < K
     J = 0
     Rs = [_ca_rotation(ca, V(lay.s(k, "euler"))) for k in range(K)]
     for k in range(K):
@@ -294,9 +296,10 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             pj = V(lay.p(k, j))
             rel = R.T @ (pj - base) - nominal[j]
             add(rel, -box, box, f"box k{k} leg{j}")
-            if contacts[k, j] and cfg.w_foot:
+            if foot_cost[k, j] and cfg.w_foot:
                 # stance feet near their nominal place under the hip (Raibert-like, keeps
-                # window ends away from the box limits so the next window can continue)
+                # window ends away from the box limits so the next window can continue);
+                # not the feet the start state fixes, or the cost would drag the trunk back
                 J += cfg.w_foot / stance_len[k, j] * ca.sumsqr(rel[:2])
             # exact leg reach (knee upper limit): sagittal distance thigh joint -> toe
             d = rel + nominal[j] - rob.hip_offsets[j]
@@ -325,11 +328,26 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
                                cfg.mu * fn + ft2), 0, np.inf, f"friction k{k} leg{j}")
         J += cfg.w_height * (com[2] - zref[k]) ** 2
         J += cfg.w_track * ((com[0] - xref[k]) ** 2 + (com[1] - yref[k]) ** 2 + 0.1 * (eul[2] - yawref[k]) ** 2)
-        J += cfg.w_rp * (eul[0] ** 2 + 0.3 * eul[1] ** 2) + cfg.w_omega * ca.sumsqr(om)
+        J += cfg.w_rp * (eul[0] ** 2 + 0.3 * (eul[1] - pref[k]) ** 2) + cfg.w_omega * ca.sumsqr(om)
         if k < K - 2:
             df = V(slice(lay.force + 12 * (k + 1), lay.force + 12 * (k + 2))) - \
                 V(slice(lay.force + 12 * k, lay.force + 12 * (k + 1)))
             J += cfg.w_force_rate * ca.sumsqr(df)
+    # a stance phase that runs on into the next window: place the foot under its hip at the
+    # phase's *middle*, the final base extrapolated with the wanted final velocity (windows
+    # hold whole gait cycles, so the phase continues as this schedule's first run of the leg)
+    cK = V(lay.s(K - 1, "com"))
+    RK = Rs[K - 1]
+    baseK = cK - RK @ c_off
+    for j, runs in enumerate(lay.runs):
+        start, stop, stance = runs[-1]
+        if not (stance and start > 0 and cfg.w_foot):
+            continue
+        first_start, first_stop, first_stance = runs[0]
+        rest = (first_stop - 1) if first_stance else 0  # knots of the phase after this window
+        t_mid = 0.5 * (rest - (K - 1 - start)) * dt
+        want = baseK + RK @ ca.DM(nominal[j]) + t_mid * v_end
+        J += cfg.w_foot * ca.sumsqr(V(lay.p(K - 1, j))[:2] - want[:2])
     # force continuity across windows: the first knot's force continues the previous window's
     J += w_prev * cfg.w_force_rate * ca.sumsqr(V(slice(lay.force, lay.force + 12)) - f_prev)
     # stance feet on their phase's level
@@ -363,7 +381,7 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     vN, omN, cN = V(lay.s(K - 1, "vel")), V(lay.s(K - 1, "omega")), V(lay.s(K - 1, "com"))
     J += cfg.w_terminal * (ca.sumsqr(vN - v_end) + ca.sumsqr(omN) + 10 * (cN[2] - zref[K - 1]) ** 2)
     eN = V(lay.s(K - 1, "euler"))
-    J += cfg.w_terminal * (eN[0] ** 2 + eN[1] ** 2)
+    J += cfg.w_terminal * (eN[0] ** 2 + (eN[1] - pref[K - 1]) ** 2)
     nlp = {"x": x, "p": P, "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": cfg.max_iter,
             "ipopt.max_wall_time": cfg.max_wall_time, "ipopt.tol": 1e-6,
@@ -393,18 +411,26 @@ def get_solver(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
 
 def reference_path(start: StartState, target: np.ndarray, K: int, terrain: Terrain,
                    height: float) -> np.ndarray:
-    """(K, 4) base reference (x, y, com z, yaw): straight line, height over a wide-smoothed terrain."""
+    """(K, 5) base reference (x, y, com z, yaw, pitch): a straight line, the height over a
+    wide-smoothed terrain under the hips, the pitch along the line from the hind hips' ground
+    to the front hips' (nose up on stairs up, along a slope)."""
     s = np.linspace(0.0, 1.0, K)
     xy = (1 - s)[:, None] * start.com[:2] + s[:, None] * np.asarray(target[:2])
     yaw = start.euler[2] + s * np.angle(np.exp(1j * (target[2] - start.euler[2])))
-    ground = np.mean([terrain.envelope(xy + d, 0.0, 0.12) for d in (-0.24, 0.0, 0.24)], axis=0) \
-        if terrain.n_edges else terrain.height(xy)
+    half = float(aliengo().hip_offsets[0, 0])  # hip x offset, m
+    along = np.stack([np.cos(yaw), np.sin(yaw)], -1)
+    if terrain.n_edges:
+        front, mid, hind = (terrain.envelope(xy + d * along, 0.0, 0.12) for d in (half, 0.0, -half))
+    else:
+        front, mid, hind = (terrain.height(xy + d * along) for d in (half, 0.0, -half))
+    ground = (front + mid + hind) / 3.0
+    pitch = np.arctan2(hind - front, 2.0 * half)
     z0 = start.com[2]
     zt = ground + height
     # blend from the start height to the terrain-relative height over the first 0.3 s
     w = np.clip(np.arange(K) / 9.0, 0.0, 1.0)
     z = (1 - w) * (z0 + (ground - ground[0])) + w * zt
-    return np.stack([xy[:, 0], xy[:, 1], z, yaw], axis=1)
+    return np.stack([xy[:, 0], xy[:, 1], z, yaw, pitch], axis=1)
 
 
 def _rotz(yaw: np.ndarray) -> np.ndarray:
@@ -436,7 +462,7 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     # state guess and start
     for k in range(K):
         x0[lay.s(k, "com")] = ref[k, :3]
-        x0[lay.s(k, "euler")] = [0.0, 0.0, ref[k, 3]]
+        x0[lay.s(k, "euler")] = [0.0, ref[k, 4], ref[k, 3]]
         if k + 1 < K:
             x0[lay.s(k, "vel")] = (ref[k + 1, :3] - ref[k, :3]) / cfg.dt
     warm = guess is not None and guess.contacts is not None and guess.com is not None \
@@ -518,7 +544,7 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     params = np.concatenate([
         terrain.normal_frame().reshape(-1), terrain.slope,
         terrain.padded_edges(cfg.edge_pad), np.asarray(terrain.rises, dtype=float),
-        np.asarray(levels, dtype=float), ref[:, 2], ref[:, 0], ref[:, 1], ref[:, 3],
+        np.asarray(levels, dtype=float), ref[:, 2], ref[:, 0], ref[:, 1], ref[:, 3], ref[:, 4],
         np.asarray(start.feet_vel, dtype=float).T.reshape(-1),
         np.zeros(12) if start.forces is None else np.asarray(start.forces, dtype=float).reshape(-1) / _force_scale(),
         [0.0 if start.forces is None else 1.0],
