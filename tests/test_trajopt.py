@@ -137,6 +137,12 @@ def test_invalid_trajopt_config(kwargs, field):
         TrajOptConfig(**kwargs)
 
 
+def test_trajopt_config_takes_a_list_foot_box_and_stays_hashable():
+    cfg = TrajOptConfig(foot_box=[0.15, 0.1, 0.11])
+    assert cfg.foot_box == (0.15, 0.1, 0.11) and cfg == TrajOptConfig()
+    hash(cfg)
+
+
 @pytest.mark.parametrize("kwargs, field", [
     (dict(minutes=0), "minutes"), (dict(workers=0), "workers"), (dict(executor="dask"), "executor"),
     (dict(address="ray://x:1"), "address"), (dict(window_s=1.3), "window_s"), (dict(seed=-1), "seed"),

@@ -5,8 +5,8 @@ with c the whole-body COM (world), R the trunk orientation, w_b the body-frame
 angular velocity, I the composite inertia at the nominal stance (body frame, about
 the COM; its tiny xy/yz products are dropped so that left/right mirrored solutions stay
 solutions, see :mod:`armp_nav.trajopt.mirror`) and M the whole-body mass, all from
-:mod:`armp_nav.robot`. The torque is
-written about the COM, in the world frame, then rotated into the body frame.
+:mod:`armp_nav.robot`. The torque is written about the COM, in the world frame, then
+rotated into the body frame.
 
 Parameterisation (our choice, equivalent to TOWR's phase-based Hermite splines at
 the knot level): a direct transcription on knots ``k = 0..N`` at ``dt`` (1/30 s by
@@ -24,20 +24,33 @@ independent check in :mod:`armp_nav.trajopt.check` evaluates), ``w[k+1] = w[k] +
 dt I^-1 (tau[k] - w[k] x I w[k])`` and ``E(theta[k]) (theta[k+1] - theta[k]) / dt
 = w[k+1]`` (Euler-rate map, no division).
 
-Constraints: feet in a box around their nominal body-frame position; stance feet
-on their phase's fixed terrain level (kept ``edge_margin`` from edges, the zone is
-chosen before solving); swing feet above a padded, smoothed terrain envelope plus
+Constraints: feet in a box around their nominal body-frame position (the lateral
+half size less twice the COM's 1.8 mm offset, room the mirror image needs); stance
+feet on their phase's fixed terrain level (kept ``edge_margin`` from edges, the zone
+is chosen before solving); swing feet above a padded, smoothed terrain envelope plus
 a clearance bump; friction pyramid in the terrain frame, pushing-only normal force
 below ``max_force``; the window's first knot equal to the given state; final base
-xy / yaw within ``goal_tol`` of the target. Costs: base-height tracking, a weak
-reference-path pull, roll and pitch (against the terrain's pitch under the hips), angular rate, base acceleration, force rate and
-swing-foot acceleration.
+xy / yaw within ``goal_tol`` of the target. Forces are variables in body weights
+(``M g``), which keeps the KKT systems well scaled.
+
+Costs: base-height tracking, a weak reference-path pull, roll and pitch (pitch
+against the terrain's pitch under the hips), angular rate, base acceleration, force
+rate (also from the previous window's last force into this window's first, so
+stitched forces do not jump), swing-foot acceleration, stance-foot placement under
+the hip (``w_foot``; for a stance phase that runs on into the next window, at the
+phase's middle with the base extrapolated at the wanted final velocity) and a
+terminal term on velocity (``end_vel``, by default the reference's), body rates,
+height, roll and pitch, so a window hands over a state the next one continues from.
 
 One casadi solver is built per (schedule, horizon, dt, terrain kind, number of
 edges, config) and reused; terrain, zones, references and the start state enter
-as parameters or bounds. IPOPT is capped by ``max_iter`` and ``max_wall_time``; a
-failed solve returns a :class:`SolveResult` with ``success=False`` and IPOPT's
-status, never an exception.
+as parameters or bounds. ``guess`` warm-starts a window from a solved one with the
+same schedule (its motion relative to its reference, laid over this reference).
+IPOPT is capped by ``max_iter``, with the Hessian perturbation capped at 1e6 and the
+barrier parameter at 1: a hopeless solve then ends in ~150 iterations of ~20 ms
+instead of crawling through slow, heavily regularised ones; ``max_wall_time`` is
+only a safety net (the one non-deterministic cap). A failed solve returns a
+:class:`SolveResult` with ``success=False`` and IPOPT's status, never an exception.
 """
 
 from __future__ import annotations
