@@ -32,12 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError, UnreachableTargetError
+from armp_nav.errors import InvalidConfigError, InvalidStartError, UnreachableTargetError
 from armp_nav.motion import frames as fr
 from armp_nav.motion.blending import BlendSigmas, blend_trajectory
 from armp_nav.motion.commands import (
-    HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
-    velocity_targets,
+    HeadingCommand, VelocityCommand, as_commands, heading_targets, path_targets, velocity_targets,
 )
 from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec, terrain_points, traj_blocks
 from armp_nav.motion.features import (
@@ -136,6 +135,14 @@ class Frame:
     locked: np.ndarray
 
 
+def _mean_ground(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ground samples (n, G) -> (mean of the known ones (n,), NaN if none; centre known (n,))."""
+    ok = np.isfinite(h)
+    cnt = ok.sum(1)
+    ground = np.where(cnt > 0, np.where(ok, h, 0.0).sum(1) / np.maximum(cnt, 1), np.nan)
+    return ground, ok[:, _CENTRE]
+
+
 class _Ground:
     """Heights and target constraints from a navmesh, or a flat plane without one.
 
@@ -176,23 +183,24 @@ class _Ground:
             self._clear[idx] = self.nm.distance_to_closest_obstacle(anchor[idx])
             self._clear_at[idx] = anchor[idx, :2]
             need[idx] = reach[idx] >= self._clear[idx]
+        out = b_xy.copy()
         if need.any():
             # second chance per target: the segment a -> b lies in the union of the
-            # boundary-free discs around a and b when |a - b| <= c_a + c_b (b on the navmesh)
+            # boundary-free discs around a and b when |a - b| <= c_a + c_b (b on the navmesh);
+            # each target is stepped on its own from the anchor, so only the others need try_step
             idx = np.nonzero(need)[0]
             b3 = np.column_stack([b_xy[idx].reshape(-1, 2), np.repeat(anchor[idx, 2], k)])
-            cb = self.nm.distance_to_closest_obstacle(b3).reshape(len(idx), k)
-            nav = self.nm.is_navigable(b3).reshape(len(idx), k)
-            dist = np.linalg.norm(b_xy[idx] - anchor[idx, None, :2], axis=-1)
-            free = nav & (dist + self.CLEARANCE_MARGIN < self._clear[idx, None] + cb)
-            need[idx] = ~free.all(1)
-        out = b_xy.copy()
-        idx = np.nonzero(need)[0]
-        if idx.size:
-            a = np.repeat(anchor[idx], k, 0)
-            b = np.column_stack([b_xy[idx].reshape(-1, 2), a[:, 2]])
-            res = self.nm.try_step(a, b) if mode == "slide" else self.nm.try_step_no_sliding(a, b)
-            out[idx] = res[:, :2].reshape(len(idx), k, 2)
+            cb = self.nm.distance_to_closest_obstacle(b3)
+            nav = self.nm.is_navigable(b3)
+            a3 = np.repeat(anchor[idx], k, 0)
+            dist = np.linalg.norm(b3[:, :2] - a3[:, :2], axis=1)
+            todo = ~(nav & (dist + self.CLEARANCE_MARGIN < np.repeat(self._clear[idx], k) + cb))
+            if todo.any():
+                a, b = a3[todo], b3[todo]
+                res = self.nm.try_step(a, b) if mode == "slide" else self.nm.try_step_no_sliding(a, b)
+                flat = out[idx].reshape(-1, 2)
+                flat[todo] = res[:, :2]
+                out[idx] = flat.reshape(len(idx), k, 2)
         return out
 
 
@@ -290,10 +298,7 @@ class ARMP:
         navmesh is under the base itself)."""
         pts = xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(yaw)[:, None, :]
         h = self._ground.heights(pts.reshape(-1, 2), np.repeat(zq, len(GROUND_SAMPLES))).reshape(len(xy), -1)
-        ok = np.isfinite(h)
-        cnt = ok.sum(1)
-        ground = np.where(cnt > 0, np.where(ok, h, 0.0).sum(1) / np.maximum(cnt, 1), np.nan)
-        return ground, ok[:, _CENTRE]
+        return _mean_ground(h)
 
     def _foot_ground(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
         h = self._ground.heights(xy, zq)
@@ -418,15 +423,30 @@ class ARMP:
             self._guard["step"] += big
             events += big
 
-        # 5. next frame and world state
+        # 5. next frame and world state (heights relative to the new frame's ground, added
+        # once one navmesh query has given that ground and the candidate feet's terrain)
         new_xy = origin[:, :2] + fr.rot2(d[:, None, :2], yaw)[:, 0]
         new_yaw = yaw + d[:, 2]
-        new_ground, centre_ok = self._ground_ref(new_xy, new_yaw, origin[:, 2])
-        new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
-        new_origin = np.column_stack([new_xy, new_ground])
         ystate = Y[:, :STATE.size]
-        world = fr.decode_state(ystate, new_origin, new_yaw)
+        world = fr.decode_state(ystate, np.column_stack([new_xy, np.zeros(n)]), new_yaw)
         world["contacts"] = np.clip(world["contacts"], 0.0, 1.0)
+        contact = world["contacts"] > cfg.contact_threshold
+        prev = self._display_feet
+        lock = np.zeros((n, 4), dtype=bool)
+        if cfg.foot_lock:
+            near = np.linalg.norm(prev[..., :2] - world["feet_pos"][..., :2], axis=-1) < cfg.lock_release
+            lock = contact & self._display_contacts & near
+        disp_xy = np.where(lock[..., None], prev[..., :2], world["feet_pos"][..., :2])
+        gpts = new_xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(new_yaw)[:, None, :]
+        ng = len(GROUND_SAMPLES)
+        hq = self._ground.heights(np.concatenate([gpts, disp_xy], 1).reshape(-1, 2),
+                                  np.repeat(origin[:, 2], ng + 4)).reshape(n, ng + 4)
+        new_ground, centre_ok = _mean_ground(hq[:, :ng])
+        new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
+        fg = np.where(np.isfinite(hq[:, ng:]), hq[:, ng:], new_ground[:, None])
+        new_origin = np.column_stack([new_xy, new_ground])
+        world["base_pos"][:, 2] += new_ground
+        world["feet_pos"][..., 2] += new_ground[:, None]
 
         # guard: base height and tilt
         lo, hi = cfg.height_range
@@ -460,14 +480,10 @@ class ARMP:
         # displayed feet: stance feet locked in place and on the terrain (the height
         # difference on stairs is taken up by the leg IK), swing feet above the terrain
         feet = world["feet_pos"].copy()
-        contact = world["contacts"] > cfg.contact_threshold
-        prev = self._display_feet
-        lock = np.zeros((n, 4), dtype=bool)
-        if cfg.foot_lock:
-            near = np.linalg.norm(prev[..., :2] - feet[..., :2], axis=-1) < cfg.lock_release
-            lock = contact & self._display_contacts & near
-            feet[..., :2] = np.where(lock[..., None], prev[..., :2], feet[..., :2])
-        fg = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(new_ground, 4)).reshape(n, 4)
+        feet[..., :2] = np.where(lock[..., None], prev[..., :2], feet[..., :2])
+        moved = ~lock & np.any(feet[..., :2] != disp_xy, axis=-1)  # the reach guard moved them
+        if moved.any():
+            fg[moved] = self._foot_ground(feet[moved][:, :2], np.repeat(new_ground, 4).reshape(n, 4)[moved])
         floor = fg + r.foot_radius
         feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
         dbody = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
@@ -546,4 +562,4 @@ class ARMP:
                      reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()))
 
 
-__all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS", "InvalidCommandError"]
+__all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS"]
