@@ -387,6 +387,34 @@ class NavMesh:
         """Length of :meth:`find_path`'s path; inf when unreachable."""
         return self.find_path(start, end).geodesic_distance
 
+    def distance_to(self, goal):
+        """A callable ``f(p) -> float``: the geodesic distance from ``p`` (3,) to this
+        fixed ``goal`` (3,), equal to :meth:`geodesic_distance` but built once and
+        much cheaper per call for a point that moves a little between calls (what
+        PointNav's ``distance_to_goal`` needs every step)."""
+        g, _ = as_points(goal, "goal")
+        if len(g) != 1:
+            raise InvalidPointError("distance_to takes one goal point of shape (3,)")
+        snapped, span = self._snap(g, 2.0)
+        graph = self._corner_graph if span[0] >= 0 else None
+        if graph is None:
+            target = g[0]
+            return lambda p: self.geodesic_distance(p, target)
+        field = visibility.GoalDistance(self, graph, snapped[0])
+
+        def f(p) -> float:
+            q, _ = as_points(p, "p")
+            if len(q) != 1:
+                raise InvalidPointError("the distance callable takes one point of shape (3,)")
+            s, sp = self._snap(q, 2.0)
+            return field(s[0]) if sp[0] >= 0 else float("inf")
+
+        return f
+
+    @cached_property
+    def _scalar_index(self) -> visibility.ScalarIndex:
+        return visibility.ScalarIndex(self)
+
     # ------------------------------------------------------------------ obstacles, islands
     @cached_property
     def _boundary(self) -> tuple[cKDTree, np.ndarray, np.ndarray, np.ndarray]:

@@ -359,3 +359,168 @@ def polyline(nm, pts: list[np.ndarray]) -> np.ndarray:
         out.append(cpts[bounds[k] : bounds[k + 1]])
         out.append(np.asarray(pts[k + 1])[None])
     return np.vstack(out)
+
+
+# --------------------------------------------------------------------------- one ray, plain floats
+
+
+class ScalarIndex:
+    """The rectangle index as Python lists, for walking one ray without numpy's
+    per-call cost (what a per-step distance query needs)."""
+
+    def __init__(self, nm):
+        ix: RectIndex = nm._rect_index
+        self.box = ix.box.tolist()
+        self.org = (float(nm.grid.origin[0]), float(nm.grid.origin[1]))
+        self.side: dict[int, tuple[list, list, list, list, list]] = {}
+        for g in np.unique(ix.group).tolist():
+            m = ix.group == g
+            self.side[g] = (ix.lo[m].tolist(), ix.hi[m].tolist(), ix.nb[m].tolist(), ix.z0[m].tolist(), ix.dz[m].tolist())
+        s = nm._spans
+        self.col_start = s.col_start
+        self.z = s.z
+        self.rect = nm._rects.rect
+        self.cs = float(nm.grid.cell_size)
+        self.nx, self.ny = nm.grid.nx, nm.grid.ny
+
+    def locate(self, x: float, y: float, z: float) -> int:
+        """Rectangle of the cell under (x, y) whose surface is nearest z within 0.5 m, -1 none."""
+        ix = int(np.floor((x - self.org[0]) / self.cs))
+        iy = int(np.floor((y - self.org[1]) / self.cs))
+        if not (0 <= ix < self.nx and 0 <= iy < self.ny):
+            return -1
+        c = iy * self.nx + ix
+        best, best_dz = -1, 0.5
+        for s in range(int(self.col_start[c]), int(self.col_start[c + 1])):
+            dz = abs(float(self.z[s]) - z)
+            if dz <= best_dz:
+                best, best_dz = s, dz
+        return int(self.rect[best]) if best >= 0 else -1
+
+    def walk(self, a, b) -> float:
+        """Surface length of the straight segment a -> b (3,) if it stays on the navmesh
+        (ends nudged 1e-6 of a cell inward, as :func:`walk`), else inf."""
+        eps = 1e-6 * self.cs
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        L = (dx * dx + dy * dy) ** 0.5
+        if L < 1e-12:
+            return float(np.hypot(0.0, b[2] - a[2]))
+        ux, uy = dx / L, dy / L
+        ax, ay = a[0] + eps * ux, a[1] + eps * uy
+        bx, by = b[0] - eps * ux, b[1] - eps * uy
+        r = self.locate(ax, ay, a[2])
+        rb = self.locate(bx, by, b[2])
+        if r < 0 or rb < 0:
+            return float("inf")
+        dx, dy = bx - ax, by - ay
+        inv_x = 1.0 / dx if dx != 0 else 0.0
+        inv_y = 1.0 / dy if dy != 0 else 0.0
+        cx, cy = (1, 0 if dx > 0 else 2), (3, 1 if dy > 0 else 3)
+        bcol_x = 1 if dx > 0 else 0
+        bcol_y = 3 if dy > 0 else 2
+        side_x = 0 if dx > 0 else 2
+        side_y = 1 if dy > 0 else 3
+        px, py, pz = a[0], a[1], a[2]
+        length, t = 0.0, 0.0
+        ox, oy = self.org
+        for _ in range(4 * len(self.box) + 8):
+            bx_ = self.box[r]
+            tx = (bx_[bcol_x] - ax) * inv_x if dx != 0 else float("inf")
+            ty = (bx_[bcol_y] - ay) * inv_y if dy != 0 else float("inf")
+            te = min(tx, ty)
+            if te >= 1.0:
+                if r != rb:
+                    return float("inf")
+                return length + ((b[0] - px) ** 2 + (b[1] - py) ** 2 + (b[2] - pz) ** 2) ** 0.5
+            te = max(te, t)
+            ex, ey = ax + te * dx, ay + te * dy
+            xside = tx <= ty
+            nb, z = self._lookup(r, side_x if xside else side_y, (ey - oy) if xside else (ex - ox))
+            if nb < 0 and abs(tx - ty) < 1e-12:
+                nb, z = self._lookup(r, side_y if xside else side_x, (ex - ox) if xside else (ey - oy))
+            if nb < 0:
+                return float("inf")
+            length += ((ex - px) ** 2 + (ey - py) ** 2 + (z - pz) ** 2) ** 0.5
+            px, py, pz, t, r = ex, ey, z, te, nb
+        return float("inf")
+
+    def _lookup(self, rect: int, side: int, along: float) -> tuple[int, float]:
+        from bisect import bisect_right
+
+        entry = self.side.get(rect * 4 + side)
+        if entry is None:
+            return -1, 0.0
+        lo, hi, nb, z0, dz = entry
+        k = bisect_right(lo, along + _TOL) - 1
+        if k < 0 or along > hi[k] + _TOL:
+            return -1, 0.0
+        return nb[k], z0[k] + (along - lo[k]) * dz[k]
+
+
+class GoalDistance:
+    """Exact geodesic distance from any point to one fixed goal (PointNav's
+    ``distance_to_goal``), cheap for a robot that moves a little between queries.
+
+    Built once per goal: the goal's distance ``dG`` to every reflex corner (its legs
+    plus the all-pairs table).  A query ranks the goal and the corners by the lower
+    bound ``|p c| + dG[c]`` and walks lines of sight (one ray at a time, plain
+    floats) best-first until no remaining bound beats the best found; the previous
+    answer plus a clear straight move since then bounds the search from above.
+    """
+
+    def __init__(self, nm, graph: CornerGraph, goal: np.ndarray):
+        self.nm, self.g = nm, graph
+        self.sx = nm._scalar_index
+        self.goal = np.asarray(goal, float)
+        span = nm._locate(self.goal[None], 0.5)[0]
+        self.island = int(nm._island[span]) if span >= 0 else -1
+        dist = np.full(len(graph.xyz), np.inf)
+        if self.island >= 0:
+            idx = np.nonzero(graph.island == self.island)[0]
+            c = graph.xyz[idx]
+            idx, c = idx[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])], c[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])]
+            if idx.size:
+                eps = 1e-6 * nm.grid.cell_size
+                s2, e2 = nudged(c, np.broadcast_to(self.goal, c.shape).copy(), eps)
+                r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
+                vis, L, _ = walk(nm._rect_index, nm.grid, r1, r2, s2, e2)
+                vis &= (r1 >= 0) & (r2 >= 0)
+                legs = np.where(vis, L, np.inf)
+                if vis.any():
+                    dist = np.min(graph.dist[:, idx] + legs[None, :], axis=1)
+                    dist[idx] = np.minimum(dist[idx], legs)
+        self.cand = np.nonzero(np.isfinite(dist))[0]
+        self.cxyz = graph.xyz[self.cand]
+        self.cdist = dist[self.cand]
+        self.cquad = graph.quad[self.cand]
+        self._last: tuple[np.ndarray, float] | None = None
+
+    def __call__(self, p: np.ndarray) -> float:
+        p = np.asarray(p, float)
+        span = self.nm._locate(p[None], 0.5)[0]
+        if span < 0 or self.island < 0 or int(self.nm._island[span]) != self.island:
+            self._last = None
+            return float("inf")
+        best = float("inf")
+        if self._last is not None:
+            q, dq = self._last
+            step = self.sx.walk(q, p)
+            best = dq + step  # a clear straight move from a point of known distance
+        d = self.cxyz[:, :2] - p[:2]
+        lb = np.sqrt((d * d).sum(1)) + self.cdist
+        lb_goal = float(np.hypot(*(self.goal[:2] - p[:2])))
+        order = np.argsort(lb, kind="stable")
+        if lb_goal < best:
+            best = min(best, self.sx.walk(p, self.goal))
+        for k in order.tolist():
+            if lb[k] >= best - 1e-12:
+                break
+            u = self.cxyz[k, :2] - p[:2]
+            qx, qy = self.cquad[k]
+            if (qx * u[0]) * (qy * u[1]) > 1e-15:  # not tangent: cannot be the first bend
+                continue
+            leg = self.sx.walk(p, self.cxyz[k])
+            if leg + self.cdist[k] < best:
+                best = leg + self.cdist[k]
+        self._last = (p.copy(), best) if np.isfinite(best) else None
+        return best

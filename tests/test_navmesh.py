@@ -626,3 +626,26 @@ def test_single_try_step_fast_path_matches_the_batch(gap_room):
         batch = fn(a, b)
         one = np.array([fn(a[i], b[i]) for i in range(len(a))])
         np.testing.assert_array_equal(one, batch)
+
+
+def test_distance_to_a_fixed_goal_equals_geodesic_distance(cluttered, stairs):
+    for nm in (cluttered, stairs):
+        rng = np.random.default_rng(11)
+        goal = nm.sample_points(1, rng)[0]
+        f = nm.distance_to(goal)
+        pts = nm.sample_points(30, rng)
+        start = nm.sample_points(1, rng)[0]
+        path = nm.find_path(start, goal).points  # a robot walking toward the goal
+        seg = np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1)
+        cum = np.r_[0.0, np.cumsum(seg)]
+        walk = np.array([[np.interp(s, cum, path[:, k]) for k in range(3)] for s in np.arange(0, cum[-1], 0.2)])
+        for p in np.concatenate([pts, nm.snap_point(walk)]):
+            assert f(p) == pytest.approx(nm.geodesic_distance(p, goal), abs=1e-6)
+    assert math.isinf(f([50.0, 50.0, 0.0]))
+
+
+def test_distance_to_across_islands_is_inf():
+    nm = navmesh.bake(stairs_scene(rise=0.25, nsteps=1))
+    f = nm.distance_to([X_STAIR + 2.0, 1.0, 0.25])
+    assert math.isinf(f([1.0, 1.0, 0.0]))
+    assert f([X_STAIR + 1.0, 1.0, 0.25]) == pytest.approx(1.0, abs=1e-6)
