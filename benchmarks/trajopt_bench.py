@@ -48,10 +48,12 @@ def machine() -> str:
 def run(minutes: float, seed: int, workers: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "bench.npz")
+        load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         s = build_library(out, LibraryConfig(minutes=minutes, seed=seed, workers=workers), TrajOptConfig(),
                           progress=False)
         s["bench_wall_s"] = time.perf_counter() - t0
+        s["load"] = (load0, os.getloadavg()[0])
     return s
 
 
@@ -92,15 +94,19 @@ def main() -> int:
              f"Plan: `LibraryConfig(minutes={a.minutes}, seed={a.seed})` (task mix, trajectory lengths and "
              "commands as the real build), default `TrajOptConfig`, fresh cache per run, mirroring on. "
              "Motion counts solved (not mirrored) seconds; a failed attempt is retried once at half the "
-             "command. Note the machine is shared: other processes may have been running.", "",
+             "command. The machine is shared: the 1-minute load average before and after each run "
+             "(our own workers included) says how busy it was; above ~1 before a run, other work "
+             "was taking CPU from it.", "",
              "## Library throughput", "",
-             "| workers | wall s | motion s | motion s per wall s | solves ok | success | trajectories (+mirrored) |",
-             "|---:|---:|---:|---:|---:|---:|---:|"]
+             "| workers | wall s | motion s | motion s per wall s | solves ok | success | trajectories (+mirrored) "
+             "| load avg before / after |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for w, s in runs.items():
         att, failed, mot, rate = totals(s)
         lines.append(f"| {w} | {s['bench_wall_s']:.1f} | {mot:.0f} | **{rate:.2f}** | {att - failed}/{att} | "
                      f"{100 * (1 - failed / max(att, 1)):.1f}% | {s['n_traj'] - s['n_mirrored']} "
-                     f"(+{s['n_mirrored']}, {s['mirror_dropped']} mirror(s) dropped) |")
+                     f"(+{s['n_mirrored']}, {s['mirror_dropped']} mirror(s) dropped) | "
+                     f"{s['load'][0]:.2f} / {s['load'][1]:.2f} |")
     for w, s in runs.items():
         lines += ["", f"## Per gait and terrain ({w} worker{'s' if w > 1 else ''})", ""] + case_table(s)
     lines += ["", "Target (issue #3): >= 95 % of solves succeed; >= 2.5 motion-s per wall-s on 2 workers.", ""]

@@ -184,3 +184,15 @@ def test_cli_build_and_show(tmp_path, tiny_library, capsys):
                               "--no-progress"])
     assert args.func(args) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_traj"] >= 0
+
+
+@pytest.mark.slow
+def test_two_worker_build_equals_one_worker_build(tmp_path):
+    """Process-pool build (longest trajectories first) writes the same file as the serial one."""
+    kw = dict(minutes=12.0 / 60.0, seed=11, traj_s=(4.0, 6.0))
+    a, b = str(tmp_path / "one.npz"), str(tmp_path / "two.npz")
+    build_library(a, LibraryConfig(workers=1, **kw), TCFG, progress=False)
+    build_library(b, LibraryConfig(workers=2, **kw), TCFG, progress=False)
+    la, lb = load_library(a), load_library(b)
+    np.testing.assert_array_equal(la.arrays["base_pos"], lb.arrays["base_pos"])
+    assert [m["kind"] for m in la.meta] == [m["kind"] for m in lb.meta]

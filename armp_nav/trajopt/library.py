@@ -448,8 +448,11 @@ def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = Non
 
     results: dict[int, dict] = {}
     tot = dict(solves=0, failed=0, cached=0, motion_s=0.0)
-    mapper = (_ray_map(specs, tcfg, cache_dir, cfg) if cfg.executor == "ray"
-              else _process_map(specs, tcfg, cache_dir, cfg.workers))
+    # longest first, so the last busy worker does not finish long after the others; the file
+    # is written in plan order whatever order the trajectories finish in
+    order = sorted(specs, key=_expected_cost, reverse=True) if cfg.workers > 1 else specs
+    mapper = (_ray_map(order, tcfg, cache_dir, cfg) if cfg.executor == "ray"
+              else _process_map(order, tcfg, cache_dir, cfg.workers))
     with tqdm(total=len(specs), desc="trajectories", disable=not progress, unit="traj") as bar:
         for r in mapper:
             results[r["spec_index"]] = r
@@ -504,6 +507,12 @@ def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = Non
                         **data)
     os.replace(tmp, out if out.endswith(".npz") else out)
     return summary
+
+
+def _expected_cost(spec: TrajectorySpec) -> float:
+    """Rough solve seconds of a trajectory (stairs and jump windows are ~5x a flat window)."""
+    slow = spec.terrain.kind in ("stairs_up", "stairs_down")
+    return sum(w.duration * (5.0 if slow or w.gait == "jump" else 1.0) for w in spec.windows)
 
 
 def _by_case(specs: list[TrajectorySpec], results: dict[int, dict], tcfg: TrajOptConfig) -> dict[str, dict]:
