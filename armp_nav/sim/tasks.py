@@ -73,9 +73,21 @@ class PointNavTask:
         self.stopped = np.zeros(n, bool)
         self.unreachable = np.zeros(n, np.int64)
         self._last = np.zeros((n, 3))
+        self._to_goal: dict[tuple, object] = {}
 
     def geodesic(self, positions: np.ndarray, goals: np.ndarray) -> np.ndarray:
-        return np.array([self.nm.geodesic_distance(p, g) for p, g in zip(positions, goals)], float)
+        """Geodesic distance of each position to its goal, through a per-goal
+        ``navmesh.distance_to`` (exact, cheap for a robot that moves a little)."""
+        out = np.empty(len(positions))
+        for k, (p, g) in enumerate(zip(positions, goals)):
+            key = tuple(np.round(np.asarray(g, float), 9))
+            f = self._to_goal.get(key)
+            if f is None:
+                if len(self._to_goal) > 64:
+                    self._to_goal.clear()
+                f = self._to_goal[key] = self.nm.distance_to(g)
+            out[k] = f(p)
+        return out
 
     def reset(self, index: np.ndarray, positions: np.ndarray, goals: np.ndarray, start_distance: np.ndarray | None = None) -> None:
         index = np.asarray(index)
