@@ -99,7 +99,15 @@ def components(scene: str, width: int, model: str | None, armp: bool) -> list[tu
         out.append((label, (time.perf_counter() - t) / reps * 1e3))
 
     it = iter(range(10**9))
-    timed("navmesh find_path (geodesic distance_to_goal), one agent", lambda: nm.find_path(a[next(it) % 60], b[next(it) % 60]), 60)
+    timed("navmesh find_path, random pairs", lambda: nm.find_path(a[next(it) % 60], b[next(it) % 60]), 60)
+    goal = b[0]
+    walk = nm.find_path(a[0], goal).points
+    cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(walk, axis=0), axis=1))]
+    along = [np.array([np.interp(s_, cum, walk[:, k]) for k in range(3)]) for s_ in np.arange(0.0, cum[-1], 0.25)]
+    field = nm.distance_to(goal)
+    it2 = iter(range(10**9))
+    timed("navmesh distance_to(goal) per 0.25 m step (distance_to_goal), one agent",
+          lambda: field(along[next(it2) % len(along)]), max(20, len(along)))
     step = np.array([0.25, 0.0, 0.0])
     timed("navmesh try_step 0.25 m, one agent", lambda: nm.try_step(a[0], a[0] + step), 60)
     timed("navmesh try_step 0.25 m, 16 agents batched", lambda: nm.try_step(a[:16], a[:16] + step), 30)
@@ -186,13 +194,13 @@ def main(argv=None) -> int:
     for label, ms in parts:
         lines.append(f"| {label} | {ms:.2f} |")
     ms = dict(parts)
-    fp = ms["navmesh find_path (geodesic distance_to_goal), one agent"]
+    fp = ms["navmesh distance_to(goal) per 0.25 m step (distance_to_goal), one agent"]
     ts = ms["navmesh try_step 0.25 m, one agent"]
     lines += ["", "Bounds these pieces set (an env step = one geodesic per moved agent + one try_step batch "
               "[+ 15 planner frames for armp]):", "",
-              f"- teleport, one env: at most {1000 / (fp + ts):.0f} SPS from find_path + try_step alone; "
+              f"- teleport, one env: at most {1000 / (fp + ts):.0f} SPS from distance_to_goal + try_step alone; "
               f"16 envs: at most {1000 / (fp + ms['navmesh try_step 0.25 m, 16 agents batched'] / 16):.0f} SPS "
-              "(find_path is one call per agent)."]
+              "(the geodesic is one call per agent)."]
     for n in (1, 16):
         key = f"ARMP planner frame, batch {n} (x15 per 0.5 s step)"
         if key in ms:
