@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import shlex
 import sys
 import tempfile
 import time
@@ -57,6 +58,31 @@ def run(minutes: float, seed: int, workers: int) -> dict:
     return s
 
 
+def gait_sweep(seed: int, windows: int = 5) -> list[str]:
+    """Every periodic gait on flat ground (the plan may not draw them all): one trajectory of
+    ``windows`` 2 s windows with commands drawn from the gait's range, solved serially."""
+    import numpy as np
+
+    from armp_nav.trajopt import library as L
+    from armp_nav.trajopt.terrain import make_terrain
+
+    rng = np.random.default_rng(seed)
+    rows = ["| gait (flat) | Hz | windows | success | solve s per motion s | mean iterations |",
+            "|---|---:|---:|---:|---:|---:|"]
+    for gait, ((vx, vy, wz), fr) in L._GAIT_RANGES.items():
+        freq = max(1.0, round(float(rng.uniform(*fr)) * 2.0)) / 2.0
+        wins = tuple(L.WindowSpec(gait, freq, (float(rng.uniform(-0.3 * vx, vx)), float(rng.uniform(-vy, vy)),
+                                               float(rng.uniform(-wz, wz))), 2.0) for _ in range(windows))
+        r = L.build_trajectory(L.TrajectorySpec(0, "locomotion", seed, make_terrain("flat"), wins), TrajOptConfig())
+        recs = r["stats"]["windows"]
+        ok = sum(w["status"] == "Solve_Succeeded" for w in recs)
+        motion = r["meta"]["frames"] * TrajOptConfig().dt
+        per = r["stats"]["solve_time"] / motion if motion else float("inf")
+        rows.append(f"| {gait} | {freq:.1f} | {len(recs)} | {100 * ok / len(recs):.0f}% | {per:.3f} | "
+                    f"{np.mean([w['iters'] for w in recs]):.0f} |")
+    return rows
+
+
 def case_table(s: dict) -> list[str]:
     rows = ["| gait / terrain | windows | attempts | success | solve s per motion s |", "|---|---:|---:|---:|---:|"]
     for name, c in sorted(s["by_case"].items()):
@@ -79,6 +105,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "trajopt.md"))
+    ap.add_argument("--note", default="", help="free text for the results file (what else ran, ...)")
     a = ap.parse_args()
     runs = {}
     for w in a.workers:
@@ -87,7 +114,8 @@ def main() -> int:
         att, failed, mot, rate = totals(runs[w])
         print(f"  wall {runs[w]['bench_wall_s']:.1f} s, motion {mot:.0f} s, {rate:.2f} motion-s/wall-s, "
               f"{att - failed}/{att} solves ok", flush=True)
-    cmd = "OMP_NUM_THREADS=1 python benchmarks/trajopt_bench.py " + " ".join(sys.argv[1:])
+    cmd = "OMP_NUM_THREADS=1 python benchmarks/trajopt_bench.py " + shlex.join(
+        x for i, x in enumerate(sys.argv[1:]) if x != "--note" and (i == 0 or sys.argv[i] != "--note"))
     lines = ["# Trajectory optimization benchmark", "",
              f"Command: `{cmd.strip()}`  ", f"Machine: {machine()}  ",
              f"Date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}", "",
@@ -109,6 +137,10 @@ def main() -> int:
                      f"{s['load'][0]:.2f} / {s['load'][1]:.2f} |")
     for w, s in runs.items():
         lines += ["", f"## Per gait and terrain ({w} worker{'s' if w > 1 else ''})", ""] + case_table(s)
+    print("gait sweep ...", flush=True)
+    lines += ["", "## Every gait on flat ground (serial, 1 process)", ""] + gait_sweep(a.seed)
+    if a.note:
+        lines += ["", "## Notes", "", a.note]
     lines += ["", "Target (issue #3): >= 95 % of solves succeed; >= 2.5 motion-s per wall-s on 2 workers.", ""]
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text("\n".join(lines))

@@ -89,6 +89,20 @@ def test_jump_has_flight_and_clears_the_box():
     assert check_frames(fr, terrain, TCFG).ok
 
 
+def test_jump_from_a_moving_trot_lands_into_the_next_speed():
+    """Trot at 0.4 m/s, two-hop over the box 0.45 m after the approach, trot on at 0.2 m/s."""
+    terrain = make_terrain("box", x0=0.4 * 2.0 + 0.45)
+    wins = (WindowSpec("trot", 2.0, (0.4, 0.0, 0.0), 2.0), WindowSpec("jump", 2.0, (0.0, 0.0, 0.0), 1.5),
+            WindowSpec("trot", 2.0, (0.2, 0.0, 0.0), 2.0))
+    r = build_trajectory(TrajectorySpec(0, "jump", 0, terrain, wins, jump_window=1), TCFG)
+    assert r["stats"]["failed"] == 0, r["stats"]["statuses"]
+    fr = r["frames"]
+    assert (~fr["contacts"][60:106].any(1)).sum() >= 10  # two flights of about 0.3 s
+    landing = 60 + 45  # last knot of the jump window
+    assert fr["base_vel"][landing, 0] == pytest.approx(0.2, abs=0.15)
+    assert check_frames(fr, terrain, TCFG).ok
+
+
 def test_stair_window_ends_one_step_higher():
     terrain = make_terrain("stairs_up", x0=0.35, n_steps=1)
     start = initial_state()
