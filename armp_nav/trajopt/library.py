@@ -66,7 +66,7 @@ from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotati
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
-SOLVER_VERSION = 7  # bump when a change to the problem invalidates cached windows
+SOLVER_VERSION = 8  # bump when a change to the problem invalidates cached windows
 TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
 TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
 

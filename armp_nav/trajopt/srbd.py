@@ -89,7 +89,7 @@ class TrajOptConfig:
     max_iter: int = 150
     max_wall_time: float = 10.0  # s per solve, a safety net: the iteration cap normally ends a solve first
     w_height: float = 20.0
-    w_track: float = 0.5
+    w_track: float = 3.0  # pull towards the Hermite reference path (resists back-steps on stairs)
     w_rp: float = 1.0
     w_omega: float = 0.02
     w_acc: float = 0.002
@@ -423,12 +423,19 @@ def get_solver(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
 
 
 def reference_path(start: StartState, target: np.ndarray, K: int, terrain: Terrain,
-                   height: float) -> np.ndarray:
-    """(K, 5) base reference (x, y, com z, yaw, pitch): a straight line, the height over a
-    wide-smoothed terrain under the hips, the pitch along the line from the hind hips' ground
-    to the front hips' (nose up on stairs up, along a slope)."""
+                   height: float, dt: float = 1.0 / 30.0, end_vel: np.ndarray | None = None) -> np.ndarray:
+    """(K, 5) base reference (x, y, com z, yaw, pitch): xy a cubic Hermite curve from the start
+    (position and velocity) to the target, ending at ``end_vel`` (default: the window's mean
+    velocity), so a speed change is spread over the window; the height over a wide-smoothed
+    terrain under the hips; the pitch along the line from the hind hips' ground to the front
+    hips' (nose up on stairs up, along a slope)."""
     s = np.linspace(0.0, 1.0, K)
-    xy = (1 - s)[:, None] * start.com[:2] + s[:, None] * np.asarray(target[:2])
+    T = (K - 1) * dt
+    p0, p1 = np.asarray(start.com[:2], dtype=float), np.asarray(target[:2], dtype=float)
+    v0 = np.asarray(start.vel[:2], dtype=float) * T
+    v1 = (p1 - p0) if end_vel is None else np.asarray(end_vel[:2], dtype=float) * T
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    xy = h00[:, None] * p0 + h10[:, None] * v0 + h01[:, None] * p1 + h11[:, None] * v1
     yaw = start.euler[2] + s * np.angle(np.exp(1j * (target[2] - start.euler[2])))
     half = float(aliengo().hip_offsets[0, 0])  # hip x offset, m
     along = np.stack([np.cos(yaw), np.sin(yaw)], -1)
@@ -468,7 +475,7 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     solver, lay, lbg, ubg, n_par, build_time = get_solver(contacts, terrain.n_edges, cfg)
     K = lay.K
     com_h = rob.standing_height + rob.foot_radius + rob.com_offset[2]
-    ref = reference_path(start, target, K, terrain, com_h)
+    ref = reference_path(start, target, K, terrain, com_h, cfg.dt, end_vel)
     lbx = np.full(lay.n, -np.inf)
     ubx = np.full(lay.n, np.inf)
     x0 = np.zeros(lay.n)
