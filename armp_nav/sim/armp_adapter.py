@@ -106,19 +106,21 @@ class BatchedArmp:
 
     def run(self, cmd: BodyCommand, st: RobotState, frames: int, record: bool = False):
         """Execute ``cmd`` for ``frames`` 30 Hz frames -> (trajectory, guard events this
-        step {kind: (n,)}, walked (n,) horizontal metres of the trunk)."""
+        step {kind: (n,)}, walked (n,) metres the robot's navmesh point travelled in 3D,
+        as the teleport backend and ``find_path`` measure)."""
         cmds = self.commands(cmd, st)
         before = {k: np.asarray(v, np.int64).reshape(self.n).copy() for k, v in self.frame.guard.items()}
         traj: list[RobotState] = []
         walked = np.zeros(self.n)
-        prev = np.asarray(self.frame.base_pos, float).reshape(self.n, 3)[:, :2].copy()
+        prev = self._position.copy()
         for _ in range(max(1, frames)):
             self.frame = self.planner.step(cmds)
-            base = np.asarray(self.frame.base_pos, float).reshape(self.n, 3)
-            walked += np.linalg.norm(base[:, :2] - prev, axis=1)
-            prev = base[:, :2].copy()
+            s = self._state_of(self.frame)
+            # the ground point's 3D travel: on stairs it climbs as the navmesh path does
+            walked += np.linalg.norm(s.position - prev, axis=1)
+            prev = s.position
             if record:
-                traj.append(self._state_of(self.frame))
+                traj.append(s)
         guard = {k: np.asarray(v, np.int64).reshape(self.n) - before.get(k, 0) for k, v in self.frame.guard.items()}
         return traj, guard, walked
 
