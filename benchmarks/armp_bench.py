@@ -8,7 +8,8 @@ Runs the planner (the shipped model unless ``--model``) and writes
 * a stepped forward-velocity profile on flat ground: max error of the base's forward
   velocity after 1 s of settling in each step, raw and averaged over 0.5 s (paper 0.065 m/s);
 * a 360-degree turn on the spot (yaw-rate command): yaw reached, drift;
-* climbing the house's 8 x 0.21 m stairs (``find_path`` start -> upper_room, ``PathCommand``);
+* climbing the house's 8 x 0.21 m stairs (``find_path`` start -> upper_room, ``PathCommand``;
+  feet on the scene's surface, ``reset(scene=...)``), stance feet checked against the real treads;
 * walking at the corridor's 0.2 x 0.4 m obstacle from 3 approach distances: crossed?
   feet or trunk inside the obstacle?
 * random commands (``--random-minutes``, default 10) in apartment: divergence checks
@@ -243,7 +244,7 @@ def bench_stairs(model, out_dir: Path, speed: float = 0.25) -> dict:
     goal = np.array(info["goals"]["upper_room"], float)
     path = nm.find_path(start, goal)
     planner = ARMP.load(model)
-    planner.reset(position=start, yaw=info["start"]["yaw"], navmesh=nm)
+    planner.reset(position=start, yaw=info["start"]["yaw"], navmesh=nm, scene=scenes.load("two_story_house"))
     cmd = armp_nav.PathCommand(path.points, speed=speed)
     fs = []
     for _ in range(int((path.geodesic_distance / speed * 2 + 20) * 30)):
@@ -257,10 +258,27 @@ def bench_stairs(model, out_dir: Path, speed: float = 0.25) -> dict:
     on = (base[:, 0] > st["x_range"][0] - 0.5) & (base[:, 0] < st["x_range"][1] + 0.5) & \
          (base[:, 1] > st["y_range"][0] - 0.3)
     upper = base[:, 2] > 1.68 + 0.25
+    # stance feet against the real treads (scene geometry, not the navmesh)
+    contacts = np.array([f.contacts for f in fs])
+    fx, fy, fz = feet[..., 0], feet[..., 1], feet[..., 2]
+    tread = np.zeros_like(fx)
+    for (x0, x1), h in zip(st["tread_x_ranges"], st["tread_heights"]):
+        tread = np.where((fx >= x0) & (fx < x1), h, tread)
+    tread = np.where(fx >= st["x_range"][1], st["top_z"], tread)
+    on_stairs = (fy > st["y_range"][0]) & (fy < st["y_range"][1]) & (fx > st["x_range"][0] - 0.3) & \
+        (fx < st["x_range"][1] + 0.3)
+    guarded = np.array([f.reach_guarded for f in fs])
+    depth = tread + aliengo().foot_radius - fz
+    below = depth[contacts & on_stairs]
+    below_free = depth[contacts & on_stairs & ~guarded]
     res = dict(path_m=float(path.geodesic_distance), reached_upper=bool(upper.any()),
                reached_goal=bool(np.linalg.norm(base[-1, :2] - goal[:2]) < 0.25 and upper[-1]),
                seconds=len(fs) / 30, max_base_z=float(base[:, 2].max()), guard=fs[-1].guard,
-               final_xy=base[-1, :2].round(2).tolist())
+               final_xy=base[-1, :2].round(2).tolist(), stance_feet_on_stairs=int(below.size),
+               stance_below_tread_1cm=int((below > 0.01).sum()),
+               max_below_tread_cm=float(below.max() * 100) if below.size else 0.0,
+               stance_below_tread_1cm_unguarded=int((below_free > 0.01).sum()),
+               max_below_tread_unguarded_cm=float(below_free.max() * 100) if below_free.size else 0.0)
     plt = _plt()
     fig, axs = plt.subplots(1, 2, figsize=(11, 3.8))
     sel = on if on.any() else slice(None)
@@ -302,12 +320,13 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
     g = np.stack(np.meshgrid(*[np.linspace(-0.5, 0.5, 5)] * 3, indexing="ij"), -1).reshape(-1, 3)
     g = g[np.abs(g).max(1) >= 0.5] * r.trunk_size
     out = []
+    scene = scenes.load("obstacle_corridor")
     plt = _plt()
     fig, axs = plt.subplots(len(distances), 1, figsize=(9, 2.6 * len(distances)), sharex=True)
     for ax, d in zip(np.atleast_1d(axs), distances):
         x0 = ob["x"][0] - d
         planner = ARMP.load(model)
-        planner.reset(position=(x0, 0.0, 0.0), yaw=0.0, navmesh=nm)
+        planner.reset(position=(x0, 0.0, 0.0), yaw=0.0, navmesh=nm, scene=scene)
         fs = [planner.step(armp_nav.VelocityCommand(speed, 0.0, 0.0))
               for _ in range(int((d + 0.4 + 1.5) / speed * 30))]
         base = np.array([f.base_pos for f in fs])
@@ -412,12 +431,14 @@ def main() -> int:
     model = a.model
     t_load = time.perf_counter()
     probe = ARMP.load(model)
-    load_s = time.perf_counter() - t_load  # includes importing torch
+    load_s = time.perf_counter() - t_load  # torch is already imported above
     t_load = time.perf_counter()
     ARMP.load(model)
     reload_s = time.perf_counter() - t_load
     man = probe.manifest
     path = Path(model) if model else ROOT / "armp_nav" / "data" / "armp_model.pt"
+    if path.with_suffix(".json").exists():  # the sidecar manifest is the fuller record
+        man = json.loads(path.with_suffix(".json").read_text())
     results_load = dict(load_s=load_s, reload_s=reload_s, file_mb=path.stat().st_size / 1e6)
     results: dict = {}
     t0 = time.perf_counter()
@@ -473,8 +494,12 @@ def report(r: dict, man: dict, a, total: float) -> str:
          f"rebuild: `{lib.get('rebuild', '?')}`",
          f"- training: {fig.get('epochs')} epochs, best validation MSE {fig.get('best_val', float('nan')):.4f} "
          f"(epoch {fig.get('best_epoch')}), {fig.get('train_seconds', 0):.0f} s of training",
-         f"- file {r['load']['file_mb']:.1f} MB; `ARMP.load` {r['load']['load_s']:.2f} s in a fresh process "
-         f"(importing torch included), {r['load']['reload_s']:.2f} s once torch is loaded", ""]
+         f"- file {r['load']['file_mb']:.1f} MB; `ARMP.load` {r['load']['load_s']:.2f} s the first time in this "
+         f"process (torch already imported), {r['load']['reload_s']:.2f} s again",
+         "- all training commands: " + "; ".join(f"`{c}`" for c in (man.get("commands") or [man.get("command", "?")])),
+         ""]
+    if (Path(a.out).parent / "armp_loss.png").exists():
+        L += ["![training loss](armp_loss.png)", ""]
     if "path" in r:
         p = r["path"]
         L += ["## Path following (apartment, navmesh path start -> simple_nav)", "",
@@ -503,7 +528,12 @@ def report(r: dict, man: dict, a, total: float) -> str:
         L += ["## Stairs (two_story_house, find_path start -> upper_room over the 8 x 0.21 m stairs, 0.25 m/s)", "",
               f"- reached the upper floor: **{q['reached_upper']}**; reached the goal: {q['reached_goal']} "
               f"({q['seconds']:.0f} s, path {q['path_m']:.1f} m, max base z {q['max_base_z']:.2f} m, "
-              f"final xy {q['final_xy']}); guard: {_g(q['guard'])}", "", "![stairs](armp_stairs.png)", ""]
+              f"final xy {q['final_xy']}); guard: {_g(q['guard'])}",
+              f"- stance feet on the stairs (foot-frames): {q['stance_feet_on_stairs']}; more than 1 cm below the "
+              f"real tread (scene geometry): {q['stance_below_tread_1cm']}, at most {q['max_below_tread_cm']:.1f} cm; "
+              f"of those not moved by the reach guard: {q['stance_below_tread_1cm_unguarded']}, at most "
+              f"{q['max_below_tread_unguarded_cm']:.1f} cm",
+              "", "![stairs](armp_stairs.png)", ""]
     if "jump" in r:
         L += ["## The 0.2 x 0.4 m obstacle (obstacle_corridor, VelocityCommand(0.3, 0, 0))", "",
               "| start before the obstacle | crossed | frames with a foot inside | frames with the trunk inside "

@@ -254,3 +254,15 @@ def test_velocity_feedback_leads_a_lagging_robot(model_path):
     assert reach[1] > reach[0] + 0.01
     with pytest.raises(InvalidConfigError, match="velocity_feedback must be in"):
         ARMPConfig(velocity_feedback=-1.0)
+
+
+def test_feet_stand_on_the_scene_surface_when_a_scene_is_given(model_path, room):
+    """With ``scene=``, stance feet sit on the real geometry (here a 5 cm mat the navmesh
+    bake did not see), found by vertical rays."""
+    mat = _box([0.5, 0.5, 0.0], [3.5, 2.5, 0.05])
+    planner = ARMP.load(model_path)
+    planner.reset(position=(1.5, 1.5, 0.0), yaw=0.0, navmesh=room, scene=mat)
+    for _ in range(20):
+        f = planner.step(armp_nav.VelocityCommand(0.2, 0.0, 0.0))
+        down = f.contacts & ~f.reach_guarded
+        np.testing.assert_allclose(f.feet_pos[down, 2], 0.05 + aliengo().foot_radius, atol=1e-6)

@@ -49,6 +49,7 @@ SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
 GUARD_KINDS = ("nan", "step", "height", "tilt", "reach")
 _HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
 _NF = len(FUTURE_OFFSETS)
+_RAY_ABOVE = 0.3  # feet rays start this far above the trunk (a trunk may sit below the next tread)
 _FB_FRAMES = 15  # velocity feedback averages this many frames
 _CENTRE = int(np.argmin(np.abs(GROUND_SAMPLES)))  # the ground sample under the base
 
@@ -64,6 +65,9 @@ class ARMPConfig:
     lock_release : a locked foot is let go when the network's foot is this far (m) from it.
     height_range : allowed base height above the frame's ground, m (guard).
     max_tilt_deg : allowed trunk tilt from upright (guard).
+    min_stance_clearance : the displayed trunk is kept at least this far (m) above the ground
+        of its highest stance foot (stairs: the IK height compensation; the network's own
+        trunk height is left alone); the lift changes by at most ``max_lift_rate`` m/s.
     max_speed, max_yaw_rate : largest frame motion (m/s, rad/s) accepted from the network (guard).
     numpy_max_batch : batches up to this size run the numpy network, larger ones torch.
     path_search : m of path ahead of the current progress searched for the nearest point.
@@ -79,6 +83,8 @@ class ARMPConfig:
     height_range: tuple[float, float] = (0.22, 0.55)
     max_tilt_deg: float = 35.0
     max_speed: float = 2.0
+    min_stance_clearance: float = 0.28
+    max_lift_rate: float = 0.6
     max_yaw_rate: float = 4.0
     numpy_max_batch: int = 8
     path_search: float = 1.0
@@ -157,9 +163,10 @@ class _Ground:
 
     CLEARANCE_MARGIN = 0.08
 
-    def __init__(self, navmesh, z0: np.ndarray):
+    def __init__(self, navmesh, z0: np.ndarray, surface=None):
         self.nm = navmesh
         self.z0 = z0
+        self.surface = surface
         n = len(z0)
         self._clear = np.full(n, -np.inf)  # clearance at _clear_at
         self._clear_at = np.zeros((n, 2))
@@ -169,6 +176,30 @@ class _Ground:
         if self.nm is None:
             return np.broadcast_to(zq, xy.shape[:1]).astype(float).copy()
         return self.nm.height_at(np.column_stack([xy, zq]))
+
+    def off_mesh(self, xy: np.ndarray, zq: np.ndarray, h: np.ndarray, radius: float = 0.5,
+                 fallback: np.ndarray | None = None) -> np.ndarray:
+        """Fill heights ``h (m,)`` that are NaN (points off the navmesh, e.g. feet in the
+        margin the bake erodes next to walls and stair sides) with the height of the
+        navigable point nearest ``(xy, zq)`` within ``radius``, else with ``fallback``
+        (default ``zq``)."""
+        bad = ~np.isfinite(h)
+        fallback = zq if fallback is None else fallback
+        if not bad.any():
+            return h
+        h = h.copy()
+        if self.nm is not None:
+            snap = self.nm.snap_point(np.column_stack([xy[bad], zq[bad]]), max_search_radius=radius)
+            h[bad] = snap[:, 2]
+        return np.where(np.isfinite(h), h, fallback)
+
+    def feet(self, xy: np.ndarray, ray_z: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Scene surface under feet ``xy (m, 2)`` (rays down from ``ray_z (m,)``) where a
+        scene is given and hit; else the navmesh heights ``h (m,)``."""
+        if self.surface is None:
+            return h
+        z = self.surface.below(np.column_stack([xy, ray_z]), max_distance=1.0)
+        return np.where(np.isfinite(z), z, h)
 
     def constrain(self, anchor: np.ndarray, b_xy: np.ndarray, mode: str) -> np.ndarray:
         """Hold targets on the navmesh. anchor (n, 3) start points; b_xy (n, k, 2) world -> (n, k, 2)."""
@@ -230,10 +261,16 @@ class ARMP:
     def batch_size(self) -> int:
         return self._n
 
-    def reset(self, position=(0.0, 0.0, 0.0), yaw=0.0, navmesh=None) -> Frame:
+    def reset(self, position=(0.0, 0.0, 0.0), yaw=0.0, navmesh=None, scene=None) -> Frame:
         """Stand the robot(s) at ``position`` ((3,) or (n, 3) world, on the ground) facing
         ``yaw`` ((,) or (n,) rad). Raises :class:`InvalidStartError` for non-finite or
-        misshapen input or a start off ``navmesh``. Returns the standing frame."""
+        misshapen input or a start off ``navmesh``. Returns the standing frame.
+
+        scene : optional scene geometry (path, trimesh, or anything with
+        ``below(points (n, 3)) -> (n,)`` like :class:`navmesh.raycast.SurfaceHeights`):
+        feet are then put on the real surface under them (a vertical ray from 0.3 m
+        above the trunk) instead of the navmesh's, which is eroded by the agent radius
+        next to walls and stair sides. The network's terrain view stays the navmesh's."""
         try:
             p = np.array(position, dtype=float)
             y = np.array(yaw, dtype=float)
@@ -258,7 +295,7 @@ class ARMP:
                                         f"(no navigable surface within 0.5 m); snap it with navmesh.snap_point")
             p = np.column_stack([p[:, :2], h])
         self._n = n
-        self._ground = _Ground(navmesh, p[:, 2].copy())
+        self._ground = _Ground(navmesh, p[:, 2].copy(), self._surface(scene))
         self.t = 0.0
         r = self.robot
         ground, _ = self._ground_ref(p[:, :2], y, p[:, 2])
@@ -269,7 +306,8 @@ class ARMP:
         R = fr.rotz(y)
         base = self._origin + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
         feet = base[:, None, :] + fr.rot3(np.broadcast_to(r.nominal_feet, (n, 4, 3)), y)
-        fz = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4)).reshape(n, 4)
+        fz = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4))
+        fz = self._ground.feet(feet[..., :2].reshape(-1, 2), np.repeat(base[:, 2] + _RAY_ABOVE, 4), fz).reshape(n, 4)
         feet[..., 2] = fz + r.foot_radius
         self._world = dict(base_pos=base, base_rot=R, base_vel=np.zeros((n, 3)), base_angvel=np.zeros((n, 3)),
                            feet_pos=feet, feet_vel=np.zeros((n, 4, 3)), contacts=np.ones((n, 4)))
@@ -289,10 +327,24 @@ class ARMP:
         self._display_feet = feet.copy()
         self._display_contacts = np.ones((n, 4), dtype=bool)
         self._locked = np.zeros((n, 4), dtype=bool)
+        self._display_base = base.copy()
+        self._lift = np.zeros(n)
         tgt = self._pred["pos"].copy()
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
 
     # ------------------------------------------------------------------ helpers
+    def _surface(self, scene):
+        """A ``below(points)`` height source for ``scene`` (cached per scene object)."""
+        if scene is None or hasattr(scene, "below"):
+            return scene
+        cache = self.__dict__.setdefault("_surfaces", {})
+        if id(scene) not in cache:
+            from navmesh.raycast import SurfaceHeights
+
+            cache.clear()
+            cache[id(scene)] = (scene, SurfaceHeights(scene))
+        return cache[id(scene)][1]
+
     def _ground_ref(self, xy: np.ndarray, yaw: np.ndarray, zq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(ground_ref (n,), NaN where no sample is known; centre_ok (n,) whether the
         navmesh is under the base itself)."""
@@ -301,8 +353,8 @@ class ARMP:
         return _mean_ground(h)
 
     def _foot_ground(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
-        h = self._ground.heights(xy, zq)
-        return np.where(np.isfinite(h), h, zq)
+        """(m,) terrain height under feet at ``xy (m, 2)``; off the navmesh, see :meth:`_Ground.off_mesh`."""
+        return self._ground.off_mesh(xy, zq, self._ground.heights(xy, zq))
 
     def _targets(self, cmds: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World targets at the future samples: pos (n, 6, 2), yaw (n, 6), vel (n, 6, 2)."""
@@ -439,14 +491,22 @@ class ARMP:
         disp_xy = np.where(lock[..., None], prev[..., :2], world["feet_pos"][..., :2])
         gpts = new_xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(new_yaw)[:, None, :]
         ng = len(GROUND_SAMPLES)
+        # feet are looked up near their own height (locked: where they stand; else the
+        # network's foot height over the last ground), so stairs pick the right tread
+        fzq = np.where(lock, prev[..., 2], origin[:, 2, None] + world["feet_pos"][..., 2])
+        zq_all = np.concatenate([np.repeat(origin[:, 2, None], ng, 1), fzq], 1)
         hq = self._ground.heights(np.concatenate([gpts, disp_xy], 1).reshape(-1, 2),
-                                  np.repeat(origin[:, 2], ng + 4)).reshape(n, ng + 4)
+                                  zq_all.reshape(-1)).reshape(n, ng + 4)
         new_ground, centre_ok = _mean_ground(hq[:, :ng])
         new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
-        fg = np.where(np.isfinite(hq[:, ng:]), hq[:, ng:], new_ground[:, None])
+        fg = self._ground.off_mesh(disp_xy.reshape(-1, 2), fzq.reshape(-1), hq[:, ng:].reshape(-1),
+                                   fallback=np.repeat(new_ground, 4)).reshape(n, 4)
         new_origin = np.column_stack([new_xy, new_ground])
         world["base_pos"][:, 2] += new_ground
         world["feet_pos"][..., 2] += new_ground[:, None]
+        if self._ground.surface is not None:
+            fg = self._ground.feet(disp_xy.reshape(-1, 2), np.repeat(world["base_pos"][:, 2] + _RAY_ABOVE, 4),
+                                   fg.reshape(-1)).reshape(n, 4)
 
         # guard: base height and tilt
         lo, hi = cfg.height_range
@@ -464,6 +524,7 @@ class ARMP:
             world["base_angvel"][tilt] = 0.0
             self._guard["tilt"] += tilt
             events += tilt
+
 
         # guard: the network's own feet must stay within the legs' reach. The network's
         # state (guarded) is what it sees next, as PFNN / MANN feed back their prediction;
@@ -483,9 +544,21 @@ class ARMP:
         feet[..., :2] = np.where(lock[..., None], prev[..., :2], feet[..., :2])
         moved = ~lock & np.any(feet[..., :2] != disp_xy, axis=-1)  # the reach guard moved them
         if moved.any():
-            fg[moved] = self._foot_ground(feet[moved][:, :2], np.repeat(new_ground, 4).reshape(n, 4)[moved])
+            fg[moved] = self._ground.feet(feet[moved][:, :2], np.repeat(base[:, 2] + _RAY_ABOVE, 4).reshape(n, 4)[moved],
+                                          self._foot_ground(feet[moved][:, :2], feet[moved][:, 2]))
         floor = fg + r.foot_radius
         feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
+        # terrain compensation (stairs): the displayed trunk is raised until it is at least
+        # min_stance_clearance above its highest stance foot's ground, so the leg IK reaches
+        # that foot; the network keeps its own trunk height
+        top = np.max(np.where(contact, fg, -np.inf), axis=1)
+        want = np.maximum(0.0, top + cfg.min_stance_clearance - base[:, 2])
+        want = np.where(np.isfinite(want), want, 0.0)
+        rate = cfg.max_lift_rate * DT  # the displayed trunk never jumps
+        self._lift = np.clip(want, self._lift - rate, self._lift + rate)
+        base = base.copy()
+        base[:, 2] += self._lift
+        self._display_base = base
         dbody = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
         try:
             joints = leg_ik(dbody, r)
@@ -553,7 +626,7 @@ class ARMP:
         quat = fr.matrix_to_quat(w["base_rot"])
         feet = self._display_feet
         s = (lambda a: a[0]) if self._single else (lambda a: a)
-        return Frame(t=self.t, base_pos=s(w["base_pos"].copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
+        return Frame(t=self.t, base_pos=s(self._display_base.copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
                      base_angvel=s(w["base_angvel"].copy()), feet_pos=s(feet.copy()),
                      contacts=s(self._display_contacts.copy()), joint_angles=s(joints),
                      trajectory=s(np.asarray(traj)), target=s(np.asarray(target)),
