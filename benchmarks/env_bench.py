@@ -132,8 +132,9 @@ def armp_ok(model: str | None) -> tuple[bool, str]:
     try:
         from armp_nav.motion.planner import ARMP
 
-        ARMP.load(model)
-        return True, ""
+        pl = ARMP.load(model)
+        n = pl.manifest.get("parameters")
+        return True, f"{n:,} parameters" if isinstance(n, int) else ""
     except Exception as exc:  # noqa: BLE001
         return False, f"{type(exc).__name__}: {exc}"
 
@@ -178,7 +179,8 @@ def main(argv=None) -> int:
         f"actions, 0.5 s steps, {args.width} x {args.width} RGB-D where rendered (pybullet TinyRenderer), "
         f"{secs:.0f} s per row; vector rows use the batched `PointNavVectorEnv` (`gym.make_vec`).",
         f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}.",
-        f"ARMP model: {args.armp_model or 'the shipped model'}; torch threads: {args.torch_threads}.",
+        f"ARMP model: {args.armp_model or 'the shipped model'}{f' ({why})' if ok and why else ''}; "
+        f"torch threads: {args.torch_threads}.",
         "",
         "| motion | rendering | envs | SPS (agent-steps/s) | target |",
         "|---|---|---:|---:|---:|",
