@@ -14,11 +14,15 @@ arrays gain a leading n. One step:
 2. blended with the network's previous prediction (:mod:`.blending`);
 3. features in the local frame (:mod:`.features` layout; terrain heights from the
    navmesh under every sample), the network, the next local frame from its delta;
-4. world state, stance feet locked in place and put on the terrain (stairs:
-   the foot height difference is taken up by the leg IK), swing feet kept above it;
-5. the guard: non-finite outputs, base height out of range, excessive tilt and feet
-   out of the legs' reach are pulled back and counted (``frame.guard``);
-6. leg IK -> 12 joint angles within the URDF limits.
+4. world state; the network is fed its own (guarded) state back, as PFNN / MANN do;
+5. the guard: non-finite outputs, frame jumps, base height out of range, excessive
+   tilt and feet out of the legs' reach are pulled back and counted (``frame.guard``);
+6. the displayed frame: stance feet locked in place (released, and then visible as
+   not ``locked``, only if the network's foot drifts ``lock_release`` away) and put on
+   the terrain (the navmesh, or the scene's real surface with ``reset(scene=...)``),
+   swing feet kept above it; on stairs the trunk is raised (rate-limited) to stay
+   ``min_stance_clearance`` above its highest stance foot and the remaining height
+   difference is taken up by the leg IK -> 12 joint angles within the URDF limits.
 
 Without a navmesh (``navmesh=None``) the ground is the flat plane under the start
 and nothing constrains the target.
