@@ -118,3 +118,14 @@ def test_armp_frames_render_the_posed_robot(model):
     frame = env.render()
     assert frame.shape[0] == 240
     env.close()
+
+
+def test_default_configuration_is_armp_with_the_shipped_model():
+    """gym.make with no options: two_story_house, motion "armp", the shipped model."""
+    env = gym.make(ENV_ID, width=32, height=32)
+    assert env.unwrapped.config.motion == "armp" and env.unwrapped.config.armp_model is None
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    obs, r, te, tr, info = env.step(np.array([0.5, 0.0, 0.0], np.float32))
+    assert info["motion_frames"] == 15 and np.isfinite(r)
+    env.close()

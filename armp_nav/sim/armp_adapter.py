@@ -8,7 +8,7 @@ One planner steps all ``n`` robots of a (vector) env in one batched forward pass
 * waypoint -> ``PathCommand([here, waypoint], waypoint_speed)``.
 
 The planner holds its target on the navmesh itself (``ARMPConfig.constraint``, from
-``EnvConfig.allow_sliding``).  The robot's navmesh point is the trunk projected onto the
+``EnvConfig.allow_sliding``) and puts the feet on the scene's real surfaces.  The robot's navmesh point is the trunk projected onto the
 surface under it (snapped when it is over an edge).
 
 The planner resets all its robots together; when only some sub-envs of a vector env
@@ -36,8 +36,19 @@ class BatchedArmp:
         self.n = int(n)
         self.cfg = cfg
         self.planner = ARMP.load(cfg.armp_model, config=ARMPConfig(constraint=cfg.resolved_constraint))
+        self.surface = self._surface(cfg.scene)
         self.frame = None
         self._position = np.zeros((self.n, 3))
+
+    @staticmethod
+    def _surface(scene: str):
+        """The scene's real surfaces (``navmesh.raycast.SurfaceHeights``) for the planner's
+        feet: the navmesh is eroded by the agent radius beside walls and stair sides."""
+        from navmesh.raycast import SurfaceHeights
+
+        from armp_nav import scenes
+
+        return SurfaceHeights(scenes.load(scene))
 
     # ------------------------------------------------------------------ state
     def _ground_points(self, base_pos: np.ndarray) -> np.ndarray:
@@ -86,7 +97,7 @@ class BatchedArmp:
         pos[index] = positions
         yaw[index] = yaws
         self._position = pos.copy()
-        self.frame = self.planner.reset(position=pos, yaw=yaw, navmesh=self.nm)
+        self.frame = self.planner.reset(position=pos, yaw=yaw, navmesh=self.nm, scene=self.surface)
 
     def commands(self, cmd: BodyCommand, st: RobotState) -> list:
         from armp_nav.motion.commands import PathCommand, VelocityCommand

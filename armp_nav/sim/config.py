@@ -42,8 +42,7 @@ class EnvConfig:
     """Options of ``armp_nav/PointNav-v0`` (metres, radians, seconds; z-up world).
 
     scene : shipped scene name or mesh path (``armp_nav.scenes.resolve``).
-    motion : ``"armp"`` (full-body ARMP motion at 30 Hz) or ``"teleport"`` (Habitat, the default
-        until the ARMP planner ships).
+    motion : ``"armp"`` (full-body ARMP motion at 30 Hz, the default) or ``"teleport"`` (Habitat).
     action_mode : ``"velocity"`` (Habitat VelocityAction, 3 inputs in [-1, 1]: forward,
         lateral, yaw rate), ``"discrete"`` (STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT) or
         ``"waypoint"`` (a target (dx, dy) in the robot frame, inputs in [-1, 1] scaled by
@@ -73,7 +72,7 @@ class EnvConfig:
     """
 
     scene: str = "two_story_house"
-    motion: str = "teleport"
+    motion: str = "armp"
     action_mode: str = "velocity"
     allow_sliding: bool = True
     time_step: float = 0.5
