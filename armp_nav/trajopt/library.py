@@ -34,8 +34,9 @@ continuous (forces too, softly: the first knot's force is pulled towards the pre
 window's last); the shared knot is kept once. Each window is warm-started from the last
 solved window of the trajectory with the same contact schedule. A jump lands into the
 next window's commanded speed. A window whose solve fails or whose
-frames fail :func:`armp_nav.trajopt.check.check_motion` is retried once with half
-the command and otherwise ends its trajectory there (its prefix is kept if at
+frames fail :func:`armp_nav.trajopt.check.check_motion` is retried once, cold, with
+its command halfway from the previous window's (the speed it starts with) and
+otherwise ends its trajectory there (its prefix is kept if at
 least ``min_traj_s`` long). Solved windows are cached under ``<out>.cache/`` keyed
 by a hash of everything that determines them, so an interrupted build resumes.
 The same seed and settings give the same file.
@@ -66,7 +67,7 @@ from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotati
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
-SOLVER_VERSION = 8  # bump when a change to the problem invalidates cached windows
+SOLVER_VERSION = 9  # bump when a change to the problem invalidates cached windows
 TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
 TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
 
@@ -286,6 +287,13 @@ def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):
                         foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=CheckLimits())
 
 
+def _retry_command(spec: TrajectorySpec, k: int) -> tuple[float, float, float]:
+    """The command of window k's second attempt: halfway from the previous window's command
+    (the speed the robot starts with) to its own, or half its own for a first window."""
+    prev = spec.windows[k - 1].command if k > 0 and spec.windows[k - 1].gait != "jump" else (0.0, 0.0, 0.0)
+    return tuple(0.5 * (a + b) for a, b in zip(prev, spec.windows[k].command))
+
+
 def _jump_end_velocity(spec: TrajectorySpec, k: int, target: np.ndarray) -> np.ndarray:
     """(3,) world: a jump lands into the next window's commanded speed (standing if none)."""
     if k + 1 >= len(spec.windows):
@@ -314,8 +322,8 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
 
     Each window starts from the previous window's last knot (state, feet, swing-foot
     velocity and forces, the latter softly continued) and is warm-started from the last
-    solved window with the same contact schedule. A failed window is retried once with
-    half the command and no warm start.
+    solved window with the same contact schedule. A failed window is retried once, without
+    the warm start, its command halfway from the previous window's (:func:`_retry_command`).
     """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     start = initial_state(spec.terrain)
@@ -328,7 +336,7 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
     for k, w in enumerate(spec.windows):
         done = False
         for attempt in range(2):
-            ws = w if attempt == 0 else dataclasses.replace(w, command=tuple(0.5 * c for c in w.command))
+            ws = w if attempt == 0 else dataclasses.replace(w, command=_retry_command(spec, k))
             contacts, phase = window_schedule(ws, phase0, tcfg.dt)
             target = window_target(start, ws, spec, k, heading)
             guess = guesses.get(contacts.tobytes()) if attempt == 0 else None

@@ -361,6 +361,9 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
         t_mid = 0.5 * (rest - (K - 1 - start)) * dt
         want = baseK + RK @ ca.DM(nominal[j]) + t_mid * v_end
         J += cfg.w_foot * ca.sumsqr(V(lay.p(K - 1, j))[:2] - want[:2])
+        if rest > 0:  # and the foot must still be inside its box when the phase ends there
+            later = RK.T @ (V(lay.p(K - 1, j)) - baseK - rest * dt * v_end) - nominal[j]
+            add(later[:2], -box[:2], box[:2], f"box_next leg{j}")
     # force continuity across windows: the first knot's force continues the previous window's
     J += w_prev * cfg.w_force_rate * ca.sumsqr(V(slice(lay.force, lay.force + 12)) - f_prev)
     # stance feet on their phase's level
