@@ -210,7 +210,7 @@ def move_one(
     ox, oy = grid.origin
     nx = grid.nx
     eps = _EDGE_EPS * cs
-    dx, dy = b[0] - a[0], b[1] - a[1]
+    dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
     n = max(1, int(np.ceil(max(abs(dx), abs(dy)) / (0.45 * cs))))
     sx, sy = dx / n, dy / n
     x, y = float(a[0]), float(a[1])
@@ -226,8 +226,10 @@ def move_one(
         rx, ry = (nxp - lx0) / cs, (nyp - ly0) / cs
         cross_x = rx < 0 or rx >= 1
         cross_y = ry < 0 or ry >= 1
-        tx = ((lx0 + cs if sx > 0 else lx0) - x) / sx if cross_x else np.inf
-        ty = ((ly0 + cs if sy > 0 else ly0) - y) / sy if cross_y else np.inf
+        # a zero step component that "crosses" (a point left on a cell edge by rounding)
+        # meets that edge at once, as the batched version's -inf / nan compares
+        tx = ((lx0 + cs if sx > 0 else lx0) - x) / sx if (cross_x and sx != 0) else (-np.inf if cross_x else np.inf)
+        ty = ((ly0 + cs if sy > 0 else ly0) - y) / sy if (cross_y and sy != 0) else (-np.inf if cross_y else np.inf)
         lx = int(links[s, dir_x])
         ly = int(links[s, dir_y])
         if cross_x and cross_y:
