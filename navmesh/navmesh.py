@@ -23,6 +23,9 @@ from navmesh.heightfield import Grid, boundary_edges, Spans
 from navmesh.settings import NavMeshSettings
 from navmesh.stepping import move_along_surface, move_one, segment_clear
 
+#: batches up to this size step in plain Python floats (same answers, less per-call cost)
+SMALL_BATCH = 64
+
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
 DEFAULT_MAX_Y_DELTA = 0.5
 
@@ -239,11 +242,11 @@ class NavMesh:
             raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
         span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
         out = pa.copy()
-        if len(pa) == 1:  # plain floats beat numpy's per-call cost for one query
-            if span[0] >= 0:
-                x, y, s = move_one(self.grid, self._spans.col, self._spans.links, int(span[0]),
-                                   (pa[0, 0], pa[0, 1]), (pb[0, 0], pb[0, 1]), slide)
-                out[0] = (x, y, self._spans.z[s])
+        if len(pa) <= SMALL_BATCH:  # plain floats beat numpy's per-call cost for a few queries
+            col, links, z = self._spans.col, self._spans.links, self._spans.z
+            for i in np.nonzero(span >= 0)[0].tolist():
+                x, y, s = move_one(self.grid, col, links, int(span[i]), (pa[i, 0], pa[i, 1]), (pb[i, 0], pb[i, 1]), slide)
+                out[i] = (x, y, z[s])
             return out[0] if (single_a and single_b) else out
         on = np.nonzero(span >= 0)[0]
         if on.size:
