@@ -91,7 +91,7 @@ def main() -> None:
         "",
         f"Commands: `python benchmarks/armp_bench.py` then `python benchmarks/paper_table.py --nav-episodes {args.nav_episodes}`.",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores (no GPU), Python {platform.python_version()}.",
-        f"ARMP results: `{Path(args.armp).name}`" + (f" (model {r.get('model', '?')})" if r else " (missing: run armp_bench.py)"),
+        f"ARMP results: `{Path(args.armp).name}`" + (f" (the shipped model, {_get(r, 'load', 'file_mb'):.1f} MB)" if r else " (missing: run armp_bench.py)"),
         "",
         "| scenario | paper | ours | goal |",
         "|---|---|---|---|",
