@@ -121,8 +121,8 @@ def main() -> int:
              f"Date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}", "",
              f"Plan: `LibraryConfig(minutes={a.minutes}, seed={a.seed})` (task mix, trajectory lengths and "
              "commands as the real build), default `TrajOptConfig`, fresh cache per run, mirroring on. "
-             "Motion counts solved (not mirrored) seconds; a failed attempt is retried once at half the "
-             "command. The machine is shared: the 1-minute load average before and after each run "
+             "Motion counts solved (not mirrored) seconds; a failed attempt is retried once, cold, with the "
+             "command halfway from the previous window's. The machine is shared: the 1-minute load average before and after each run "
              "(our own workers included) says how busy it was; above ~1 before a run, other work "
              "was taking CPU from it.", "",
              "## Library throughput", "",
