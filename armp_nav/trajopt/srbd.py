@@ -462,6 +462,13 @@ def _rotz(yaw: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
+def _usable_guess(guess: SolveResult | None, contacts: np.ndarray) -> bool:
+    """Whether ``guess`` can warm-start a window with schedule ``contacts``."""
+    return guess is not None and guess.contacts is not None and guess.com is not None \
+        and guess.contacts.shape == contacts.shape and bool(np.all(guess.contacts == contacts)) \
+        and "ref" in guess.info
+
+
 def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
                  cfg: TrajOptConfig, guess: SolveResult | None = None, end_vel: np.ndarray | None = None):
     """The solver and its inputs for one window: (solver, layout, x0, lbx, ubx, lbg, ubg, params, ref,
@@ -488,9 +495,7 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         x0[lay.s(k, "euler")] = [0.0, ref[k, 4], ref[k, 3]]
         if k + 1 < K:
             x0[lay.s(k, "vel")] = (ref[k + 1, :3] - ref[k, :3]) / cfg.dt
-    warm = guess is not None and guess.contacts is not None and guess.com is not None \
-        and guess.contacts.shape == contacts.shape and bool(np.all(guess.contacts == contacts)) \
-        and "ref" in guess.info
+    warm = _usable_guess(guess, contacts)
     if warm:
         gref = np.asarray(guess.info["ref"])
         com = ref[:, :3].copy()
@@ -599,7 +604,7 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     ok = bool(stats.get("success", False))
     res = SolveResult(success=ok, status=status, iterations=int(stats.get("iter_count", -1)),
                       solve_time=solve_time, build_time=build_time, contacts=contacts,
-                      info={"ref": ref, "warm": guess is not None})
+                      info={"ref": ref, "warm": _usable_guess(guess, contacts)})
     xs = np.asarray(sol["x"]).reshape(-1)
     if not np.all(np.isfinite(xs)):
         res.success = False
