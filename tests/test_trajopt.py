@@ -197,7 +197,13 @@ def test_cli_build_and_show(tmp_path, tiny_library, capsys):
     args = parser.parse_args(["build-library", "--out", out, "--minutes", "0.034", "--seed", "1",
                               "--no-progress"])
     assert args.func(args) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_traj"] >= 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert json.loads(lines[-2])["n_traj"] >= 0
+    manifest = json.loads(open(out + ".manifest.json").read())
+    import hashlib
+
+    assert manifest["sha256"] == hashlib.sha256(open(out, "rb").read()).hexdigest()
+    assert manifest["command"].startswith("armp-nav build-library") and "--seed 1" in manifest["command"]
 
 
 @pytest.mark.slow

@@ -36,6 +36,13 @@ def _build(args: argparse.Namespace) -> int:
     summary = build_library(args.out, cfg, tcfg, progress=not args.no_progress)
     keys = ("n_traj", "n_mirrored", "motion_s", "solves", "failed", "cached", "wall_s")
     print(json.dumps({k: summary[k] for k in keys}))
+    from pathlib import Path
+
+    from armp_nav.trajopt.library import library_manifest
+
+    manifest = Path(str(args.out) + ".manifest.json")
+    manifest.write_text(json.dumps(library_manifest(args.out), indent=1))
+    print(f"wrote {manifest}")
     return 0
 
 

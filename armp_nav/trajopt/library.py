@@ -592,3 +592,47 @@ def load_library(path: str) -> Library:
     if v != FORMAT_VERSION:
         raise LibraryFileError(f"{path!r} has format_version {v}, this code reads {FORMAT_VERSION}")
     return Library(arrays, json.loads(str(arrays["meta_json"])), json.loads(str(arrays["build_json"])))
+
+
+def library_manifest(path: str, command: str | None = None) -> dict:
+    """A small JSON-able description of a library file, to ship beside what is trained
+    from it (the library itself stays out of git): how to rebuild it, what is in it,
+    its sha256."""
+    import subprocess
+
+    import armp_nav
+
+    data = np.load(path, allow_pickle=False)
+    build = json.loads(str(data["build_json"]))
+    meta = json.loads(str(data["meta_json"]))
+    digest = hashlib.sha256(open(path, "rb").read()).hexdigest()
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                                cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    lib = build.get("library", {})
+    kinds: dict[str, int] = {}
+    for m in meta:
+        kinds[m.get("kind", "?")] = kinds.get(m.get("kind", "?"), 0) + 1
+    return {
+        "file": os.path.basename(path),
+        "sha256": digest,
+        "format_version": int(data["format_version"]),
+        "command": command or (
+            f"armp-nav build-library --out {os.path.basename(path)} --minutes {lib.get('minutes')} "
+            f"--workers {lib.get('workers')} --seed {lib.get('seed')}" + ("" if lib.get("mirror", True) else " --no-mirror")
+        ),
+        "armp_nav_version": armp_nav.__version__,
+        "code_commit": commit,
+        "frames": int(build.get("n_frames", len(data["traj_id"]))),
+        "trajectories": int(build.get("n_traj", len(meta))),
+        "mirrored": int(build.get("n_mirrored", 0)),
+        "motion_s": float(build.get("motion_s", len(data["traj_id"]) / float(data["fps"]))),
+        "solves": build.get("solves"),
+        "failed": build.get("failed"),
+        "build_wall_s": build.get("wall_s"),
+        "trajectories_by_kind": kinds,
+        "by_case": build.get("by_case", {}),
+        "library_config": lib,
+    }
