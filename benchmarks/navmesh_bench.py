@@ -123,11 +123,11 @@ def main() -> None:
         "# navmesh benchmark",
         "",
         f"Command: `python benchmarks/navmesh_bench.py` (median of {args.repeats} bakes; 100,000 batched "
-        "queries; find_path over 200 random pairs on the main island after the first call built the corridor index).",
+        "queries; find_path over 200 random pairs on the main island after the first call built the path index: rectangles, portals, the corner visibility graph).",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}.",
         "Targets: bake two_story_house at 5 cm in <= 2 s; >= 200,000 try_step/s; find_path median <= 2 ms.",
         "",
-        "| scene | cell m | bake s | navigable m^2 | cells | triangles | islands | is_navigable /s | try_step /s | corridor index s | find_path median ms | p95 ms | found |",
+        "| scene | cell m | bake s | navigable m^2 | cells | triangles | islands | is_navigable /s | try_step /s | path index s (first find_path) | find_path median ms | p95 ms | found |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
