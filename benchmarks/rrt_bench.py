@@ -18,10 +18,10 @@ visibility-graph shortest path of ``tests/test_rrt_star.py``.
 
 from __future__ import annotations
 
+
 import argparse
 import math
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -30,8 +30,10 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from armp_nav.planning import RRTStar, three_wall_map  # noqa: E402
+from _machine import machine  # noqa: E402
 from armp_nav.planning.loading import load_navmesh  # noqa: E402
 
 BUDGETS = (0.1, 0.25, 0.5, 1.0, 2.0)
@@ -50,19 +52,6 @@ def _stats(vals):
 def _med(vals, fmt="{:.3f}"):
     v = np.asarray([x for x in vals if np.isfinite(x)], float)
     return fmt.format(np.median(v)) if len(v) else "–"
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return f"{cpu}, {ncpu} usable cores (shared), Python {platform.python_version()}, numpy {np.__version__}"
 
 
 # ----------------------------------------------------------------- part A: navmesh scenes

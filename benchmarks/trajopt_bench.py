@@ -17,9 +17,9 @@ per new schedule and process) is part of the wall time, as in a real build.
 
 from __future__ import annotations
 
+
 import argparse
 import os
-import platform
 import shlex
 import sys
 import tempfile
@@ -28,22 +28,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from armp_nav.trajopt.library import LibraryConfig, build_library  # noqa: E402
+from _machine import machine  # noqa: E402
 from armp_nav.trajopt.srbd import TrajOptConfig  # noqa: E402
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} logical CPUs, Python {platform.python_version()}, {platform.system()}"
 
 
 def run(minutes: float, seed: int, workers: int) -> dict:
