@@ -171,8 +171,6 @@ def segment_clear(
     d = b_xy - a_xy
     ix = (col[span] % nx).astype(np.int64)
     iy = (col[span] // nx).astype(np.int64)
-    sx = np.where(d[:, 0] > 0, 1, -1)
-    sy = np.where(d[:, 1] > 0, 1, -1)
     dir_x = np.where(d[:, 0] > 0, 0, 2)
     dir_y = np.where(d[:, 1] > 0, 1, 3)
     with np.errstate(divide="ignore", invalid="ignore"):

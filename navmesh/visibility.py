@@ -346,21 +346,6 @@ def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np
     return np.vstack(out), best
 
 
-def polyline(nm, pts: list[np.ndarray]) -> np.ndarray:
-    """The path through ``pts`` with its portal crossings (heights) filled in (one batch)."""
-    ix = nm._rect_index
-    eps = 1e-6 * nm.grid.cell_size
-    P, Q = np.array(pts[:-1]), np.array(pts[1:])
-    P2, Q2 = nudged(P, Q, eps)
-    _, _, (ray, cpts) = walk(ix, nm.grid, locate_rect(nm, P2), locate_rect(nm, Q2), P2, Q2, record=True)
-    bounds = np.searchsorted(ray, np.arange(len(P) + 1))
-    out = [np.asarray(pts[0])[None]]
-    for k in range(len(P)):
-        out.append(cpts[bounds[k] : bounds[k + 1]])
-        out.append(np.asarray(pts[k + 1])[None])
-    return np.vstack(out)
-
-
 # --------------------------------------------------------------------------- one ray, plain floats
 
 
@@ -415,7 +400,6 @@ class ScalarIndex:
         dx, dy = bx - ax, by - ay
         inv_x = 1.0 / dx if dx != 0 else 0.0
         inv_y = 1.0 / dy if dy != 0 else 0.0
-        cx, cy = (1, 0 if dx > 0 else 2), (3, 1 if dy > 0 else 3)
         bcol_x = 1 if dx > 0 else 0
         bcol_y = 3 if dy > 0 else 2
         side_x = 0 if dx > 0 else 2
