@@ -62,7 +62,7 @@ def test_frames_have_the_documented_shapes_and_stay_valid(planner, room):
     assert np.all(f.joint_angles >= r.joint_lower - 1e-9) and np.all(f.joint_angles <= r.joint_upper + 1e-9)
     for arr in (f.base_pos, f.base_quat, f.feet_pos, f.joint_angles):
         assert np.isfinite(arr).all()
-    assert set(f.guard) == {"nan", "step", "height", "tilt", "reach"}
+    assert set(f.guard) == {"nan", "step", "height", "tilt", "reach", "recover"}
     lo, hi = planner.config.height_range
     assert lo - 1e-9 <= f.base_pos[2] <= hi + 1e-9
 
@@ -171,6 +171,75 @@ def test_heading_and_path_targets():
     assert np.allclose(pos[0, :, 1], 0.0)
     end = path_targets(cmd, 0.0, cmd.length)[0]
     np.testing.assert_allclose(end[0], np.tile([2.0, 2.0], (HORIZON, 1)))
+
+
+def test_path_behind_turns_in_place_at_the_rate_limit():
+    cmd = armp_nav.PathCommand(np.array([[0, 0, 0], [-2.0, 0, 0]]), speed=0.5, max_turn_rate=0.8)
+    pos, yaw, vel = path_targets(cmd, 0.0, 0.0)
+    z = np.arange(1, HORIZON + 1) / 30
+    np.testing.assert_allclose(np.abs(yaw[0]), 0.8 * z, atol=1e-12)  # turning as fast as allowed
+    assert np.all(np.sign(yaw[0]) == np.sign(yaw[0, 0]))  # one way round
+    np.testing.assert_allclose(pos[0], 0.0, atol=1e-12)  # error > 60 deg all second: in place
+    # 30 deg off the path: walks at (cos 30 - cos 60) / (1 - cos 60) = 0.732 of the speed
+    cmd = armp_nav.PathCommand(np.array([[0, 0, 0], [5.0, 0, 0]]), speed=0.3, max_turn_rate=1e-6)
+    pos, yaw, _ = path_targets(cmd, np.radians(30), 0.0)
+    np.testing.assert_allclose(pos[0, -1, 0], 0.3 * (np.cos(np.radians(30)) - 0.5) / 0.5, rtol=1e-3)
+    with pytest.raises(InvalidCommandError, match="max_turn_rate"):
+        armp_nav.PathCommand(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], 0.3, max_turn_rate=0.0)
+    with pytest.raises(InvalidCommandError, match="turn_in_place"):
+        armp_nav.PathCommand(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], 0.3, turn_in_place=4.0)
+
+
+def test_a_diverging_network_is_recovered_and_counted(model_path, room):
+    p = ARMP.load(model_path, ARMPConfig(recover_after=10))
+    p.reset(position=(1.0, 1.5, 0.0), yaw=0.5, navmesh=room)
+    from armp_nav.motion.features import OUTPUT
+
+    p._network = lambda X: np.full((X.shape[0], OUTPUT.size), np.nan)
+    frames = [p.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0)) for _ in range(35)]
+    assert frames[-1].guard["nan"] == 35
+    assert frames[-1].guard["recover"] == 3  # frames 10, 20, 30
+    assert [f.guard_events for f in frames] == [2 if i in (9, 19, 29) else 1 for i in range(35)]
+    f = frames[29]
+    r = aliengo()
+    np.testing.assert_allclose(f.base_pos, [1.0, 1.5, r.standing_height + r.foot_radius], atol=1e-6)
+    np.testing.assert_allclose(f.joint_angles, frames[9].joint_angles, atol=1e-9)
+    assert np.isfinite(np.array([g.joint_angles for g in frames])).all()
+    off = ARMP.load(model_path, ARMPConfig(recover_after=0))
+    off.reset(position=(1.0, 1.5, 0.0), yaw=0.5, navmesh=room)
+    off._network = p._network
+    for _ in range(35):
+        g = off.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
+    assert g.guard["recover"] == 0
+    with pytest.raises(InvalidConfigError, match="recover_after"):
+        ARMPConfig(recover_after=-1)
+
+
+def test_partial_reset_leaves_the_other_robots_walking(model_path, room):
+    starts = np.array([[1.0, 1.0, 0.0], [2.0, 1.5, 0.0]])
+    cmd = armp_nav.VelocityCommand(0.3, 0.0, 0.2)
+    a, b = ARMP.load(model_path), ARMP.load(model_path)
+    for p in (a, b):
+        p.reset(position=starts, yaw=[0.0, 1.0], navmesh=room)
+        for _ in range(20):
+            p.step(cmd)
+    f = b.reset(position=[[3.0, 2.0, 0.0]], yaw=[2.0], index=[1])
+    r = aliengo()
+    np.testing.assert_allclose(f.base_pos[1], [3.0, 2.0, r.standing_height + r.foot_radius], atol=1e-6)
+    assert all(v[1] == 0 for v in f.guard.values())
+    for _ in range(15):
+        fa, fb = a.step(cmd), b.step(cmd)
+    np.testing.assert_allclose(fb.base_pos[0], fa.base_pos[0], atol=1e-9)  # robot 0 never noticed
+    np.testing.assert_allclose(fb.joint_angles[0], fa.joint_angles[0], atol=1e-9)
+    assert np.linalg.norm(fb.base_pos[1, :2] - [3.0, 2.0]) < 0.4
+    with pytest.raises(InvalidStartError, match="index"):
+        b.reset(position=[[3.0, 2.0, 0.0]], yaw=[0.0], index=[2])
+    with pytest.raises(InvalidStartError, match="one per index"):
+        b.reset(position=[[3.0, 2.0, 0.0]], yaw=[0.0], index=[0, 1])
+    with pytest.raises(InvalidStartError, match="off the navmesh"):
+        b.reset(position=[[9.0, 9.0, 0.0]], yaw=[0.0], index=[0])
+    with pytest.raises(InvalidStartError, match="full reset"):
+        ARMP.load(model_path).reset(position=[[1.0, 1.0, 0.0]], yaw=[0.0], index=[0])
 
 
 def test_blend_endpoints_and_sigma():

@@ -32,3 +32,36 @@ def test_shipped_model_walks_forward_with_a_gait():
     contacts = np.array([f.contacts for f in frames[30:]])
     assert (~contacts).any(0).all(), "every foot swings at some point"
     assert frames[-1].guard["nan"] == 0
+
+
+def test_shipped_model_stands_still_on_flat_ground_without_a_navmesh():
+    """Regression: without a navmesh the feet's ground was taken at the feet's own height,
+    so the stair lift raised a standing robot to 2 m."""
+    r = armp_nav.robot.aliengo()
+    planner = armp_nav.ARMP.load()
+    planner.reset(position=(0.0, 0.0, 0.2), yaw=0.4)
+    frames = [planner.step(armp_nav.VelocityCommand(0.0, 0.0, 0.0)) for _ in range(150)]
+    z = np.array([f.base_pos[2] for f in frames]) - 0.2
+    nominal = r.standing_height + r.foot_radius
+    assert np.all(np.abs(z - nominal) < 0.08), (z.min(), z.max(), nominal)
+    assert sum(frames[-1].guard.values()) == 0
+    feet = np.array([f.feet_pos for f in frames])
+    assert np.all(feet[..., 2] >= 0.2 + r.foot_radius - 1e-9)
+
+
+def test_shipped_model_turns_round_for_a_path_behind_it():
+    """A path that starts behind the robot is a turn in place, then a walk: no guard event
+    (the old target, an instant about-face with a backward dash, diverged the model)."""
+    planner = armp_nav.ARMP.load()
+    yaw0 = 0.7
+    planner.reset(position=(0.0, 0.0, 0.0), yaw=yaw0)
+    back = -np.array([np.cos(yaw0), np.sin(yaw0), 0.0])
+    cmd = armp_nav.PathCommand(np.stack([np.zeros(3), 1.5 * back]), speed=0.5)
+    frames = [planner.step(cmd) for _ in range(240)]
+    assert sum(frames[-1].guard.values()) == 0, frames[-1].guard
+    first = frames[29]  # after 1 s: turned, hardly moved
+    assert np.linalg.norm(first.base_pos[:2]) < 0.15
+    q = frames[-1].base_quat
+    yaw = np.arctan2(2 * (q[3] * q[2] + q[0] * q[1]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))
+    assert abs((yaw - (yaw0 + np.pi) + np.pi) % (2 * np.pi) - np.pi) < 0.35
+    assert np.linalg.norm(frames[-1].base_pos[:2] - 1.5 * back[:2]) < 0.25

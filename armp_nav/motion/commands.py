@@ -74,10 +74,18 @@ class HeadingCommand:
 @dataclass(frozen=True, eq=False)
 class PathCommand:
     """Follow the polyline ``points`` (m, 3) world (m >= 2, or 1 to walk to a point) at
-    ``speed`` m/s, facing along it; stop at its end."""
+    ``speed`` m/s, facing along it; stop at its end.
+
+    The heading turns toward the path's at most ``max_turn_rate`` rad/s (0.8, the
+    library's fastest turn) and the walk slows with the heading error, to a turn in
+    place beyond ``turn_in_place`` rad: a path that starts behind the robot is a turn
+    and then a walk, not a backward dash with an instant about-face (which the motion
+    library never shows)."""
 
     points: np.ndarray
     speed: float = 0.3
+    max_turn_rate: float = 0.8
+    turn_in_place: float = float(np.radians(60.0))
     cum: np.ndarray = field(init=False, repr=False)  # (m,) arc length at each point (xy)
 
     def __post_init__(self) -> None:
@@ -97,6 +105,14 @@ class PathCommand:
         p.setflags(write=False)
         object.__setattr__(self, "points", p)
         object.__setattr__(self, "speed", speed)
+        rate = _finite_scalar("PathCommand.max_turn_rate", self.max_turn_rate)
+        if rate <= 0:
+            raise InvalidCommandError(f"PathCommand.max_turn_rate must be > 0 rad/s, got {rate}")
+        tip = _finite_scalar("PathCommand.turn_in_place", self.turn_in_place)
+        if not 0 < tip <= np.pi:
+            raise InvalidCommandError(f"PathCommand.turn_in_place must be in (0, pi] rad, got {tip}")
+        object.__setattr__(self, "max_turn_rate", rate)
+        object.__setattr__(self, "turn_in_place", tip)
         cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1))]
         cum.setflags(write=False)
         object.__setattr__(self, "cum", cum)
@@ -179,28 +195,48 @@ def heading_targets(xy0, yaw0, heading, speed, max_rate):
     return _integrate(xy0, yaw, vel), yaw, vel
 
 
-def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35, brake: float = 0.3):
-    """One robot on ``cmd``'s path from progress ``s`` (arc length): pos, yaw, vel (1, F, ...).
-
-    Arc length advances at ``speed``; within ``brake`` m of the end it eases in,
-    ``ds = r - b exp(-(x - (r - b)) / b)`` past the knee ``x = r - b`` (``x = speed z``,
-    ``r`` the remaining length, ``b = min(brake, r)``), so the target slows smoothly
-    to a stop at the end. Headings look ``lookahead`` m along the path.
-    """
+def _ease(cmd: PathCommand, s: float, x: np.ndarray, brake: float) -> np.ndarray:
+    """Arc length advanced for nominal advances ``x`` from progress ``s``, easing into the
+    end (see :func:`path_targets`)."""
     r = max(cmd.length - s, 0.0)
-    x = cmd.speed * _Z
-    if r > 1e-6:
-        b = min(brake, r)
-        knee = r - b
-        ds = np.where(x <= knee, x, r - b * np.exp(-(x - knee) / b))
-    else:
-        ds = np.zeros_like(_Z)
-    sk = s + ds
-    pos = cmd.at(sk)
+    if r <= 1e-6:
+        return np.zeros_like(x)
+    b = min(brake, r)
+    knee = r - b
+    return np.where(x <= knee, x, r - b * np.exp(-(x - knee) / b))
+
+
+def _path_yaw(cmd: PathCommand, sk: np.ndarray, yaw0: float, lookahead: float) -> np.ndarray:
+    """Path heading (looking ``lookahead`` m ahead) at arc lengths ``sk``, unwrapped near ``yaw0``."""
     ahead = cmd.at(sk + lookahead) - cmd.at(np.maximum(sk - 0.05, 0.0))
     ok = np.linalg.norm(ahead, axis=-1) > 1e-6
     yaw = np.where(ok, np.arctan2(ahead[:, 1], ahead[:, 0]), yaw0)
-    yaw = yaw0 + np.unwrap(np.r_[0.0, (yaw - yaw0 + np.pi) % (2 * np.pi) - np.pi])[1:]
+    return yaw0 + np.unwrap(np.r_[0.0, (yaw - yaw0 + np.pi) % (2 * np.pi) - np.pi])[1:]
+
+
+def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35, brake: float = 0.3):
+    """One robot on ``cmd``'s path from progress ``s`` (arc length): pos, yaw, vel (1, F, ...).
+
+    Arc length advances at ``speed`` times a heading factor; within ``brake`` m of the
+    end it eases in, ``ds = r - b exp(-(x - (r - b)) / b)`` past the knee ``x = r - b``
+    (``x`` the nominal advance, ``r`` the remaining length, ``b = min(brake, r)``), so the
+    target slows smoothly to a stop at the end. Headings look ``lookahead`` m along the
+    path; the target heading turns toward it at most ``cmd.max_turn_rate`` and the
+    heading factor, ``clip((cos e - cos e0) / (1 - cos e0), 0, 1)`` for the remaining
+    heading error ``e`` (``e0 = cmd.turn_in_place``), holds the robot in place while it
+    turns round.
+    """
+    nominal = _path_yaw(cmd, s + _ease(cmd, s, cmd.speed * _Z, brake), yaw0, lookahead)
+    lim = cmd.max_turn_rate * _Z
+    yaw = yaw0 + np.clip(nominal - yaw0, -lim, lim)
+    c0 = np.cos(cmd.turn_in_place)
+    factor = np.clip((np.cos(nominal - yaw) - c0) / max(1.0 - c0, 1e-9), 0.0, 1.0)
+    x = np.cumsum(cmd.speed * factor * DT)
+    sk = s + _ease(cmd, s, x, brake)
+    pos = cmd.at(sk)
+    if not np.all(factor == 1.0):  # heading along the slower progress, still rate-limited
+        nominal = _path_yaw(cmd, sk, yaw0, lookahead)
+        yaw = yaw0 + np.clip(nominal - yaw0, -lim, lim)
     vel = np.diff(np.vstack([cmd.at(np.array([s])), pos]), axis=0) / DT
     return pos[None], yaw[None], vel[None]
 

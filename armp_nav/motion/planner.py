@@ -50,7 +50,8 @@ from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
-GUARD_KINDS = ("nan", "step", "height", "tilt", "reach")
+GUARD_KINDS = ("nan", "step", "height", "tilt", "reach", "recover")
+_SEVERE = ("nan", "step", "height", "tilt")  # kinds whose streak triggers a recovery
 _HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
 _NF = len(FUTURE_OFFSETS)
 _RAY_ABOVE = 0.3  # feet rays start this far above the trunk (a trunk may sit below the next tread)
@@ -77,6 +78,10 @@ class ARMPConfig:
     path_search : m of path ahead of the current progress searched for the nearest point.
     velocity_feedback : gain on a velocity command's tracking error added to its target
         (0: the paper's open-loop target).
+    recover_after : a robot whose network output needed a nan / step / height / tilt
+        correction in this many consecutive frames has left the training distribution
+        for good: it is stood up again, still, at its last navigable point and heading
+        (guard kind "recover"; a visible reset, counted, never silent). 0 disables.
     """
 
     sigmas: BlendSigmas = field(default_factory=BlendSigmas)
@@ -93,6 +98,7 @@ class ARMPConfig:
     numpy_max_batch: int = 8
     path_search: float = 1.0
     velocity_feedback: float = 0.0
+    recover_after: int = 15
 
     def __post_init__(self) -> None:
         if self.constraint not in ("slide", "stop"):
@@ -109,6 +115,9 @@ class ARMPConfig:
         if not (self.max_speed > 0 and self.max_yaw_rate > 0):
             raise InvalidConfigError("ARMPConfig.max_speed and max_yaw_rate must be > 0, "
                                      f"got {self.max_speed}, {self.max_yaw_rate}")
+        if isinstance(self.recover_after, bool) or not isinstance(self.recover_after, (int, np.integer)) \
+                or self.recover_after < 0:
+            raise InvalidConfigError(f"ARMPConfig.recover_after must be an int >= 0 (0: never), got {self.recover_after!r}")
         if not isinstance(self.sigmas, BlendSigmas):
             raise InvalidConfigError(f"ARMPConfig.sigmas must be a BlendSigmas, got {type(self.sigmas).__name__}")
 
@@ -175,10 +184,13 @@ class _Ground:
         self._clear = np.full(n, -np.inf)  # clearance at _clear_at
         self._clear_at = np.zeros((n, 2))
 
-    def heights(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
-        """(m, 2) world xy, (m,) query heights -> (m,) surface height, NaN off the navmesh."""
+    def heights(self, xy: np.ndarray, zq: np.ndarray, plane: np.ndarray | None = None) -> np.ndarray:
+        """(m, 2) world xy, (m,) query heights -> (m,) surface height, NaN off the navmesh.
+        Without a navmesh the surface is the plane under each point's robot: ``plane (m,)``
+        (the robots' ground heights), or ``zq`` where the query is made at that ground."""
         if self.nm is None:
-            return np.broadcast_to(zq, xy.shape[:1]).astype(float).copy()
+            src = zq if plane is None else plane
+            return np.broadcast_to(src, xy.shape[:1]).astype(float).copy()
         return self.nm.height_at(np.column_stack([xy, zq]))
 
     def off_mesh(self, xy: np.ndarray, zq: np.ndarray, h: np.ndarray, radius: float = 0.5,
@@ -265,7 +277,7 @@ class ARMP:
     def batch_size(self) -> int:
         return self._n
 
-    def reset(self, position=(0.0, 0.0, 0.0), yaw=0.0, navmesh=None, scene=None) -> Frame:
+    def reset(self, position=(0.0, 0.0, 0.0), yaw=0.0, navmesh=None, scene=None, index=None) -> Frame:
         """Stand the robot(s) at ``position`` ((3,) or (n, 3) world, on the ground) facing
         ``yaw`` ((,) or (n,) rad). Raises :class:`InvalidStartError` for non-finite or
         misshapen input or a start off ``navmesh``. Returns the standing frame.
@@ -274,67 +286,125 @@ class ARMP:
         ``below(points (n, 3)) -> (n,)`` like :class:`navmesh.raycast.SurfaceHeights`):
         feet are then put on the real surface under them (a vertical ray from 0.3 m
         above the trunk) instead of the navmesh's, which is eroded by the agent radius
-        next to walls and stair sides. The network's terrain view stays the navmesh's."""
+        next to walls and stair sides. The network's terrain view stays the navmesh's.
+
+        index : re-stand only these robots of the current batch (``position (k, 3)``,
+        ``yaw (k,)``) on the navmesh and scene already given; the others keep walking
+        (a vector env's autoreset). Their guard counts restart from zero; ``t`` does not."""
+        partial = index is not None
+        if partial:
+            if self._n == 0:
+                raise InvalidStartError("reset(index=...) needs a full reset(position=..., ...) first")
+            if navmesh is not None or scene is not None:
+                raise InvalidStartError("reset(index=...) keeps the navmesh and scene; pass them to a full reset")
+            try:
+                idx = np.array(index, dtype=np.int64).reshape(-1)
+            except (TypeError, ValueError) as exc:
+                raise InvalidStartError(f"index must be robot indices (ints), got {index!r}") from exc
+            if idx.size == 0 or idx.min() < 0 or idx.max() >= self._n or len(np.unique(idx)) != idx.size:
+                raise InvalidStartError(f"index must hold distinct robot indices in [0, {self._n}), got {idx.tolist()}")
         try:
             p = np.array(position, dtype=float)
             y = np.array(yaw, dtype=float)
         except (TypeError, ValueError) as exc:
             raise InvalidStartError(f"position must be (3,) or (n, 3) numbers and yaw numbers: {exc}") from exc
-        self._single = p.ndim == 1
-        p = p.reshape(1, -1) if self._single else p
+        single = p.ndim == 1
+        p = p.reshape(1, -1) if single else p
         if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 1:
             raise InvalidStartError(f"position must have shape (3,) or (n, 3), got {np.shape(position)}")
         n = p.shape[0]
+        if partial and n != idx.size:
+            raise InvalidStartError(f"reset(index=...) got {idx.size} indices and {n} positions; give one per index")
         y = np.broadcast_to(y, (n,)).copy() if y.ndim == 0 or y.shape == (n,) else None
         if y is None:
             raise InvalidStartError(f"yaw must be a number or shape ({n},), got {np.shape(yaw)}")
         if not (np.isfinite(p).all() and np.isfinite(y).all()):
             raise InvalidStartError("position / yaw hold NaN or inf; expected finite world coordinates")
-        if navmesh is not None:
-            h = navmesh.height_at(p)
+        nm = self._ground.nm if partial else navmesh
+        if nm is not None:
+            h = nm.height_at(p)
             off = np.nonzero(~np.isfinite(h))[0]
             if off.size:
                 i = int(off[0])
                 raise InvalidStartError(f"start {p[i].round(3).tolist()} (robot {i}) is off the navmesh "
                                         f"(no navigable surface within 0.5 m); snap it with navmesh.snap_point")
             p = np.column_stack([p[:, :2], h])
+        if partial:
+            for k in GUARD_KINDS:
+                self._guard[k][idx] = 0
+            self._streak[idx] = 0
+            joints = self._last_joints.copy()
+            joints[idx] = self._stand(idx, p, y)
+            events = np.zeros(self._n, dtype=np.int64)
+            self._last_joints = joints
+            return self._frame(joints, events, self._last_traj, self._last_target)
+        self._single = single
         self._n = n
         self._ground = _Ground(navmesh, p[:, 2].copy(), self._surface(scene))
         self.t = 0.0
-        r = self.robot
-        ground, _ = self._ground_ref(p[:, :2], y, p[:, 2])
-        ground = np.where(np.isfinite(ground), ground, p[:, 2])
-        self._origin = np.column_stack([p[:, :2], ground])
-        self._yaw = y
-        self._anchor = p.copy()
-        R = fr.rotz(y)
-        base = self._origin + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
-        feet = base[:, None, :] + fr.rot3(np.broadcast_to(r.nominal_feet, (n, 4, 3)), y)
-        fz = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4))
-        fz = self._ground.feet(feet[..., :2].reshape(-1, 2), np.repeat(base[:, 2] + _RAY_ABOVE, 4), fz).reshape(n, 4)
-        feet[..., 2] = fz + r.foot_radius
-        self._world = dict(base_pos=base, base_rot=R, base_vel=np.zeros((n, 3)), base_angvel=np.zeros((n, 3)),
-                           feet_pos=feet, feet_vel=np.zeros((n, 4, 3)), contacts=np.ones((n, 4)))
-        # predicted future: standing still
-        hv = heading_vec(y)
-        self._pred = {"pos": np.repeat(p[:, None, :2], _NF, 1), "dir": np.repeat(hv[:, None], _NF, 1),
-                      "vel": np.zeros((n, _NF, 2))}
-        self._hist_xy = np.repeat(p[:, None, :2], _HIST, 1)
-        self._hist_yaw = np.repeat(y[:, None], _HIST, 1)
+        self._world = dict(base_pos=np.zeros((n, 3)), base_rot=np.zeros((n, 3, 3)), base_vel=np.zeros((n, 3)),
+                           base_angvel=np.zeros((n, 3)), feet_pos=np.zeros((n, 4, 3)),
+                           feet_vel=np.zeros((n, 4, 3)), contacts=np.ones((n, 4)))
+        self._origin = np.zeros((n, 3))
+        self._yaw = np.zeros(n)
+        self._anchor = np.zeros((n, 3))
+        self._pred = {"pos": np.zeros((n, _NF, 2)), "dir": np.zeros((n, _NF, 2)), "vel": np.zeros((n, _NF, 2))}
+        self._hist_xy = np.zeros((n, _HIST, 2))
+        self._hist_yaw = np.zeros((n, _HIST))
         self._hist_vel = np.zeros((n, _HIST, 2))
         self._count = 0  # frames since reset; slot of frame k is k % _HIST
         self._path_cmd: list = [None] * n
         self._path_s = np.zeros(n)
         self._guard = {k: np.zeros(n, dtype=np.int64) for k in GUARD_KINDS}
-        joints = leg_ik(fr.rot3(feet - base[:, None, :], -y))
+        self._streak = np.zeros(n, dtype=np.int64)  # consecutive frames with a severe guard event
         self._reach_guarded = np.zeros((n, 4), dtype=bool)
-        self._display_feet = feet.copy()
+        self._display_feet = np.zeros((n, 4, 3))
         self._display_contacts = np.ones((n, 4), dtype=bool)
         self._locked = np.zeros((n, 4), dtype=bool)
-        self._display_base = base.copy()
+        self._display_base = np.zeros((n, 3))
         self._lift = np.zeros(n)
+        joints = self._stand(np.arange(n), p, y)
+        self._last_joints = joints
         tgt = self._pred["pos"].copy()
+        self._last_traj, self._last_target = tgt, tgt
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
+
+    def _stand(self, idx: np.ndarray, p: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Put robots ``idx`` standing still at ``p (k, 3)`` (on the ground) facing ``y (k,)``:
+        world state, predicted future, history and display; returns their joints (k, 12)."""
+        r, k = self.robot, len(idx)
+        ground, _ = self._ground_ref(p[:, :2], y, p[:, 2])
+        ground = np.where(np.isfinite(ground), ground, p[:, 2])
+        self._origin[idx] = np.column_stack([p[:, :2], ground])
+        self._yaw[idx] = y
+        self._anchor[idx] = p
+        base = self._origin[idx] + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
+        feet = base[:, None, :] + fr.rot3(np.broadcast_to(r.nominal_feet, (k, 4, 3)), y)
+        fz = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4))
+        fz = self._ground.feet(feet[..., :2].reshape(-1, 2), np.repeat(base[:, 2] + _RAY_ABOVE, 4), fz).reshape(k, 4)
+        feet[..., 2] = fz + r.foot_radius
+        w = self._world
+        w["base_pos"][idx], w["base_rot"][idx] = base, fr.rotz(y)
+        for name in ("base_vel", "base_angvel", "feet_vel"):
+            w[name][idx] = 0.0
+        w["feet_pos"][idx], w["contacts"][idx] = feet, 1.0
+        # predicted future: standing still
+        self._pred["pos"][idx] = p[:, None, :2]
+        self._pred["dir"][idx] = heading_vec(y)[:, None]
+        self._pred["vel"][idx] = 0.0
+        self._hist_xy[idx] = p[:, None, :2]
+        self._hist_yaw[idx] = y[:, None]
+        self._hist_vel[idx] = 0.0
+        for i in idx:
+            self._path_cmd[i] = None
+        self._path_s[idx] = 0.0
+        self._reach_guarded[idx] = False
+        self._display_feet[idx] = feet
+        self._display_contacts[idx] = True
+        self._locked[idx] = False
+        self._display_base[idx] = base
+        self._lift[idx] = 0.0
+        return leg_ik(fr.rot3(feet - base[:, None, :], -y))
 
     # ------------------------------------------------------------------ helpers
     def _surface(self, scene):
@@ -356,9 +426,10 @@ class ARMP:
         h = self._ground.heights(pts.reshape(-1, 2), np.repeat(zq, len(GROUND_SAMPLES))).reshape(len(xy), -1)
         return _mean_ground(h)
 
-    def _foot_ground(self, xy: np.ndarray, zq: np.ndarray) -> np.ndarray:
-        """(m,) terrain height under feet at ``xy (m, 2)``; off the navmesh, see :meth:`_Ground.off_mesh`."""
-        return self._ground.off_mesh(xy, zq, self._ground.heights(xy, zq))
+    def _foot_ground(self, xy: np.ndarray, zq: np.ndarray, plane: np.ndarray | None = None) -> np.ndarray:
+        """(m,) terrain height under feet at ``xy (m, 2)`` looked up near ``zq``; off the
+        navmesh, see :meth:`_Ground.off_mesh`; ``plane`` see :meth:`_Ground.heights`."""
+        return self._ground.off_mesh(xy, zq, self._ground.heights(xy, zq, plane))
 
     def _targets(self, cmds: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World targets at the future samples: pos (n, 6, 2), yaw (n, 6), vel (n, 6, 2)."""
@@ -463,6 +534,7 @@ class ARMP:
         Y = self._network(X)
         events = np.zeros(n, dtype=np.int64)
         bad = ~np.isfinite(Y).all(1)
+        severe = bad.copy()
         if bad.any():
             Y[bad] = self._still_output(state[bad])
             self._guard["nan"] += bad
@@ -478,6 +550,7 @@ class ARMP:
             d[:, 2] = np.clip(d[:, 2], -cfg.max_yaw_rate * DT, cfg.max_yaw_rate * DT)
             self._guard["step"] += big
             events += big
+            severe |= big
 
         # 5. next frame and world state (heights relative to the new frame's ground, added
         # once one navmesh query has given that ground and the candidate feet's terrain)
@@ -499,8 +572,8 @@ class ARMP:
         # network's foot height over the last ground), so stairs pick the right tread
         fzq = np.where(lock, prev[..., 2], origin[:, 2, None] + world["feet_pos"][..., 2])
         zq_all = np.concatenate([np.repeat(origin[:, 2, None], ng, 1), fzq], 1)
-        hq = self._ground.heights(np.concatenate([gpts, disp_xy], 1).reshape(-1, 2),
-                                  zq_all.reshape(-1)).reshape(n, ng + 4)
+        hq = self._ground.heights(np.concatenate([gpts, disp_xy], 1).reshape(-1, 2), zq_all.reshape(-1),
+                                  np.repeat(origin[:, 2], ng + 4)).reshape(n, ng + 4)
         new_ground, centre_ok = _mean_ground(hq[:, :ng])
         new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
         fg = self._ground.off_mesh(disp_xy.reshape(-1, 2), fzq.reshape(-1), hq[:, ng:].reshape(-1),
@@ -521,6 +594,7 @@ class ARMP:
             world["base_vel"][out_h, 2] = 0.0
             self._guard["height"] += out_h
             events += out_h
+            severe |= out_h
         up = world["base_rot"][:, 2, 2]
         tilt = up < np.cos(np.radians(cfg.max_tilt_deg))
         if tilt.any():
@@ -528,6 +602,7 @@ class ARMP:
             world["base_angvel"][tilt] = 0.0
             self._guard["tilt"] += tilt
             events += tilt
+            severe |= tilt
 
 
         # guard: the network's own feet must stay within the legs' reach. The network's
@@ -549,7 +624,8 @@ class ARMP:
         moved = ~lock & np.any(feet[..., :2] != disp_xy, axis=-1)  # the reach guard moved them
         if moved.any():
             fg[moved] = self._ground.feet(feet[moved][:, :2], np.repeat(base[:, 2] + _RAY_ABOVE, 4).reshape(n, 4)[moved],
-                                          self._foot_ground(feet[moved][:, :2], feet[moved][:, 2]))
+                                          self._foot_ground(feet[moved][:, :2], feet[moved][:, 2],
+                                                            np.broadcast_to(new_ground[:, None], (n, 4))[moved]))
         floor = fg + r.foot_radius
         feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
         # terrain compensation (stairs): the displayed trunk is raised until it is at least
@@ -596,6 +672,18 @@ class ARMP:
         self._anchor = np.where(centre_ok[:, None], np.column_stack([new_xy, new_ground]), self._anchor)
         self._origin, self._yaw, self._world = new_origin, new_yaw, world
         self.t += DT
+
+        # recovery: a streak of severe corrections re-stands the robot where it last stood
+        self._streak = np.where(severe, self._streak + 1, 0)
+        if cfg.recover_after:
+            rec = np.nonzero(self._streak >= cfg.recover_after)[0]
+            if rec.size:
+                joints = joints.copy()
+                joints[rec] = self._stand(rec, self._anchor[rec].copy(), self._yaw[rec].copy())
+                self._guard["recover"][rec] += 1
+                events[rec] += 1
+                self._streak[rec] = 0
+        self._last_joints, self._last_traj, self._last_target = joints, fut["pos"], c_pos
         return self._frame(joints, events, fut["pos"], c_pos)
 
     # ------------------------------------------------------------------ guard helpers

@@ -11,9 +11,8 @@ The planner holds its target on the navmesh itself (``ARMPConfig.constraint``, f
 ``EnvConfig.allow_sliding``) and puts the feet on the scene's real surfaces.  The robot's navmesh point is the trunk projected onto the
 surface under it (snapped when it is over an edge).
 
-The planner resets all its robots together; when only some sub-envs of a vector env
-start a new episode, the others are re-stood at their current pose and heading (their
-position and yaw carry over; their gait restarts from the standing pose).
+When only some sub-envs of a vector env start a new episode, only their robots are
+stood up again (``ARMP.reset(index=...)``); the others keep walking undisturbed.
 """
 
 from __future__ import annotations
@@ -83,21 +82,23 @@ class BatchedArmp:
 
     # ------------------------------------------------------------------ interface
     def reset(self, index: np.ndarray, positions: np.ndarray, yaws: np.ndarray) -> None:
-        """Stand robots ``index`` at ``positions (k, 3)`` / ``yaws (k,)``; the others are
-        re-stood where they are (see the module docstring)."""
+        """Stand robots ``index`` at ``positions (k, 3)`` / ``yaws (k,)``; the others keep
+        walking (see the module docstring)."""
         index = np.asarray(index, np.int64)
-        if self.frame is None:
+        positions = np.asarray(positions, float).reshape(-1, 3)
+        yaws = np.asarray(yaws, float).reshape(-1)
+        if self.frame is None or len(index) == self.n:
             pos = np.zeros((self.n, 3))
             yaw = np.zeros(self.n)
             if len(index) != self.n:
                 raise ValueError("the first ARMP reset must place every robot")
+            pos[index] = positions
+            yaw[index] = yaws
+            self._position = pos.copy()
+            self.frame = self.planner.reset(position=pos, yaw=yaw, navmesh=self.nm, scene=self.surface)
         else:
-            st = self.state()
-            pos, yaw = st.position.copy(), st.yaw.copy()
-        pos[index] = positions
-        yaw[index] = yaws
-        self._position = pos.copy()
-        self.frame = self.planner.reset(position=pos, yaw=yaw, navmesh=self.nm, scene=self.surface)
+            self._position[index] = positions
+            self.frame = self.planner.reset(position=positions, yaw=yaws, index=index)
 
     def commands(self, cmd: BodyCommand, st: RobotState) -> list:
         from armp_nav.motion.commands import PathCommand, VelocityCommand
