@@ -34,7 +34,8 @@ EXECUTORS = ("local", "ray")
 class NavBenchConfig:
     """motion : "armp" or "teleport"; time_step : seconds per env step; lookahead : m
     along the path the oracle aims; speed : m/s the waypoint is walked at; max_steps :
-    env steps before an episode is cut; feasibility : measure the motion (slower)."""
+    env steps before an episode is cut; feasibility : measure the motion (slower);
+    armp_model : ARMP weights path for motion "armp" (None: the shipped model)."""
 
     motion: str = "teleport"
     time_step: float = 0.5
@@ -42,8 +43,15 @@ class NavBenchConfig:
     speed: float = 0.5
     max_steps: int = 400
     feasibility: bool = True
+    armp_model: str | None = None
 
     def __post_init__(self) -> None:
+        if self.armp_model is not None:
+            from pathlib import Path
+
+            if not Path(self.armp_model).is_file():
+                raise InvalidConfigError(f"NavBenchConfig.armp_model={self.armp_model!r} is not a file; "
+                                         "give a .pt written by `armp-nav train`, or None for the shipped model")
         if self.motion not in ("armp", "teleport"):
             raise InvalidConfigError(f"motion={self.motion!r} is not valid; choose 'armp' or 'teleport'")
         for name in ("time_step", "lookahead", "speed"):
@@ -175,6 +183,7 @@ def _run_chunk(scene: str, episodes: list, cfg_dict: dict) -> list[dict]:
         "armp_nav/PointNav-v0", scene=scene, motion=cfg.motion, action_mode="waypoint",
         time_step=cfg.time_step, waypoint_speed=cfg.speed, waypoint_range=max(1.0, 1.5 * cfg.lookahead),
         sensors=("pointgoal_with_gps_compass", "proprio"), max_episode_steps=cfg.max_steps,
+        armp_model=cfg.armp_model,
     )
     surface = SurfaceHeights(scenes.load(scene)).below if cfg.feasibility else None
     try:

@@ -103,6 +103,15 @@ def test_armp_vector_autoreset_keeps_the_others_in_place(model):
     envs.step(np.array([1, 0]))  # env 0 resets now; env 1 STOPs
     after = envs.unwrapped.sim.backend.state.position[1]
     assert np.linalg.norm(after[:2] - mid[:2]) < 0.3 and np.linalg.norm(mid[:2] - before[:2]) < 0.3
+    # env 0's reset re-stood only robot 0: robot 1 moved exactly as a lone env given its actions
+    single = PointNavEnv(scene="obstacle_corridor", motion="armp", armp_model=model, action_mode="discrete",
+                         **NO_CAMERA)
+    single.reset(seed=1)
+    for a in (1, 2, 0):
+        single.step(a)
+    st = envs.unwrapped.sim.backend.state
+    np.testing.assert_allclose(st.base_pos[1], single.sim.backend.state.base_pos[0], atol=1e-6)
+    np.testing.assert_allclose(st.joint_angles[1], single.sim.backend.state.joint_angles[0], atol=1e-5)
     envs.close()
 
 

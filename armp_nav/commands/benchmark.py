@@ -25,6 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     nav.add_argument("--time-step", type=float, default=0.5)
     nav.add_argument("--max-steps", type=int, default=400)
     nav.add_argument("--no-feasibility", action="store_true", help="skip the per-frame feasibility check")
+    nav.add_argument("--model", default=None, help="ARMP weights (.pt) for --motion armp (default: the shipped model)")
     nav.add_argument("--out", default=None, help="write per-episode results and the summary as JSON")
     nav.set_defaults(func=run_nav)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
@@ -45,7 +46,7 @@ def run_nav(args: argparse.Namespace) -> int:
             ep.validate([e for e in items if e.scene_id == scene], nm, scene, source=str(f))
         eps += items
     cfg = navbench.NavBenchConfig(motion=args.motion, time_step=args.time_step, max_steps=args.max_steps,
-                                  feasibility=not args.no_feasibility)
+                                  feasibility=not args.no_feasibility, armp_model=args.model)
     t0 = time.perf_counter()
     results = navbench.run(eps, cfg, executor=args.executor, workers=args.workers, address=args.address)
     summary = navbench.summarize(results)
