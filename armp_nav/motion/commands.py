@@ -169,12 +169,15 @@ def _integrate(xy0: np.ndarray, yaw: np.ndarray, vel: np.ndarray) -> np.ndarray:
     return xy0[:, None, :] + np.cumsum(vel, axis=1) * DT
 
 
-def velocity_targets(xy0: np.ndarray, yaw0: np.ndarray, vx: np.ndarray, vy: np.ndarray, wz: np.ndarray):
+def velocity_targets(xy0: np.ndarray, yaw0: np.ndarray, vx: np.ndarray, vy: np.ndarray, wz: np.ndarray,
+                     frames: np.ndarray | None = None):
     """Unicycle target for velocity commands, exact: the chord of the arc.
 
     xy0 (n, 2), yaw0 (n,) world; vx, vy, wz (n,). Returns pos, yaw, vel: (n, F, 2), (n, F), (n, F, 2).
+    frames : optional (F',) indices into the F horizon frames (0 = frame 1): only those
+    are computed (each sample is independent of the others, so the values are the same).
     """
-    z = _Z[None, :]
+    z = (_Z if frames is None else _Z[frames])[None, :]
     yaw = yaw0[:, None] + wz[:, None] * z
     half = 0.5 * wz[:, None] * z
     chord = z * np.sinc(half / np.pi)  # z * sin(half) / half

@@ -124,8 +124,14 @@ def from_rot6d(r: np.ndarray) -> np.ndarray:
     x = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-9)
     b = b - np.sum(x * b, -1, keepdims=True) * x
     y = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-9)
-    z = np.cross(x, y)
-    return np.stack([x, y, z], -1)
+    out = np.empty(r.shape[:-1] + (3, 3))
+    out[..., 0], out[..., 1] = x, y
+    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]  # z = x cross y, as np.cross computes it
+    y0, y1, y2 = y[..., 0], y[..., 1], y[..., 2]
+    out[..., 0, 2] = x1 * y2 - x2 * y1
+    out[..., 1, 2] = x2 * y0 - x0 * y2
+    out[..., 2, 2] = x0 * y1 - x1 * y0
+    return out
 
 
 def encode_state(world: dict[str, np.ndarray], origin: np.ndarray, yaw: np.ndarray) -> np.ndarray:

@@ -442,16 +442,14 @@ class ARMP:
         first = cmds[0]
         if isinstance(first, VelocityCommand) and all(c is first for c in cmds):
             vx, vy = self._feedback(np.full(n, first.vx), np.full(n, first.vy), slice(None))
-            p, w, v = velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate))
-            return p[:, at], w[:, at], v[:, at]
+            return velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate), at)
         kinds = np.array([0 if isinstance(c, VelocityCommand) else 1 if isinstance(c, HeadingCommand) else 2
                           for c in cmds])
         idx = np.nonzero(kinds == 0)[0]
         if idx.size:
             vx, vy, wz = (np.array([getattr(cmds[i], a) for i in idx]) for a in ("vx", "vy", "yaw_rate"))
             vx, vy = self._feedback(vx, vy, idx)
-            p, w, v = velocity_targets(xy[idx], yaw[idx], vx, vy, wz)
-            pos[idx], tyaw[idx], vel[idx] = p[:, at], w[:, at], v[:, at]
+            pos[idx], tyaw[idx], vel[idx] = velocity_targets(xy[idx], yaw[idx], vx, vy, wz, at)
         idx = np.nonzero(kinds == 1)[0]
         if idx.size:
             p, w, v = heading_targets(xy[idx], yaw[idx], *(np.array([getattr(cmds[i], a) for i in idx])
@@ -690,16 +688,20 @@ class ARMP:
     def _pull_feet_back(self, body: np.ndarray, ok: np.ndarray) -> np.ndarray:
         """Move unreachable feet (body frame) toward the nominal stance until IK reaches them."""
         r = self.robot
-        nominal = np.broadcast_to(r.nominal_feet, body.shape)
         out = body.copy()
-        todo = ~ok
+        rows = np.nonzero(~ok.all(1))[0]  # only robots with an unreachable foot change
+        sub = body[rows]
+        nominal = np.broadcast_to(r.nominal_feet, sub.shape)
+        todo = ~ok[rows]
+        res = sub.copy()
         for f in (0.2, 0.4, 0.6, 0.8, 1.0):
-            trial = (1 - f) * body + f * nominal
+            trial = (1 - f) * sub + f * nominal
             good = leg_ik_reachable(trial, r) & todo
-            out[good] = trial[good]
+            res[good] = trial[good]
             todo &= ~good
             if not todo.any():
                 break
+        out[rows] = res
         return out
 
     @staticmethod
