@@ -29,7 +29,11 @@ HeightFn = Callable[[np.ndarray], np.ndarray]
 
 def heading_vec(yaw: np.ndarray) -> np.ndarray:
     """(...,) -> (..., 2) unit heading vectors."""
-    return np.stack([np.cos(yaw), np.sin(yaw)], -1)
+    c = np.cos(yaw)
+    out = np.empty(np.shape(c) + (2,), dtype=np.result_type(c))
+    out[..., 0] = c
+    out[..., 1] = np.sin(yaw)
+    return out
 
 
 def ground_ref(height: HeightFn, base_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:

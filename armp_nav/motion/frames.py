@@ -88,12 +88,20 @@ def heading_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
 
+def _rot_shape(vs: tuple, cs: tuple) -> tuple:
+    """np.broadcast_shapes(vs, cs + (1,)) for ``cs = (n, 1, ..., 1)``, without its cost
+    in the common case of one angle per leading row."""
+    if len(vs) == len(cs) + 1 and vs[0] == cs[0]:
+        return vs
+    return np.broadcast_shapes(vs, cs + (1,))
+
+
 def rot2(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Rotate planar vectors ``v (n, ..., 2)`` by ``yaw (n,)`` (counter-clockwise)."""
     shape = (-1,) + (1,) * (v.ndim - 2)
     c = np.cos(yaw).reshape(shape)
     s = np.sin(yaw).reshape(shape)
-    out = np.empty(np.broadcast_shapes(v.shape, c.shape + (1,)))
+    out = np.empty(_rot_shape(v.shape, c.shape))
     x, y = v[..., 0], v[..., 1]
     out[..., 0] = c * x - s * y
     out[..., 1] = s * x + c * y
@@ -105,7 +113,7 @@ def rot3(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     shape = (-1,) + (1,) * (v.ndim - 2)
     c = np.cos(yaw).reshape(shape)
     s = np.sin(yaw).reshape(shape)
-    out = np.empty(np.broadcast_shapes(v.shape, c.shape + (1,)))
+    out = np.empty(_rot_shape(v.shape, c.shape))
     x, y = v[..., 0], v[..., 1]
     out[..., 0] = c * x - s * y
     out[..., 1] = s * x + c * y
