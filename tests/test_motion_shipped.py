@@ -65,3 +65,29 @@ def test_shipped_model_turns_round_for_a_path_behind_it():
     yaw = np.arctan2(2 * (q[3] * q[2] + q[0] * q[1]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))
     assert abs((yaw - (yaw0 + np.pi) + np.pi) % (2 * np.pi) - np.pi) < 0.35
     assert np.linalg.norm(frames[-1].base_pos[:2] - 1.5 * back[:2]) < 0.25
+
+
+def test_robot_stands_up_on_the_stairs_and_beside_the_stair_opening():
+    """Regression: with the scene's surface, a foot ray from above the trunk could land on a
+    tread (or ledge) out of the leg's reach and reset raised UnreachableTargetError."""
+    from navmesh.raycast import SurfaceHeights
+
+    from armp_nav import scenes
+    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.robot import aliengo
+
+    nm, _ = load_navmesh("two_story_house")
+    surface = SurfaceHeights(scenes.load("two_story_house"))
+    planner = armp_nav.ARMP.load()
+    lo, hi = aliengo().joint_lower, aliengo().joint_upper
+    for near in ([4.1, 9.13, 0.84], [4.26, 9.23, 1.05], [8.85, 6.3, 1.68]):
+        start = nm.snap_point(np.array([near]), max_search_radius=0.1)[0]
+        assert np.isfinite(start).all()
+        for yaw in (0.0, 1.57, 3.14, -1.57):
+            f = planner.reset(position=start, yaw=yaw, navmesh=nm, scene=surface)
+            assert np.isfinite(f.joint_angles).all()
+            assert np.all(f.joint_angles >= lo - 1e-9) and np.all(f.joint_angles <= hi + 1e-9)
+            assert np.all(np.abs(f.feet_pos[:, 2] - start[2]) < 0.45)
+            for _ in range(10):
+                f = planner.step(armp_nav.VelocityCommand(0.0, 0.0, 0.0))
+            assert np.isfinite(f.base_pos).all()

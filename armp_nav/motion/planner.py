@@ -380,11 +380,22 @@ class ARMP:
         self._anchor[idx] = p
         base = self._origin[idx] + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
         feet = base[:, None, :] + fr.rot3(np.broadcast_to(r.nominal_feet, (k, 4, 3)), y)
-        fz = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4))
-        fz = self._ground.feet(feet[..., :2].reshape(-1, 2), np.repeat(base[:, 2] + _RAY_ABOVE, 4), fz).reshape(k, 4)
+        nav = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4)).reshape(k, 4)
+        fz = self._ground.feet(feet[..., :2].reshape(-1, 2), np.repeat(base[:, 2] + _RAY_ABOVE, 4),
+                               nav.reshape(-1)).reshape(k, 4)
         feet[..., 2] = fz + r.foot_radius
+        R = fr.rotz(y)
+        body = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
+        ok = leg_ik_reachable(body, r)
+        if not ok.all():  # a scene ray hit a surface out of reach (a tread above, a ledge): the navmesh's
+            feet[..., 2] = np.where(ok, feet[..., 2], nav + r.foot_radius)
+            body = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
+            ok = leg_ik_reachable(body, r)
+            if not ok.all():  # still out of reach: toward the nominal stance
+                body = self._pull_feet_back(body, ok)
+                feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
         w = self._world
-        w["base_pos"][idx], w["base_rot"][idx] = base, fr.rotz(y)
+        w["base_pos"][idx], w["base_rot"][idx] = base, R
         for name in ("base_vel", "base_angvel", "feet_vel"):
             w[name][idx] = 0.0
         w["feet_pos"][idx], w["contacts"][idx] = feet, 1.0
