@@ -405,10 +405,17 @@ class NavMesh:
             return lambda p: self.geodesic_distance(p, target)
         field = visibility.GoalDistance(self, graph, snapped[0])
 
+        sx = self._scalar_index
+        z = sx._z
+
         def f(p) -> float:
             q, _ = as_points(p, "p")
             if len(q) != 1:
                 raise InvalidPointError("the distance callable takes one point of shape (3,)")
+            x, y, h = q[0].tolist()
+            span = sx.span_of(x, y, h, DEFAULT_MAX_Y_DELTA)
+            if span >= 0:  # on the navmesh: _snap keeps its xy and puts it on that span's surface
+                return field.query(x, y, z[span], span)
             s, sp = self._snap(q, 2.0)
             return field(s[0]) if sp[0] >= 0 else float("inf")
 
