@@ -9,6 +9,7 @@ The heavy lifting lives in topic modules: :mod:`navmesh.heightfield` (bake),
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -148,6 +149,30 @@ class NavMesh:
             best_dz = np.where(good, dz, best_dz)
         return out
 
+    @cached_property
+    def _span_lists(self) -> tuple[list, list, float, float, float, int, int]:
+        s, g = self._spans, self.grid
+        return (s.col_start.tolist(), s.z.tolist(), float(g.origin[0]), float(g.origin[1]), float(g.cell_size),
+                int(g.nx), int(g.ny))
+
+    def _locate_few(self, pts: np.ndarray, max_dz: float) -> list[int]:
+        """:meth:`_locate` in plain floats (the same answers), for a few points."""
+        col_start, zs, ox, oy, cs, nx, ny = self._span_lists
+        out = []
+        for x, y, z in pts.tolist():
+            ix = math.floor((x - ox) / cs)
+            iy = math.floor((y - oy) / cs)
+            best = -1
+            if 0 <= ix < nx and 0 <= iy < ny and self.num_cells:
+                c = iy * nx + ix
+                best_dz = math.inf
+                for j in range(col_start[c], col_start[c + 1]):
+                    dz = abs(zs[j] - z)
+                    if dz <= max_dz and dz < best_dz:
+                        best, best_dz = j, dz
+            out.append(best)
+        return out
+
     def is_navigable(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Whether each point lies over a navigable cell with the surface within
         ``max_y_delta`` m vertically.  (3,) -> bool; (n, 3) -> (n,) bool."""
@@ -240,14 +265,15 @@ class NavMesh:
         pb, single_b = as_points(b, "end")
         if len(pa) != len(pb):
             raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
-        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
         out = pa.copy()
         if len(pa) <= SMALL_BATCH:  # plain floats beat numpy's per-call cost for a few queries
             col, links, z = self._spans.col, self._spans.links, self._spans.z
-            for i in np.nonzero(span >= 0)[0].tolist():
-                x, y, s = move_one(self.grid, col, links, int(span[i]), (pa[i, 0], pa[i, 1]), (pb[i, 0], pb[i, 1]), slide)
-                out[i] = (x, y, z[s])
+            for i, sp in enumerate(self._locate_few(pa, DEFAULT_MAX_Y_DELTA)):
+                if sp >= 0:
+                    x, y, s = move_one(self.grid, col, links, sp, (pa[i, 0], pa[i, 1]), (pb[i, 0], pb[i, 1]), slide)
+                    out[i] = (x, y, z[s])
             return out[0] if (single_a and single_b) else out
+        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
         on = np.nonzero(span >= 0)[0]
         if on.size:
             xy, end_span = move_along_surface(

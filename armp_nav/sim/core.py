@@ -10,6 +10,7 @@ measures, and the observations.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from typing import Any
 
 import numpy as np
@@ -34,10 +35,16 @@ MAX_GOAL_RANGE = 1000.0  # upper bound of rho in pointgoal_with_gps_compass, m
 
 
 def _quat_to_6d(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    c0 = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)], -1)
-    c1 = np.stack([2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)], -1)
-    return np.concatenate([c0, c1], -1)
+    q = np.asarray(q)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (6,), np.result_type(q.dtype, float))
+    out[..., 0] = 1 - 2 * (y * y + z * z)
+    out[..., 1] = 2 * (x * y + z * w)
+    out[..., 2] = 2 * (x * z - y * w)
+    out[..., 3] = 2 * (x * y - z * w)
+    out[..., 4] = 1 - 2 * (x * x + z * z)
+    out[..., 5] = 2 * (y * z + x * w)
+    return out
 
 
 class PointNavSim:
@@ -61,6 +68,11 @@ class PointNavSim:
         self._topdown = None
         self._generated = 0
         self.observation_space = self._observation_space()
+        self._floor_heights = [float(h) for _, h in self.floors]
+        self._floor_names = [name for name, _ in self.floors]
+        if "proprio" in cfg.sensors:
+            box = self.observation_space["proprio"]
+            self._proprio_bounds = (box.low, box.high)
 
     # ------------------------------------------------------------------ setup
     def _episode_list(self) -> list[ep.Episode] | None:
@@ -174,13 +186,13 @@ class PointNavSim:
     # ------------------------------------------------------------------ observations
     def observations(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Batched observations of agents ``index`` (default all): each key (k, ...)."""
-        idx = np.arange(self.n) if index is None else np.asarray(index)
+        idx = slice(None) if index is None else np.asarray(index)
         st: RobotState = self.backend.state
         c = self.cfg
         obs: dict[str, np.ndarray] = {}
         if c.renders:
             rgbs, depths = [], []
-            for i in idx:
+            for i in (range(self.n) if index is None else idx):
                 rgb, depth = self.renderer.egocentric(st, int(i), depth="depth" in c.sensors)
                 rgbs.append(rgb)
                 depths.append(depth)
@@ -196,14 +208,15 @@ class PointNavSim:
                 (st.base_pos[idx, 2] - ground)[:, None], _quat_to_6d(st.base_quat[idx]), st.joint_angles[idx],
                 st.contacts[idx].astype(float),
             ], axis=1)
-            box = self.observation_space["proprio"]
-            obs["proprio"] = np.clip(p, box.low, box.high).astype(np.float32)
+            lo, hi = self._proprio_bounds
+            obs["proprio"] = np.clip(p, lo, hi).astype(np.float32)
         return obs
 
     def floor_name(self, z: float) -> str:
-        from armp_nav.topdown import floor_index
-
-        return self.floors[int(floor_index([z], [h for _, h in self.floors])[0])][0]
+        # topdown.floor_index for one height: the highest floor at or below z + 0.3
+        h = self._floor_heights
+        k = bisect_right(h, float(z) + 0.3) - 1
+        return self._floor_names[min(max(k, 0), len(h) - 1)]
 
     def agent_info(self, i: int) -> dict[str, Any]:
         t = self.task
@@ -228,7 +241,7 @@ class PointNavSim:
         t = self.task
         from armp_nav.topdown import floor_index
 
-        fl = floor_index(self.backend.state.position[:, 2], [h for _, h in self.floors])
+        fl = floor_index(self.backend.state.position[:, 2], self._floor_heights)
         info: dict[str, np.ndarray] = {
             "distance_to_goal": t.distance.copy(),
             "success": t.success.copy(),

@@ -74,20 +74,27 @@ class PointNavTask:
         self.unreachable = np.zeros(n, np.int64)
         self._last = np.zeros((n, 3))
         self._to_goal: dict[tuple, object] = {}
+        self._keys: list[tuple | None] = [None] * n  # each agent's goal key, set on reset
 
     def geodesic(self, positions: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """Geodesic distance of each position to its goal, through a per-goal
         ``navmesh.distance_to`` (exact, cheap for a robot that moves a little)."""
         out = np.empty(len(positions))
         for k, (p, g) in enumerate(zip(positions, goals)):
-            key = tuple(np.round(np.asarray(g, float), 9))
-            f = self._to_goal.get(key)
-            if f is None:
-                if len(self._to_goal) > 64:
-                    self._to_goal.clear()
-                f = self._to_goal[key] = self.nm.distance_to(g)
-            out[k] = f(p)
+            out[k] = self._field(self._goal_key(g), g)(p)
         return out
+
+    @staticmethod
+    def _goal_key(g) -> tuple:
+        return tuple(np.round(np.asarray(g, float), 9))
+
+    def _field(self, key: tuple, g):
+        f = self._to_goal.get(key)
+        if f is None:
+            if len(self._to_goal) > 64:
+                self._to_goal.clear()
+            f = self._to_goal[key] = self.nm.distance_to(g)
+        return f
 
     def reset(self, index: np.ndarray, positions: np.ndarray, goals: np.ndarray, start_distance: np.ndarray | None = None) -> None:
         index = np.asarray(index)
@@ -95,6 +102,8 @@ class PointNavTask:
         goals = np.asarray(goals, float).reshape(-1, 3)
         d = self.geodesic(positions, goals)
         self.goal[index] = goals
+        for i in np.arange(self.n)[index].tolist():
+            self._keys[i] = self._goal_key(self.goal[i])
         self.distance[index] = d
         self.start_distance[index] = d if start_distance is None else np.asarray(start_distance, float)
         self.path_length[index] = 0.0
@@ -115,7 +124,13 @@ class PointNavTask:
         d = self.distance.copy()
         if moved.any():
             idx = np.nonzero(moved)[0]
-            new = self.geodesic(positions[idx], self.goal[idx])
+            # as geodesic(positions[idx], self.goal[idx]), with the goal keys kept from reset
+            new = np.empty(len(idx))
+            for k, i in enumerate(idx.tolist()):
+                key = self._keys[i]
+                if key is None:
+                    key = self._keys[i] = self._goal_key(self.goal[i])
+                new[k] = self._field(key, self.goal[i])(positions[i])
             # a point the navmesh cannot connect to the goal (a robot pushed off its island)
             # keeps the last distance, and the event is counted
             bad = ~np.isfinite(new)
