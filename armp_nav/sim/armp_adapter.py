@@ -127,12 +127,15 @@ class BatchedArmp:
         prev = self._position.copy()
         for _ in range(max(1, frames)):
             self.frame = self.planner.step(cmds)
-            s = self._state_of(self.frame)
-            # the ground point's 3D travel: on stairs it climbs as the navmesh path does
-            walked += np.linalg.norm(s.position - prev, axis=1)
-            prev = s.position
             if record:
+                s = self._state_of(self.frame)
                 traj.append(s)
+                pos = s.position
+            else:  # only the ground point per frame; the full state is built once after the step
+                pos = self._position = self._ground_points(np.asarray(self.frame.base_pos, float).reshape(self.n, 3))
+            # the ground point's 3D travel: on stairs it climbs as the navmesh path does
+            walked += np.linalg.norm(pos - prev, axis=1)
+            prev = pos
         guard = {k: np.asarray(v, np.int64).reshape(self.n) - before.get(k, 0) for k, v in self.frame.guard.items()}
         return traj, guard, walked
 
