@@ -155,6 +155,12 @@ class NavMesh:
         return (s.col_start.tolist(), s.z.tolist(), float(g.origin[0]), float(g.origin[1]), float(g.cell_size),
                 int(g.nx), int(g.ny))
 
+    @cached_property
+    def _move_lists(self) -> tuple[list, list, list]:
+        """Span columns, links and heights as plain lists for :func:`move_one`."""
+        s = self._spans
+        return s.col.tolist(), s.links.tolist(), s.z.tolist()
+
     def _locate_few(self, pts: np.ndarray, max_dz: float) -> list[int]:
         """:meth:`_locate` in plain floats (the same answers), for a few points."""
         col_start, zs, ox, oy, cs, nx, ny = self._span_lists
@@ -267,10 +273,11 @@ class NavMesh:
             raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
         out = pa.copy()
         if len(pa) <= SMALL_BATCH:  # plain floats beat numpy's per-call cost for a few queries
-            col, links, z = self._spans.col, self._spans.links, self._spans.z
+            col, links, z = self._move_lists
+            a_l, b_l = pa.tolist(), pb.tolist()
             for i, sp in enumerate(self._locate_few(pa, DEFAULT_MAX_Y_DELTA)):
                 if sp >= 0:
-                    x, y, s = move_one(self.grid, col, links, sp, (pa[i, 0], pa[i, 1]), (pb[i, 0], pb[i, 1]), slide)
+                    x, y, s = move_one(self.grid, col, links, sp, a_l[i], b_l[i], slide)
                     out[i] = (x, y, z[s])
             return out[0] if (single_a and single_b) else out
         span = self._locate(pa, DEFAULT_MAX_Y_DELTA)

@@ -18,6 +18,8 @@ of the span the point ends on.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from navmesh.heightfield import Grid
@@ -203,13 +205,14 @@ def move_one(
     grid: Grid, col: np.ndarray, links: np.ndarray, span: int, a: tuple[float, float], b: tuple[float, float], slide: bool
 ) -> tuple[float, float, int]:
     """:func:`move_along_surface` for one query in plain Python floats (the same
-    sub-steps and rules, so the same answer; ~30x faster than numpy for n = 1)."""
+    sub-steps and rules, so the same answer; ~30x faster than numpy for n = 1).
+    ``col`` (S,) and ``links`` (S, 4) may be arrays or (faster) plain lists."""
     cs = grid.cell_size
     ox, oy = grid.origin
     nx = grid.nx
     eps = _EDGE_EPS * cs
     dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
-    n = max(1, int(np.ceil(max(abs(dx), abs(dy)) / (0.45 * cs))))
+    n = max(1, math.ceil(max(abs(dx), abs(dy)) / (0.45 * cs)))
     sx, sy = dx / n, dy / n
     x, y = float(a[0]), float(a[1])
     s = int(span)
@@ -226,15 +229,15 @@ def move_one(
         cross_y = ry < 0 or ry >= 1
         # a zero step component that "crosses" (a point left on a cell edge by rounding)
         # meets that edge at once, as the batched version's -inf / nan compares
-        tx = ((lx0 + cs if sx > 0 else lx0) - x) / sx if (cross_x and sx != 0) else (-np.inf if cross_x else np.inf)
-        ty = ((ly0 + cs if sy > 0 else ly0) - y) / sy if (cross_y and sy != 0) else (-np.inf if cross_y else np.inf)
-        lx = int(links[s, dir_x])
-        ly = int(links[s, dir_y])
+        tx = ((lx0 + cs if sx > 0 else lx0) - x) / sx if (cross_x and sx != 0) else (-math.inf if cross_x else math.inf)
+        ty = ((ly0 + cs if sy > 0 else ly0) - y) / sy if (cross_y and sy != 0) else (-math.inf if cross_y else math.inf)
+        lx = int(links[s][dir_x])
+        ly = int(links[s][dir_y])
         if cross_x and cross_y:
             if tx <= ty:
-                target = int(links[lx, dir_y]) if lx >= 0 else -1
+                target = int(links[lx][dir_y]) if lx >= 0 else -1
             else:
-                target = int(links[ly, dir_x]) if ly >= 0 else -1
+                target = int(links[ly][dir_x]) if ly >= 0 else -1
         elif cross_x:
             target = lx
         elif cross_y:
@@ -258,7 +261,7 @@ def move_one(
             ny_ = y + sy
             rel_y = (ny_ - ly0b) / cs
             my = rel_y < 0 or rel_y >= 1
-            lyb = int(links[s2, dir_y])
+            lyb = int(links[s2][dir_y])
             if not my or lyb >= 0:
                 py = ny_
                 s2 = lyb if my else s2

@@ -35,7 +35,11 @@ COLLISION_EPS = 1e-5  # habitat-sim's EPS in step_filter (on squared distances)
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:
     """(n,) yaw -> (n, 4) quaternion (x, y, z, w) about +z."""
     yaw = np.asarray(yaw, float)
-    return np.stack([np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2), np.cos(yaw / 2)], axis=-1)
+    half = yaw / 2
+    out = np.zeros(yaw.shape + (4,))
+    out[..., 2] = np.sin(half)
+    out[..., 3] = np.cos(half)
+    return out
 
 
 def quat_yaw(q: np.ndarray) -> np.ndarray:
@@ -98,6 +102,7 @@ class MotionBackend:
         self.record = False
         self.state: RobotState | None = None
         self._step_fn = navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding
+        self._stance_joints: dict[int, np.ndarray] = {}  # nominal joints tiled for n robots
 
     # ------------------------------------------------------------------ shared
     @property
@@ -140,10 +145,14 @@ class MotionBackend:
 
     def stance_state(self, position: np.ndarray, yaw: np.ndarray) -> RobotState:
         n = len(position)
-        base = position + np.array([0.0, 0.0, self.base_height])
+        base = np.array(position, float)
+        base[:, 2] += self.base_height
+        joints = self._stance_joints.get(n)
+        if joints is None:
+            joints = self._stance_joints[n] = np.tile(self.robot.nominal_joints, (n, 1))
         return RobotState(
             position=np.array(position, float), yaw=np.array(yaw, float), base_pos=base, base_quat=yaw_quat(yaw),
-            joint_angles=np.tile(self.robot.nominal_joints, (n, 1)), contacts=np.ones((n, 4), bool),
+            joint_angles=joints.copy(), contacts=np.ones((n, 4), bool),
         )
 
     # ------------------------------------------------------------------ interface
