@@ -27,6 +27,9 @@ from navmesh.stepping import move_along_surface, move_one, segment_clear
 #: batches up to this size step in plain Python floats (same answers, less per-call cost)
 SMALL_BATCH = 64
 
+#: up to this many points are located in plain Python floats (the same answers)
+_FEW_LOCATE = 16
+
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
 DEFAULT_MAX_Y_DELTA = 0.5
 
@@ -132,6 +135,8 @@ class NavMesh:
     def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
         """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
         n = len(pts)
+        if 0 < n <= _FEW_LOCATE:  # plain floats: the same answers without numpy's per-call cost
+            return np.array(self._locate_few(pts, max_dz), dtype=np.int64)
         out = np.full(n, -1, dtype=np.int64)
         if self.num_cells == 0 or n == 0:
             return out
