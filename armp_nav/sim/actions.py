@@ -102,16 +102,18 @@ class VelocityMode(_BoxMode):
     name = "velocity"
     dims = 3
 
+    def __init__(self, cfg: EnvConfig) -> None:
+        super().__init__(cfg)
+        ranges = (cfg.lin_vel_range, cfg.lat_vel_range, cfg.ang_vel_range)
+        # _rescale's lo + (u + 1) * 0.5 * (hi - lo) per column, in one broadcast
+        self._lo = np.array([lo for lo, _ in ranges])
+        self._span = np.array([hi - lo for lo, hi in ranges])
+        self._min_speed = np.array([cfg.min_abs_lin_speed, cfg.min_abs_lin_speed, cfg.min_abs_ang_speed])
+
     def to_command(self, actions: np.ndarray) -> BodyCommand:
         c = self.cfg
-        v = np.column_stack([
-            _rescale(actions[:, 0], *c.lin_vel_range),
-            _rescale(actions[:, 1], *c.lat_vel_range),
-            _rescale(actions[:, 2], *c.ang_vel_range),
-        ])
-        stop = (np.abs(v[:, 0]) < c.min_abs_lin_speed) & (np.abs(v[:, 1]) < c.min_abs_lin_speed) & (
-            np.abs(v[:, 2]) < c.min_abs_ang_speed
-        )
+        v = self._lo + (actions[:, :3] + 1.0) * 0.5 * self._span
+        stop = (np.abs(v) < self._min_speed).all(axis=1)
         v[stop] = 0.0
         n = len(actions)
         return BodyCommand(v, np.full((n, 2), np.nan), stop, c.time_step)
