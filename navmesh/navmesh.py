@@ -9,6 +9,7 @@ The heavy lifting lives in topic modules: :mod:`navmesh.heightfield` (bake),
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -25,6 +26,9 @@ from navmesh.stepping import move_along_surface, move_one, segment_clear
 
 #: batches up to this size step in plain Python floats (same answers, less per-call cost)
 SMALL_BATCH = 64
+
+#: up to this many points are located in plain Python floats (the same answers)
+_FEW_LOCATE = 16
 
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
 DEFAULT_MAX_Y_DELTA = 0.5
@@ -131,6 +135,8 @@ class NavMesh:
     def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
         """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
         n = len(pts)
+        if 0 < n <= _FEW_LOCATE:  # plain floats: the same answers without numpy's per-call cost
+            return np.array(self._locate_few(pts, max_dz), dtype=np.int64)
         out = np.full(n, -1, dtype=np.int64)
         if self.num_cells == 0 or n == 0:
             return out
@@ -146,6 +152,36 @@ class NavMesh:
             good = has & (dz <= max_dz) & (dz < best_dz)
             out = np.where(good, cand, out)
             best_dz = np.where(good, dz, best_dz)
+        return out
+
+    @cached_property
+    def _span_lists(self) -> tuple[list, list, float, float, float, int, int]:
+        s, g = self._spans, self.grid
+        return (s.col_start.tolist(), s.z.tolist(), float(g.origin[0]), float(g.origin[1]), float(g.cell_size),
+                int(g.nx), int(g.ny))
+
+    @cached_property
+    def _move_lists(self) -> tuple[list, list, list]:
+        """Span columns, links and heights as plain lists for :func:`move_one`."""
+        s = self._spans
+        return s.col.tolist(), s.links.tolist(), s.z.tolist()
+
+    def _locate_few(self, pts: np.ndarray, max_dz: float) -> list[int]:
+        """:meth:`_locate` in plain floats (the same answers), for a few points."""
+        col_start, zs, ox, oy, cs, nx, ny = self._span_lists
+        out = []
+        for x, y, z in pts.tolist():
+            ix = math.floor((x - ox) / cs)
+            iy = math.floor((y - oy) / cs)
+            best = -1
+            if 0 <= ix < nx and 0 <= iy < ny and self.num_cells:
+                c = iy * nx + ix
+                best_dz = math.inf
+                for j in range(col_start[c], col_start[c + 1]):
+                    dz = abs(zs[j] - z)
+                    if dz <= max_dz and dz < best_dz:
+                        best, best_dz = j, dz
+            out.append(best)
         return out
 
     def is_navigable(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
@@ -240,14 +276,16 @@ class NavMesh:
         pb, single_b = as_points(b, "end")
         if len(pa) != len(pb):
             raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
-        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
         out = pa.copy()
         if len(pa) <= SMALL_BATCH:  # plain floats beat numpy's per-call cost for a few queries
-            col, links, z = self._spans.col, self._spans.links, self._spans.z
-            for i in np.nonzero(span >= 0)[0].tolist():
-                x, y, s = move_one(self.grid, col, links, int(span[i]), (pa[i, 0], pa[i, 1]), (pb[i, 0], pb[i, 1]), slide)
-                out[i] = (x, y, z[s])
+            col, links, z = self._move_lists
+            a_l, b_l = pa.tolist(), pb.tolist()
+            for i, sp in enumerate(self._locate_few(pa, DEFAULT_MAX_Y_DELTA)):
+                if sp >= 0:
+                    x, y, s = move_one(self.grid, col, links, sp, a_l[i], b_l[i], slide)
+                    out[i] = (x, y, z[s])
             return out[0] if (single_a and single_b) else out
+        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
         on = np.nonzero(span >= 0)[0]
         if on.size:
             xy, end_span = move_along_surface(
@@ -405,10 +443,17 @@ class NavMesh:
             return lambda p: self.geodesic_distance(p, target)
         field = visibility.GoalDistance(self, graph, snapped[0])
 
+        sx = self._scalar_index
+        z = sx._z
+
         def f(p) -> float:
             q, _ = as_points(p, "p")
             if len(q) != 1:
                 raise InvalidPointError("the distance callable takes one point of shape (3,)")
+            x, y, h = q[0].tolist()
+            span = sx.span_of(x, y, h, DEFAULT_MAX_Y_DELTA)
+            if span >= 0:  # on the navmesh: _snap keeps its xy and puts it on that span's surface
+                return field.query(x, y, z[span], span)
             s, sp = self._snap(q, 2.0)
             return field(s[0]) if sp[0] >= 0 else float("inf")
 
