@@ -36,6 +36,9 @@ from navmesh.heightfield import Grid, diagonal_neighbours
 from navmesh.pathfind import Rects, rect_bounds
 
 _TOL = 1e-7  # m, slack when matching an exit point to a portal
+ON_CORNER = 1e-4  # m (3D): a path end this close to a reflex corner stands on it
+TANGENT_SLACK = 1e-4  # rad (about): see tangent()
+TANGENT_HAIR = 2e-6  # m: see tangent()
 _QUADS = ((0, 1, 1, 1), (2, 1, -1, 1), (2, 3, -1, -1), (0, 3, 1, -1))  # (x link, y link, sx, sy)
 
 
@@ -204,8 +207,13 @@ def corners(grid: Grid, col: np.ndarray, z: np.ndarray, links: np.ndarray, islan
 
 
 def tangent(quad: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Whether a line through a corner in direction u (n, 2) keeps its obstacle quadrant on one side."""
-    return (quad[:, 0] * u[:, 0]) * (quad[:, 1] * u[:, 1]) <= 1e-15
+    """Whether a line through a corner in direction u (n, 2) keeps its obstacle quadrant on
+    one side, to within ``TANGENT_SLACK`` rad or ``TANGENT_HAIR`` m across: corners sit a
+    hair (1e-5 of a cell) off their obstacle, so a ray along the obstacle's edge from a
+    point on that edge (a robot against a wall) leans into the quadrant by that hair.  Tangency only prunes the search;
+    the walk decides visibility, so a little slack never gives a wrong length."""
+    u2 = u[:, 0] ** 2 + u[:, 1] ** 2
+    return (quad[:, 0] * u[:, 0]) * (quad[:, 1] * u[:, 1]) <= TANGENT_SLACK * u2 + TANGENT_HAIR * np.sqrt(u2) + 1e-15
 
 
 def locate_rect(nm, p: np.ndarray) -> np.ndarray:
@@ -304,8 +312,12 @@ def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np
     db = np.linalg.norm(g.xyz[:, :2] - b[:2], axis=1)
     cand = np.nonzero((g.island == isl) & (da + db <= bound + 1e-9))[0]
     c = g.xyz[cand]
-    tan_a = tangent(g.quad[cand], c[:, :2] - a[:2])
-    tan_b = tangent(g.quad[cand], b[:2] - c[:, :2])
+    # an end that sits on a corner (a robot that walked to a path's bend) leaves it in any
+    # direction: the degenerate direction to it says nothing about tangency
+    on_a = np.linalg.norm(c - a, axis=1) < ON_CORNER
+    on_b = np.linalg.norm(c - b, axis=1) < ON_CORNER
+    tan_a = tangent(g.quad[cand], c[:, :2] - a[:2]) | on_a
+    tan_b = tangent(g.quad[cand], b[:2] - c[:, :2]) | on_b
     ka, kb = cand[tan_a], cand[tan_b]
     starts = np.vstack([a[None], np.broadcast_to(a, (len(ka), 3)), g.xyz[kb]])
     ends = np.vstack([b[None], g.xyz[ka], np.broadcast_to(b, (len(kb), 3))])
@@ -313,6 +325,12 @@ def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np
     r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
     vis, L, (ray, cpts) = walk(ix, nm.grid, r1, r2, s2, e2, record=True)
     vis &= (r1 >= 0) & (r2 >= 0)
+    on = np.concatenate([[False], on_a[tan_a], on_b[tan_b]])
+    if on.any():  # the hair between an end and its corner is clear
+        vis |= on
+        L = np.where(on, np.linalg.norm(ends - starts, axis=1), L)
+        ray_keep = ~on[ray]
+        ray, cpts = ray[ray_keep], cpts[ray_keep]
     starts_of = np.searchsorted(ray, np.arange(len(r1) + 1))
 
     def leg(k: int) -> np.ndarray:
@@ -566,7 +584,8 @@ class GoalDistance:
         d = self._cxy - np.array((x, y))
         lb = np.sqrt((d * d).sum(1)) + self.cdist
         # corners that could beat ``best`` and may be the path's first bend (tangent there)
-        ok = (self._qx * d[:, 0]) * (self._qy * d[:, 1]) <= 1e-15
+        d2 = d[:, 0] ** 2 + d[:, 1] ** 2
+        ok = (self._qx * d[:, 0]) * (self._qy * d[:, 1]) <= TANGENT_SLACK * d2 + TANGENT_HAIR * np.sqrt(d2) + 1e-15
         if best < math.inf:
             ok &= lb < best - 1e-12
         ks = np.nonzero(ok)[0]
@@ -580,6 +599,14 @@ class GoalDistance:
             if v < best:
                 best = v
         cpts, cd, crect = self._cpts, self._cd, self._crect
+        on = np.nonzero(d2 < ON_CORNER * ON_CORNER)[0]
+        for k in on.tolist():  # standing on a corner (a robot at a path's bend): its distance, plus the hair
+            c = cpts[k]
+            v = math.sqrt(d2[k] + (c[2] - z) ** 2)
+            if v < ON_CORNER:
+                v += cd[k]
+                if v < best:
+                    best = v
         for k in order:
             if lbl[k] >= best - 1e-12:
                 break

@@ -85,3 +85,46 @@ def test_apartment_simple_navigation_goal():
     np.testing.assert_allclose(goal - start, [19.0, 10.0, 0.0])
     nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "apartment.navmesh")
     assert nm.find_path(start, goal).geodesic_distance >= np.hypot(19, 10)
+
+
+@pytest.mark.parametrize("scene", ["two_story_house", "apartment"])
+def test_geodesics_from_reflex_corners_and_wall_edges_are_consistent(scene):
+    """A robot that walks to a path's bend stands on a reflex corner, or on the navmesh's
+    edge beside it: find_path and distance_to must agree there and stay 1-Lipschitz.
+    (Regression: at a corner of the house's stair top find_path doubled back to a
+    neighbouring corner, 7.54 m instead of 7.32, and distance_to said inf 1 cm away,
+    which left the oracle agent turning on the spot.)"""
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / f"{scene}.navmesh")
+    g = nm._corner_graph
+    rng = np.random.default_rng(0)
+    main = np.bincount(g.island).argmax()
+    corners = g.xyz[g.island == main]
+    goals = nm.sample_points(3, rng=rng)
+    pts = [corners[rng.choice(len(corners), 25, replace=False)]]
+    for scale in (1e-7, 1e-3, 1e-2):  # around the corners, onto their edges and off them
+        off = rng.normal(size=(25, 3)) * scale
+        off[:, 2] = 0.0
+        pts.append(corners[rng.choice(len(corners), 25, replace=False)] + off)
+    pts = np.vstack(pts)
+    cs = nm.grid.cell_size
+    edge = pts.copy()  # exactly on the cell border beside the corner
+    edge[:, 1] = nm.grid.origin[1] + np.round((edge[:, 1] - nm.grid.origin[1]) / cs) * cs
+    pts = np.vstack([pts, edge])
+    pts = pts[np.isfinite(nm.height_at(pts))]
+    assert len(pts) > 100
+    for goal in goals:
+        f = nm.distance_to(goal)
+        for p in pts:
+            fp = nm.find_path(p, goal)
+            d = f(p)
+            assert np.isfinite(fp.geodesic_distance) and np.isfinite(d), (p, goal)
+            assert d == pytest.approx(fp.geodesic_distance, abs=1e-6), (p, goal)
+            # no doubling back: the path never returns to the start once it has left it
+            q = fp.points
+            for k in range(2, len(q)):
+                assert np.linalg.norm(q[k, :2] - q[0, :2]) > 1e-6 or np.allclose(q[:k, :2], q[0, :2]), (p, goal)
+        # the triangle inequality between nearby points (a corner's two sides included)
+        nb = pts + np.array([3e-3, -2e-3, 0.0])
+        ok = np.isfinite(nm.height_at(nb)) & (np.abs(nm.height_at(nb) - nm.height_at(pts)) < 1e-3)
+        for p, q in zip(pts[ok], nb[ok]):
+            assert abs(f(p) - f(q)) <= nm.geodesic_distance(p, q) + 1e-9, (p, q, goal)
