@@ -23,6 +23,19 @@ def test_shipped_model_is_small_and_has_a_manifest():
     assert manifest["layout"]["input"] == INPUT.signature() and manifest["layout"]["output"] == OUTPUT.signature()
 
 
+def test_shipped_model_was_trained_on_the_shipped_library_manifest():
+    """The library stays out of git; its manifest ships: the model's training library is the
+    one it describes, of at least the paper's 43 minutes of optimised motion (mirrors aside)."""
+    lib = json.loads((SHIPPED_MODEL.parent / "library_manifest.json").read_text())
+    model = json.loads(SHIPPED_MODEL.with_suffix(".json").read_text())
+    assert lib["command"].startswith("armp-nav build-library")
+    assert lib["sha256"] == model["library"]["sha256"]
+    assert lib["frames"] == model["library"]["n_frames"] and lib["failed"] == 0
+    unique_s = lib["motion_s"] * (lib["trajectories"] - lib["mirrored"]) / lib["trajectories"]
+    assert unique_s >= 43 * 60
+    assert set(lib["trajectories_by_kind"]) >= {"locomotion", "turn", "stairs_up", "stairs_down", "jump", "slope"}
+
+
 def test_shipped_model_walks_forward_with_a_gait():
     planner = armp_nav.ARMP.load()
     planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)

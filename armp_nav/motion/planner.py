@@ -57,6 +57,7 @@ _NF = len(FUTURE_OFFSETS)
 _RAY_ABOVE = 0.3  # feet rays start this far above the trunk (a trunk may sit below the next tread)
 _FB_FRAMES = 15  # velocity feedback averages this many frames
 _CENTRE = int(np.argmin(np.abs(GROUND_SAMPLES)))  # the ground sample under the base
+_SNAP_GROUND = 0.3  # m: terrain samples off the navmesh take the height of its nearest point this close
 
 
 @dataclass(frozen=True)
@@ -532,8 +533,10 @@ class ARMP:
         vel = np.concatenate([past_vel, fut["vel"]], 1)
         pts = terrain_points(pos, dirs)
         zq = np.repeat(origin[:, 2], pts.shape[1] * pts.shape[2])
-        h = self._ground.heights(pts.reshape(-1, 2), zq).reshape(pts.shape[:-1])
-        h = np.where(np.isfinite(h), h, origin[:, 2, None, None])
+        h = self._ground.heights(pts.reshape(-1, 2), zq)
+        if not np.isfinite(h).all():  # samples beside the navmesh (its eroded margin): the nearest navigable height
+            h = self._ground.off_mesh(pts.reshape(-1, 2), zq, h, radius=_SNAP_GROUND)
+        h = h.reshape(pts.shape[:-1])
         state = fr.encode_state(self._world, origin, yaw)
         parts = {b.name: STATE.get(state, b.name) for b in STATE.blocks}
         parts.update(traj_blocks(origin, yaw, pos, dirs, vel, h))
@@ -583,7 +586,26 @@ class ARMP:
         zq_all = np.concatenate([np.repeat(origin[:, 2, None], ng, 1), fzq], 1)
         hq = self._ground.heights(np.concatenate([gpts, disp_xy], 1).reshape(-1, 2), zq_all.reshape(-1),
                                   np.repeat(origin[:, 2], ng + 4)).reshape(n, ng + 4)
-        new_ground, centre_ok = _mean_ground(hq[:, :ng])
+        hg = hq[:, :ng]
+        centre_ok = np.isfinite(hg[:, _CENTRE])
+        anchor_new = np.column_stack([new_xy, np.zeros(n)])
+        snapped = np.zeros(n, dtype=bool)  # anchors put on the navmesh point nearest the centre
+        if not np.isfinite(hg).all():
+            # a robot following a shortest path walks along the navmesh's (eroded) edge, so
+            # ground samples fall a hair off it: take the nearest navigable height, or the
+            # trunk's ground would stop following stairs
+            gz = np.repeat(origin[:, 2], ng)
+            hg = self._ground.off_mesh(gpts.reshape(-1, 2), gz, hg.reshape(-1), radius=_SNAP_GROUND,
+                                       fallback=np.full(n * ng, np.nan)).reshape(n, ng)
+            off = ~centre_ok
+            if self._ground.nm is not None and off.any():
+                snap = self._ground.nm.snap_point(np.column_stack([new_xy[off], origin[off, 2]]),
+                                                  max_search_radius=_SNAP_GROUND)
+                good = np.isfinite(snap).all(1)
+                idx = np.nonzero(off)[0][good]
+                anchor_new[idx] = snap[good]
+                snapped[idx] = True
+        new_ground, _ = _mean_ground(hg)
         new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
         fg = self._ground.off_mesh(disp_xy.reshape(-1, 2), fzq.reshape(-1), hq[:, ng:].reshape(-1),
                                    fallback=np.repeat(new_ground, 4)).reshape(n, 4)
@@ -678,7 +700,8 @@ class ARMP:
         self._hist_xy[:, slot] = new_xy
         self._hist_yaw[:, slot] = new_yaw
         self._hist_vel[:, slot] = world["base_vel"][:, :2]
-        self._anchor = np.where(centre_ok[:, None], np.column_stack([new_xy, new_ground]), self._anchor)
+        anchor_new[:, 2] = np.where(snapped, anchor_new[:, 2], new_ground)
+        self._anchor = np.where((centre_ok | snapped)[:, None], anchor_new, self._anchor)
         self._origin, self._yaw, self._world = new_origin, new_yaw, world
         self.t += DT
 
