@@ -28,6 +28,8 @@ from armp_nav.errors import InvalidConfigError
 
 FPS = 30.0
 EXECUTORS = ("local", "ray")
+COLLISION_STRIDE = 3  # body collisions are checked every 3rd frame (10 Hz)
+BODY_COLLISION_DEPTH = 0.01  # m: a frame whose trunk or legs go deeper into the scene counts as a collision
 
 
 @dataclass(frozen=True)
@@ -124,8 +126,11 @@ def _motion_from_states(states: list, teleport: bool, frames_per_step: int) -> d
     return {"base_pos": base, "base_quat": quat, "feet_pos": feet, "contacts": contacts}
 
 
-def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None) -> dict:
-    """Run one episode; returns its metrics (floats/ints/strs)."""
+def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, collisions=None) -> dict:
+    """Run one episode; returns its metrics (floats/ints/strs).  ``surface``: the scene's
+    ``below(points)`` for toe penetration; ``collisions``: an
+    :class:`armp_nav.collision.CollisionChecker` of the scene for the trunk's and legs'
+    penetration (both only with ``cfg.feasibility``)."""
     t0 = time.perf_counter()
     obs, info = env.reset(options={"episode": episode})
     sim = env.unwrapped.sim
@@ -164,14 +169,19 @@ def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None) -> 
             feasible_fraction=rep["feasible_fraction_moving"],
             feasible_fraction_all_frames=rep["feasible_fraction"],
             dynamic_feasible_fraction=rep["dynamic_feasible_fraction"],
+            kinematic_feasible_fraction=rep["kinematic_feasible_fraction"],
             max_slip_cm=rep["max_slip_cm"],
             max_penetration_cm=rep["max_penetration_cm"],
         )
+        if collisions is not None:  # trunk, hips, thighs, calves against the scene (toes excluded)
+            col = collisions.check(motion, stride=COLLISION_STRIDE)
+            res.update(max_body_penetration_cm=float(100 * col["depth"].max(initial=0.0)),
+                       body_collision_fraction=float(np.mean(col["depth"] > BODY_COLLISION_DEPTH)))
     res["wall_s"] = time.perf_counter() - t0
     return res
 
 
-def _run_chunk(scene: str, episodes: list, cfg_dict: dict) -> list[dict]:
+def _run_chunk(scene: str, episodes: list, cfg_dict: dict, on_done=None) -> list[dict]:
     import gymnasium as gym
 
     import armp_nav  # noqa: F401  (registers the env)
@@ -185,11 +195,26 @@ def _run_chunk(scene: str, episodes: list, cfg_dict: dict) -> list[dict]:
         sensors=("pointgoal_with_gps_compass", "proprio"), max_episode_steps=cfg.max_steps,
         armp_model=cfg.armp_model,
     )
-    surface = SurfaceHeights(scenes.load(scene)).below if cfg.feasibility else None
+    collisions = None
+    if cfg.feasibility:
+        from armp_nav.collision import CollisionChecker
+
+        mesh = scenes.load(scene)
+        surface = SurfaceHeights(mesh).below
+        collisions = CollisionChecker(mesh)
+    else:
+        surface = None
     try:
-        return [run_episode(env, e, cfg, surface=surface) for e in episodes]
+        out = []
+        for e in episodes:
+            out.append(run_episode(env, e, cfg, surface=surface, collisions=collisions))
+            if on_done is not None:
+                on_done()
+        return out
     finally:
         env.close()
+        if collisions is not None:
+            collisions.close()
 
 
 def run(episodes: Sequence, cfg: NavBenchConfig, executor: str = "local", workers: int = 1,
@@ -229,9 +254,9 @@ def run(episodes: Sequence, cfg: NavBenchConfig, executor: str = "local", worker
                 bar.update(len(refs[ref]))
     elif workers == 1:
         for scene, items in jobs:
-            for (i, _), r in zip(items, _run_chunk(scene, [e for _, e in items], cfg_dict)):
+            for (i, _), r in zip(items, _run_chunk(scene, [e for _, e in items], cfg_dict,
+                                                   on_done=lambda: bar.update(1))):
                 results[i] = r
-            bar.update(len(items))
     else:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
@@ -247,7 +272,7 @@ def run(episodes: Sequence, cfg: NavBenchConfig, executor: str = "local", worker
 
 
 METRICS = ("success", "spl", "soft_spl", "time_to_goal_s", "path_length_ratio", "collisions",
-           "feasible_fraction", "max_slip_cm", "guard_events", "wall_s")
+           "feasible_fraction", "max_slip_cm", "body_collision_fraction", "guard_events", "wall_s")
 
 
 def summarize(results: Sequence[dict]) -> dict[str, dict[str, float]]:

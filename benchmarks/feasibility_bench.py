@@ -43,7 +43,8 @@ def library_rows(path: str) -> list[tuple]:
                      float(np.average([r["dynamic_feasible_fraction"] for r in reps], weights=w)),
                      float(np.average([r["kinematic_feasible_fraction"] for r in reps], weights=w)),
                      float(np.average([r["feasible_fraction"] for r in reps], weights=w)),
-                     max(r["max_slip_cm"] for r in reps), max(r["max_penetration_cm"] for r in reps)))
+                     max(r["max_slip_cm"] for r in reps), max(r["max_penetration_cm"] for r in reps),
+                     float("nan"), float("nan")))
     return rows
 
 
@@ -52,9 +53,12 @@ def motion_rows(files: list[str], motion: str, limit: int) -> list[tuple]:
     res = navbench.run(eps, navbench.NavBenchConfig(motion=motion), progress=False)
     ok = [r for r in res if "feasible_fraction" in r]
     return [(f"navigation: {motion}", len(ok), int(sum(r["steps"] for r in ok)),
-             float("nan"), float("nan"),
+             float(np.mean([r["dynamic_feasible_fraction"] for r in ok])),
+             float(np.mean([r["kinematic_feasible_fraction"] for r in ok])),
              float(np.mean([r["feasible_fraction"] for r in ok])),
-             max(r["max_slip_cm"] for r in ok), max(r["max_penetration_cm"] for r in ok))]
+             max(r["max_slip_cm"] for r in ok), max(r["max_penetration_cm"] for r in ok),
+             float(np.mean([r["body_collision_fraction"] for r in ok])),
+             max(r["max_body_penetration_cm"] for r in ok))]
 
 
 def main() -> None:
@@ -81,13 +85,19 @@ def main() -> None:
         "",
         "Per 30 Hz frame: dynamic = contact forces exist in the friction pyramid (mu 0.6, pushing, <= 400 N) that",
         "produce the base's SRBD acceleration (residual <= 6 N, 1.5 N m); kinematic = leg IK within joint limits.",
-        "Navigation rows count the frames in which the base moves (a teleporting robot's moving frames are its jumps).",
+        "Navigation rows count the frames in which the base moves (a teleporting robot's moving frames are its jumps);",
+        "their dynamic column is over all frames; body collisions: trunk, hips, thighs and calves posed in pybullet against",
+        "the scene mesh every 3rd frame (toes excluded), the fraction of those frames deeper than 1 cm and the deepest.",
+        "The library's terrains are analytic (no scene mesh), so its body-collision columns are empty.",
         "",
-        "| motion | trajectories / episodes | frames (library) / steps (navigation) | dynamic | kinematic | feasible | max slip cm | max penetration cm |",
-        "|---|---|---|---|---|---|---|---|",
+        "| motion | trajectories / episodes | frames (library) / steps (navigation) | dynamic | kinematic | feasible "
+        "| max slip cm | max toe penetration cm | body collision frames | max body penetration cm |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    f = lambda v, fmt: "-" if not np.isfinite(v) else format(v, fmt)  # noqa: E731
     for r in rows:
-        lines.append(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.3f} | {r[6]:.1f} | {r[7]:.2f} |")
+        lines.append(f"| {r[0]} | {r[1]} | {r[2]} | {f(r[3], '.3f')} | {f(r[4], '.3f')} | {r[5]:.3f} | {r[6]:.1f} "
+                     f"| {r[7]:.2f} | {f(r[8], '.3f')} | {f(r[9], '.1f')} |")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -26,6 +26,8 @@ def test_oracle_reaches_goals_and_teleport_is_infeasible():
         # every frame in which a teleporting robot moves is a jump nothing physical makes
         assert r["feasible_fraction"] == 0.0
         assert r["max_slip_cm"] > 25.0
+        assert 0.0 <= r["body_collision_fraction"] <= 1.0 and np.isfinite(r["max_body_penetration_cm"])
+        assert 0.0 <= r["kinematic_feasible_fraction"] <= 1.0
     s = navbench.summarize(res)
     assert s["all"]["episodes"] == 2 and s["cross_floor"]["success"] == 1.0
     assert "| cross_floor |" in navbench.table(s)
@@ -48,4 +50,6 @@ def test_bad_config():
         navbench.run([], navbench.NavBenchConfig(), executor="slurm")
     with pytest.raises(InvalidConfigError, match="workers must be"):
         navbench.run([], navbench.NavBenchConfig(), workers=0)
+    with pytest.raises(InvalidConfigError, match="armp_model"):
+        navbench.NavBenchConfig(motion="armp", armp_model="/no/such/model.pt")
     assert np.isnan(navbench.summarize([{"success": float("nan")}])["all"]["success"])
