@@ -99,6 +99,15 @@ def oracle_agent(env, episode, cfg: NavBenchConfig) -> Callable[[Any, dict], np.
                 break
             travelled += L
             prev_dir = d
+        if not nm.segments_navigable(p[None], np.asarray(target, float)[None])[0]:
+            # the straight line cuts a corner the navmesh filter will not let pass (a bend
+            # skipped for being closer than ``reach``): aim at the farthest path point the
+            # robot can walk to straight, so it rounds the corner instead of sliding on it
+            ahead = [q for q in pts[1:] if float(np.hypot(*(q[:2] - p[:2]))) <= cfg.lookahead + 1e-9]
+            for q in reversed(ahead):
+                if nm.segments_navigable(p[None], q[None])[0]:
+                    target = q
+                    break
         w = target[:2] - p[:2]
         c, s_ = np.cos(st.yaw[0]), np.sin(st.yaw[0])
         local = np.array([c * w[0] + s_ * w[1], -s_ * w[0] + c * w[1]])

@@ -484,7 +484,7 @@ def report(r: dict, man: dict, a, total: float) -> str:
     fig = man.get("figures", {})
     L = ["# ARMP planner benchmark", "",
          f"`python benchmarks/armp_bench.py{' --model ' + a.model if a.model else ''} --threads {a.threads}"
-         f" --random-minutes {a.random_minutes}` ({total:.0f} s), {platform.processor() or platform.machine()}, "
+         f" --random-minutes {a.random_minutes} --speed {a.speed}` ({total:.0f} s), {platform.processor() or platform.machine()}, "
          f"{os.cpu_count()} CPUs (shared), BLAS/torch threads {a.threads}.", "",
          "## Model", "",
          f"- `{a.model or 'armp_nav/data/armp_model.pt'}`: {man.get('parameters', '?')} parameters, "

@@ -33,6 +33,15 @@ def test_oracle_reaches_goals_and_teleport_is_infeasible():
     assert "| cross_floor |" in navbench.table(s)
 
 
+def test_oracle_rounds_a_corner_it_stands_beside():
+    """Regression: in house episode 24 the robot reached the wall face 2 cm short of a
+    door jamb's corner; the oracle skipped that bend (closer than its reach) and aimed
+    through the jamb, so every step slid on the wall (400 steps, both backends)."""
+    e = [x for x in ep.read(SCENES_DIR / "episodes" / "two_story_house" / "same_floor.json.gz") if x.episode_id == "24"]
+    res = navbench.run(e, navbench.NavBenchConfig(motion="teleport", feasibility=False), progress=False)
+    assert res[0]["success"] == 1.0 and res[0]["spl"] > 0.9 and res[0]["collisions"] < 10
+
+
 def test_cli_writes_results(tmp_path, capsys):
     out = tmp_path / "nav.json"
     rc = main(["benchmark", "nav", "--episodes", str(CORRIDOR), "--motion", "teleport", "--limit", "1",
