@@ -321,6 +321,11 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
     g = g[np.abs(g).max(1) >= 0.5] * r.trunk_size
     out = []
     scene = scenes.load("obstacle_corridor")
+    import trimesh
+
+    from armp_nav.collision import CollisionChecker
+
+    box = CollisionChecker(trimesh.creation.box(bounds=np.array([lo, hi])))  # the obstacle alone
     plt = _plt()
     fig, axs = plt.subplots(len(distances), 1, figsize=(9, 2.6 * len(distances)), sharex=True)
     for ax, d in zip(np.atleast_1d(axs), distances):
@@ -336,8 +341,17 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
         feet_in = _inside(feet, lo, hi - [0, 0, 0.0] + [0, 0, r.foot_radius - 0.01])
         trunk_in = _inside(trunk, lo, hi)
         crossed = bool(base[-1, 0] > ob["x"][1] + 0.3)
+        # the whole robot (URDF collision shapes posed by the frame's joints) against the box
+        clear = {"toe": np.inf, "body": np.inf}
+        for f in fs:
+            box.pose(f.base_pos, f.base_quat, f.joint_angles)
+            dist, link = box.clearance(max_distance=0.3)
+            key = "toe" if link.endswith("toe") else "body"
+            clear[key] = min(clear[key], dist)
+            clear["body"] = min(clear["body"], box.clearance(max_distance=0.3, toes=False)[0])
         out.append(dict(distance_m=d, crossed=crossed, foot_frames_inside=int(feet_in.any(1).sum()),
                         trunk_frames_inside=int(trunk_in.any(1).sum()), max_base_z=float(base[:, 2].max()),
+                        min_toe_clearance_cm=float(100 * clear["toe"]), min_body_clearance_cm=float(100 * clear["body"]),
                         final_x=float(base[-1, 0]), guard=fs[-1].guard))
         ax.fill_between([ob["x"][0], ob["x"][1]], 0, ob["height"], color="#d62728", alpha=0.4, label="obstacle")
         ax.plot(base[:, 0], base[:, 2], "k", label="base")
@@ -350,6 +364,7 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
     fig.tight_layout()
     fig.savefig(out_dir / "armp_jump.png", dpi=110)
     plt.close(fig)
+    box.close()
     return dict(runs=out)
 
 
@@ -536,12 +551,15 @@ def report(r: dict, man: dict, a, total: float) -> str:
               "", "![stairs](armp_stairs.png)", ""]
     if "jump" in r:
         L += ["## The 0.2 x 0.4 m obstacle (obstacle_corridor, VelocityCommand(0.3, 0, 0))", "",
-              "| start before the obstacle | crossed | frames with a foot inside | frames with the trunk inside "
-              "| max base z | guard |", "|---|---|---|---|---|---|"]
+              "| start before the obstacle | crossed | frames with a toe inside | frames with the trunk inside "
+              "| min toe clearance | min leg/trunk clearance | max base z | guard |", "|---|---|---|---|---|---|---|---|"]
         for q in r["jump"]["runs"]:
             L.append(f"| {q['distance_m']} m | {q['crossed']} | {q['foot_frames_inside']} | "
-                     f"{q['trunk_frames_inside']} | {q['max_base_z']:.2f} m | {_g(q['guard'])} |")
-        L += ["", "Legs other than the toe spheres are not checked.", "", "![jump](armp_jump.png)", ""]
+                     f"{q['trunk_frames_inside']} | {q.get('min_toe_clearance_cm', float('nan')):.1f} cm | "
+                     f"{q.get('min_body_clearance_cm', float('nan')):.1f} cm | {q['max_base_z']:.2f} m | {_g(q['guard'])} |")
+        L += ["", "Clearances: the smallest signed distance between the posed URDF collision shapes (toe spheres; "
+              "trunk, hips, thighs, calves) and the box over the run, pybullet closest points; negative = penetration depth. "
+              "A toe resting on the box top while it steps over is at about 0.", "", "![jump](armp_jump.png)", ""]
     if "random" in r:
         q = r["random"]
         L += [f"## Random velocity commands ({q['minutes']} min in apartment, a new command every 2 s)", "",

@@ -1,6 +1,6 @@
 """Our figures beside the ARMP paper's, one row per scenario of its evaluation.
 
-    python benchmarks/armp_bench.py                 # writes benchmarks/results/armp.json
+    python benchmarks/armp_bench.py --speed 0.5     # writes benchmarks/results/armp.json
     python benchmarks/paper_table.py [--armp benchmarks/results/armp.json] [--nav-episodes N]
 
 Reads the ARMP benchmark's JSON (path following, velocity steps, 360-degree turn,
@@ -44,8 +44,13 @@ def rows(r: dict, nav: dict) -> list[tuple[str, str, str, str]]:
                 f"{_get(p, 'speed'):.2f} m/s)", "within 60 s"))
     runs = _get(r, "jump", "runs", default=[])
     if runs:
-        ok = sum(1 for j in runs if j.get("crossed") and j.get("foot_frames_inside", 1) == 0 and j.get("trunk_frames_inside", 1) == 0)
-        detail = ", ".join(f"{j['distance_m']} m: {'clean' if j.get('foot_frames_inside') == 0 and j.get('trunk_frames_inside') == 0 else 'touched'}"
+        # clean: crossed, and neither a toe nor a leg or the trunk (URDF collision shapes) 1 cm or more inside the box
+        def clean(j):
+            return bool(j.get("crossed")) and min(j.get("min_toe_clearance_cm", -99), j.get("min_body_clearance_cm", -99)) > -1.0
+
+        ok = sum(1 for j in runs if clean(j))
+        detail = ", ".join(f"{j['distance_m']} m: " + ("clean" if clean(j) else
+                           f"toe {j.get('min_toe_clearance_cm', float('nan')):.1f} cm, legs {j.get('min_body_clearance_cm', float('nan')):.1f} cm")
                            for j in runs)
         out.append(("Obstacle 0.2 x 0.4 m jumped with no collision", "yes (retargeted dog jump)",
                     f"{ok}/{len(runs)} approaches clean ({detail})", "3/3"))
@@ -89,7 +94,7 @@ def main() -> None:
     lines = [
         "# The ARMP paper's evaluation, reproduced",
         "",
-        f"Commands: `python benchmarks/armp_bench.py` then `python benchmarks/paper_table.py --nav-episodes {args.nav_episodes}`.",
+        f"Commands: `python benchmarks/armp_bench.py --speed 0.5` then `python benchmarks/paper_table.py --nav-episodes {args.nav_episodes}`.",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores (no GPU), Python {platform.python_version()}.",
         f"ARMP results: `{Path(args.armp).name}`" + (f" (the shipped model, {_get(r, 'load', 'file_mb'):.1f} MB)" if r else " (missing: run armp_bench.py)"),
         "",

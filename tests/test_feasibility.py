@@ -142,3 +142,37 @@ def test_collision_checker_finds_a_box_through_the_trunk():
     res = hit.check(m)
     assert res["depth"].min() > 0.05 and set(res["link"]) == {"trunk"}
     hit.close()
+
+
+def test_collision_checker_clearance_over_a_block():
+    """Standing on a floor the toes touch it (clearance ~0, the toe sphere's bottom); a
+    block floating 5 cm above the trunk's top is 5 cm clear; one through the trunk is a
+    negative clearance as deep as the overlap."""
+    from armp_nav.collision import CollisionChecker
+    from armp_nav.robot import leg_fk
+
+    rob = aliengo()
+    m = stance_motion(T=1)
+    base, quat = m["base_pos"][0], m["base_quat"][0]
+    q = rob.nominal_joints
+    toe_bottom = (base + leg_fk(q))[:, 2].min() - rob.foot_radius
+    floor = trimesh.creation.box(extents=[4, 4, 0.1]).apply_translation([0, 0, toe_bottom - 0.05])
+    c = CollisionChecker(floor)
+    c.pose(base, quat, q)
+    d, link = c.clearance()
+    assert abs(d) < 2e-3 and link.endswith("toe")
+    assert c.clearance(toes=False)[0] > 0.01  # the calves end above the toe spheres
+    c.close()
+    top = base[2] + rob.trunk_size[2] / 2
+    above = trimesh.creation.box(extents=[0.1, 0.1, 0.1]).apply_translation([base[0], base[1], top + 0.05 + 0.05])
+    c = CollisionChecker(above)
+    c.pose(base, quat, q)
+    d, link = c.clearance()
+    assert d == pytest.approx(0.05, abs=3e-3) and link == "trunk"
+    c.close()
+    through = trimesh.creation.box(extents=[0.1, 0.1, 0.1]).apply_translation([base[0], base[1], top + 0.05 - 0.03])
+    c = CollisionChecker(through)
+    c.pose(base, quat, q)
+    d, link = c.clearance()
+    assert d == pytest.approx(-0.03, abs=3e-3) and link == "trunk"
+    c.close()
