@@ -62,3 +62,13 @@ def test_bad_config():
     with pytest.raises(InvalidConfigError, match="armp_model"):
         navbench.NavBenchConfig(motion="armp", armp_model="/no/such/model.pt")
     assert np.isnan(navbench.summarize([{"success": float("nan")}])["all"]["success"])
+
+
+def test_ray_sweep_equals_the_local_one():
+    pytest.importorskip("ray", reason="the ray extra is not installed: pip install 'armp_nav[ray]'")
+    eps = ep.read(CORRIDOR)[:2]
+    cfg = navbench.NavBenchConfig(motion="teleport", feasibility=False)
+    local = navbench.run(eps, cfg, progress=False)
+    remote = navbench.run(eps, cfg, executor="ray", workers=2, progress=False)
+    drop = lambda r: {k: v for k, v in r.items() if k != "wall_s"}  # noqa: E731
+    assert [drop(r) for r in remote] == [drop(r) for r in local]
