@@ -471,25 +471,45 @@ class NavMesh:
         mid = np.column_stack([0.5 * (ea + eb), z])
         return cKDTree(mid), ea, eb, z
 
+    @cached_property
+    def _boundary_xy(self) -> cKDTree:
+        _, ea, eb, _ = self._boundary
+        return cKDTree(0.5 * (ea + eb))
+
     def distance_to_closest_obstacle(self, p, max_search_radius: float = 2.0):
         """Horizontal distance from each point to the navmesh boundary (walls, drops and
-        other non-navigable area are ``agent_radius`` beyond it), capped at
-        ``max_search_radius``.  (3,) -> float; (n, 3) -> (n,)."""
+        other non-navigable area are ``agent_radius`` beyond it) at its own level (edges
+        within ``agent_height`` of the point's height), capped at ``max_search_radius``;
+        exact (boundary edges are searched by midpoint until no unsearched one can be
+        nearer).  (3,) -> float; (n, 3) -> (n,)."""
         pts, single = as_points(p, "p")
         tree, ea, eb, ez = self._boundary
         if len(ea) == 0:
             res = np.full(len(pts), max_search_radius)
         else:
-            k = min(6, len(ea))
-            _, idx = tree.query(pts, k=k)
-            idx = idx.reshape(len(pts), k)
-            a, b = ea[idx], eb[idx]
-            ab = b - a
-            t = np.clip(((pts[:, None, :2] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0, 1)
-            q = a + t[..., None] * ab
-            d = np.linalg.norm(q - pts[:, None, :2], axis=-1)
-            d = np.where(np.abs(ez[idx] - pts[:, None, 2]) <= self.settings.agent_height, d, np.inf)
-            res = np.minimum(d.min(axis=1), max_search_radius)
+            res = np.full(len(pts), float(max_search_radius))
+            todo = np.arange(len(pts))
+            k = min(8, len(ea))
+            H = self.settings.agent_height
+            half = 0.5 * self.grid.cell_size * (1 + 1e-9)  # a boundary edge is one cell long
+            tree2 = self._boundary_xy
+            while todo.size:
+                q3 = pts[todo]
+                r, idx = tree2.query(q3[:, :2], k=k)
+                r, idx = r.reshape(len(todo), k), idx.reshape(len(todo), k)
+                a, b = ea[idx], eb[idx]
+                ab = b - a
+                t = np.clip(((q3[:, None, :2] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0, 1)
+                q = a + t[..., None] * ab
+                d = np.linalg.norm(q - q3[:, None, :2], axis=-1)
+                d = np.where(np.abs(ez[idx] - q3[:, None, 2]) <= H, d, np.inf).min(axis=1)
+                res[todo] = np.minimum(d, max_search_radius)
+                # an edge whose midpoint is not among the k nearest (xy distance >= r_k) is at
+                # least r_k - half a cell away: stop once the best found is that close
+                unseen = r[:, -1] - half
+                done = (d <= unseen) | (unseen >= max_search_radius) | (k >= len(ea))
+                todo = todo[~done]
+                k = min(4 * k, len(ea))
         return float(res[0]) if single else res
 
     @cached_property

@@ -128,3 +128,20 @@ def test_geodesics_from_reflex_corners_and_wall_edges_are_consistent(scene):
         ok = np.isfinite(nm.height_at(nb)) & (np.abs(nm.height_at(nb) - nm.height_at(pts)) < 1e-3)
         for p, q in zip(pts[ok], nb[ok]):
             assert abs(f(p) - f(q)) <= nm.geodesic_distance(p, q) + 1e-9, (p, q, goal)
+
+
+@pytest.mark.parametrize("scene", ["two_story_house", "apartment"])
+def test_distance_to_closest_obstacle_is_exact(scene):
+    """Against every boundary edge of the point's level (the constraint shortcut in the
+    ARMP planner relies on it as a lower bound; the 6-nearest-midpoint version was 5 cm
+    over on 3 of 400 apartment points)."""
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / f"{scene}.navmesh")
+    pts = nm.sample_points(400, rng=np.random.default_rng(1))
+    d = nm.distance_to_closest_obstacle(pts)
+    _, ea, eb, ez = nm._boundary
+    ab = eb - ea
+    for p, got in zip(pts, d):
+        t = np.clip(((p[:2] - ea) * ab).sum(1) / (ab * ab).sum(1), 0, 1)
+        dd = np.linalg.norm(ea + t[:, None] * ab - p[:2], axis=1)
+        dd = np.where(np.abs(ez - p[2]) <= nm.settings.agent_height, dd, np.inf)
+        assert got == pytest.approx(min(dd.min(), 2.0), abs=1e-12)
