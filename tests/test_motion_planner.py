@@ -62,7 +62,7 @@ def test_frames_have_the_documented_shapes_and_stay_valid(planner, room):
     assert np.all(f.joint_angles >= r.joint_lower - 1e-9) and np.all(f.joint_angles <= r.joint_upper + 1e-9)
     for arr in (f.base_pos, f.base_quat, f.feet_pos, f.joint_angles):
         assert np.isfinite(arr).all()
-    assert set(f.guard) == {"nan", "step", "height", "tilt", "reach", "recover"}
+    assert set(f.guard) == {"nan", "step", "height", "tilt", "reach", "recover", "restep"}
     lo, hi = planner.config.height_range
     assert lo - 1e-9 <= f.base_pos[2] <= hi + 1e-9
 

@@ -104,3 +104,35 @@ def test_robot_stands_up_on_the_stairs_and_beside_the_stair_opening():
             for _ in range(10):
                 f = planner.step(armp_nav.VelocityCommand(0.0, 0.0, 0.0))
             assert np.isfinite(f.base_pos).all()
+
+
+def test_stance_feet_never_slide_on_the_stairs():
+    """Down the house's stairs (where the front feet stand a tread or two below the hind
+    ones): a foot shown in stance in two frames running is held exactly where it was,
+    unless the reach guard moved it; a foot the network carries away is re-stepped (lifted
+    for a frame, counted as guard "restep"), never dragged along the tread."""
+    from navmesh.raycast import SurfaceHeights
+
+    from armp_nav import scenes
+    from armp_nav.planning.loading import load_navmesh
+
+    nm, info = load_navmesh("two_story_house")
+    planner = armp_nav.ARMP.load()
+    top = nm.snap_point(np.array([[5.9, 9.4, 1.68]]))[0]
+    bottom = nm.snap_point(np.array([[2.4, 9.4, 0.0]]))[0]
+    path = nm.find_path(top, bottom)
+    assert path.found and path.geodesic_distance < 5.0
+    planner.reset(position=top, yaw=np.pi, navmesh=nm, scene=SurfaceHeights(scenes.load("two_story_house")))
+    cmd = armp_nav.PathCommand(path.points, speed=0.3)
+    frames = [planner.step(cmd) for _ in range(600)]
+    assert frames[-1].base_pos[2] < 0.6, "went down to the ground floor"
+    shown = np.array([f.contacts for f in frames])
+    held = np.array([f.locked for f in frames])
+    guarded = np.array([f.reach_guarded for f in frames])
+    both = shown[1:] & shown[:-1]
+    assert np.all(held[1:][both] | guarded[1:][both])
+    feet = np.array([f.feet_pos for f in frames])
+    moved = np.linalg.norm(feet[1:, :, :2] - feet[:-1, :, :2], axis=-1)
+    assert np.all(moved[both & held[1:]] == 0.0)
+    restepped = (shown[:-1] & ~shown[1:]).any(1)  # includes real lift-offs
+    assert frames[-1].guard["restep"] <= restepped.sum()

@@ -50,7 +50,7 @@ from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
-GUARD_KINDS = ("nan", "step", "height", "tilt", "reach", "recover")
+GUARD_KINDS = ("nan", "step", "height", "tilt", "reach", "recover", "restep")
 _SEVERE = ("nan", "step", "height", "tilt")  # kinds whose streak triggers a recovery
 _HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
 _NF = len(FUTURE_OFFSETS)
@@ -58,6 +58,7 @@ _RAY_ABOVE = 0.3  # feet rays start this far above the trunk (a trunk may sit be
 _FB_FRAMES = 15  # velocity feedback averages this many frames
 _CENTRE = int(np.argmin(np.abs(GROUND_SAMPLES)))  # the ground sample under the base
 _SNAP_GROUND = 0.3  # m: terrain samples off the navmesh take the height of its nearest point this close
+_FOLDED = 0.45  # of thigh + calf: the closest a stance foot may come to its hip when the trunk is lowered
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,9 @@ class ARMPConfig:
     path_search : m of path ahead of the current progress searched for the nearest point.
     velocity_feedback : gain on a velocity command's tracking error added to its target
         (0: the paper's open-loop target).
+    restep_lift : a stance foot the network carries ``lock_release`` away is shown lifted this
+        high (m) for that frame and set down where the network has it (a quick re-step,
+        guard kind "restep"), rather than dragged along the ground.
     recover_after : a robot whose network output needed a nan / step / height / tilt
         correction in this many consecutive frames has left the training distribution
         for good: it is stood up again, still, at its last navigable point and heading
@@ -100,10 +104,13 @@ class ARMPConfig:
     path_search: float = 1.0
     velocity_feedback: float = 0.0
     recover_after: int = 15
+    restep_lift: float = 0.03
 
     def __post_init__(self) -> None:
         if self.constraint not in ("slide", "stop"):
             raise InvalidConfigError(f"ARMPConfig.constraint must be 'slide' or 'stop', got {self.constraint!r}")
+        if not (isinstance(self.restep_lift, (int, float)) and 0.0 <= self.restep_lift <= 0.2):
+            raise InvalidConfigError(f"ARMPConfig.restep_lift must be in [0, 0.2] m, got {self.restep_lift!r}")
         if not 0 < self.contact_threshold < 1:
             raise InvalidConfigError(f"ARMPConfig.contact_threshold must be in (0, 1), got {self.contact_threshold}")
         lo, hi = self.height_range
@@ -574,9 +581,14 @@ class ARMP:
         contact = world["contacts"] > cfg.contact_threshold
         prev = self._display_feet
         lock = np.zeros((n, 4), dtype=bool)
+        restep = np.zeros((n, 4), dtype=bool)
         if cfg.foot_lock:
             near = np.linalg.norm(prev[..., :2] - world["feet_pos"][..., :2], axis=-1) < cfg.lock_release
             lock = contact & self._display_contacts & near
+            # a stance foot the network has carried lock_release away is not dragged there on
+            # the ground: it is lifted for this frame and set down where the network has it
+            restep = contact & self._display_contacts & ~near
+        shown = contact & ~restep  # the displayed contacts
         disp_xy = np.where(lock[..., None], prev[..., :2], world["feet_pos"][..., :2])
         gpts = new_xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(new_yaw)[:, None, :]
         ng = len(GROUND_SAMPLES)
@@ -658,13 +670,17 @@ class ARMP:
                                           self._foot_ground(feet[moved][:, :2], feet[moved][:, 2],
                                                             np.broadcast_to(new_ground[:, None], (n, 4))[moved]))
         floor = fg + r.foot_radius
-        feet[..., 2] = np.where(contact, floor, np.maximum(feet[..., 2], floor))
+        feet[..., 2] = np.where(shown, floor, np.maximum(feet[..., 2], floor + np.where(restep, cfg.restep_lift, 0.0)))
         # terrain compensation (stairs): the displayed trunk is raised until it is at least
         # min_stance_clearance above its highest stance foot's ground, so the leg IK reaches
         # that foot; the network keeps its own trunk height
-        top = np.max(np.where(contact, fg, -np.inf), axis=1)
+        top = np.max(np.where(shown, fg, -np.inf), axis=1)
         want = np.maximum(0.0, top + cfg.min_stance_clearance - base[:, 2])
         want = np.where(np.isfinite(want), want, 0.0)
+        # ... but never so high (or low) that a stance leg cannot reach its foot: going down
+        # stairs the front feet stand a tread or two below the hind ones, and a trunk held
+        # above the hind feet would drag the front feet (the reach guard) instead
+        want = self._reachable_lift(want, base, R, feet, shown)
         rate = cfg.max_lift_rate * DT  # the displayed trunk never jumps
         self._lift = np.clip(want, self._lift - rate, self._lift + rate)
         base = base.copy()
@@ -684,7 +700,11 @@ class ARMP:
         if hit.any():
             self._guard["reach"] += hit
             events += hit
-        self._display_feet, self._display_contacts = feet, contact
+        self._display_feet, self._display_contacts = feet, shown
+        if restep.any():
+            rs = restep.any(1)
+            self._guard["restep"] += rs
+            events += rs
         self._locked = lock & ~self._reach_guarded
 
         # predicted future (next frame) to world, history, anchor
@@ -719,6 +739,27 @@ class ARMP:
         return self._frame(joints, events, fut["pos"], c_pos)
 
     # ------------------------------------------------------------------ guard helpers
+    def _reachable_lift(self, want: np.ndarray, base: np.ndarray, R: np.ndarray, feet: np.ndarray,
+                        contact: np.ndarray) -> np.ndarray:
+        """``want (n,)`` clipped to the trunk lifts at which every stance foot is within the
+        leg's length from its hip (5 % short of straight, and no closer than
+        ``_FOLDED`` of it); where the stance feet admit no common lift, the middle."""
+        r = self.robot
+        if not contact.any():
+            return want
+        hips = base[:, None, :] + np.einsum("nij,kj->nki", R, r.hip_offsets)
+        dxy2 = ((feet[..., :2] - hips[..., :2]) ** 2).sum(-1)
+        l1 = r.hip_length
+        far = (0.95 * (r.thigh_length + r.calf_length)) ** 2 + l1 * l1
+        near = (_FOLDED * (r.thigh_length + r.calf_length)) ** 2 + l1 * l1
+        dz = feet[..., 2] - hips[..., 2]  # lift at which the hip is level with the foot
+        hi = np.where(contact, dz + np.sqrt(np.maximum(far - dxy2, 0.0)), np.inf).min(1)
+        lo = np.where(contact, dz + np.sqrt(np.maximum(near - dxy2, 0.0)), -np.inf).max(1)
+        ok = lo <= hi  # (robots with no stance foot: lo = -inf, hi = inf)
+        mid = 0.5 * (np.maximum(lo, -1e9) + np.minimum(hi, 1e9))
+        return np.where(ok, np.clip(want, lo, hi), mid)
+
+
     def _pull_feet_back(self, body: np.ndarray, ok: np.ndarray) -> np.ndarray:
         """Move unreachable feet (body frame) toward the nominal stance until IK reaches them."""
         r = self.robot
