@@ -134,5 +134,6 @@ def test_stance_feet_never_slide_on_the_stairs():
     feet = np.array([f.feet_pos for f in frames])
     moved = np.linalg.norm(feet[1:, :, :2] - feet[:-1, :, :2], axis=-1)
     assert np.all(moved[both & held[1:]] == 0.0)
-    restepped = (shown[:-1] & ~shown[1:]).any(1)  # includes real lift-offs
-    assert frames[-1].guard["restep"] <= restepped.sum()
+    from armp_nav.feasibility import slip
+
+    assert slip({"feet_pos": feet, "contacts": shown}).max() < 1e-9

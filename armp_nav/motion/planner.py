@@ -696,6 +696,12 @@ class ARMP:
             feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, dbody)
             hit |= (~dok).any(1)
             joints = leg_ik(dbody, r)
+            # a stance foot pulled toward its hip has left the ground: shown as a re-step, set
+            # down where it now is (not slid there in stance)
+            pulled = shown & ~dok
+            if pulled.any():
+                shown = shown & ~pulled
+                restep = restep | pulled
         self._reach_guarded = ~(ok & dok)
         if hit.any():
             self._guard["reach"] += hit
