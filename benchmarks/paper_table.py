@@ -17,7 +17,6 @@ import os
 import platform
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
