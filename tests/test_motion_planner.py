@@ -213,6 +213,8 @@ def test_a_diverging_network_is_recovered_and_counted(model_path, room):
     assert g.guard["recover"] == 0
     with pytest.raises(InvalidConfigError, match="recover_after"):
         ARMPConfig(recover_after=-1)
+    with pytest.raises(InvalidConfigError, match="restep_lift"):
+        ARMPConfig(restep_lift=0.5)
 
 
 def test_partial_reset_leaves_the_other_robots_walking(model_path, room):
