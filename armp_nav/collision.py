@@ -73,12 +73,13 @@ class CollisionChecker:
                     depth, where = -p[8], self.link_name(link)
         return depth, where
 
-    def clearance(self, max_distance: float = 0.5, toes: bool = True) -> tuple[float, str]:
+    def clearance(self, max_distance: float = 0.5, toes: bool = True, body: bool = True) -> tuple[float, str]:
         """(smallest signed distance in m between the robot and the scene — negative: the
-        deepest penetration — and the link), over the trunk, hips, thighs, calves and, with
-        ``toes``, the toe spheres; (inf, "") when nothing is within ``max_distance``."""
+        deepest penetration — and the link), over the trunk, hips, thighs, calves (``body``)
+        and the toe spheres (``toes``); (inf, "") when nothing is within ``max_distance``."""
         pb = self._pb
-        links = self._checked_links + ([j for j, n in self._links.items() if n.endswith("toe")] if toes else [])
+        links = (self._checked_links if body else []) + (
+            [j for j, n in self._links.items() if n.endswith("toe")] if toes else [])
         best, where = float("inf"), ""
         for link in links:
             for p in pb.getClosestPoints(self._robot, self._scene, max_distance, linkIndexA=link,

@@ -345,9 +345,7 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
         clear = {"toe": np.inf, "body": np.inf}
         for f in fs:
             box.pose(f.base_pos, f.base_quat, f.joint_angles)
-            dist, link = box.clearance(max_distance=0.3)
-            key = "toe" if link.endswith("toe") else "body"
-            clear[key] = min(clear[key], dist)
+            clear["toe"] = min(clear["toe"], box.clearance(max_distance=0.3, body=False)[0])
             clear["body"] = min(clear["body"], box.clearance(max_distance=0.3, toes=False)[0])
         out.append(dict(distance_m=d, crossed=crossed, foot_frames_inside=int(feet_in.any(1).sum()),
                         trunk_frames_inside=int(trunk_in.any(1).sum()), max_base_z=float(base[:, 2].max()),
@@ -457,24 +455,18 @@ def main() -> int:
     results_load = dict(load_s=load_s, reload_s=reload_s, file_mb=path.stat().st_size / 1e6)
     results: dict = {}
     t0 = time.perf_counter()
-    if "path" not in a.skip:
-        results["path"] = bench_path(model, out.parent, a.speed)
-        print("path", json.dumps(results["path"]), flush=True)
-    if "velocity" not in a.skip:
-        results["velocity"] = bench_velocity(model, out.parent)
-        print("velocity", json.dumps(results["velocity"]), flush=True)
-    if "turn" not in a.skip:
-        results["turn"] = bench_turn(model, out.parent)
-        print("turn", json.dumps(results["turn"]), flush=True)
-    if "stairs" not in a.skip:
-        results["stairs"] = bench_stairs(model, out.parent)
-        print("stairs", json.dumps(results["stairs"]), flush=True)
-    if "jump" not in a.skip:
-        results["jump"] = bench_jump(model, out.parent)
-        print("jump", json.dumps(results["jump"]), flush=True)
-    if "random" not in a.skip:
-        results["random"] = bench_random(model, a.random_minutes)
-        print("random", json.dumps(results["random"]), flush=True)
+    benches = {
+        "path": lambda: bench_path(model, out.parent, a.speed),
+        "velocity": lambda: bench_velocity(model, out.parent),
+        "turn": lambda: bench_turn(model, out.parent),
+        "stairs": lambda: bench_stairs(model, out.parent),
+        "jump": lambda: bench_jump(model, out.parent),
+        "random": lambda: bench_random(model, a.random_minutes),
+    }
+    for name, run in benches.items():
+        if name not in a.skip:
+            results[name] = run()
+            print(name, json.dumps(results[name]), flush=True)
     if "speed" not in a.skip:
         results["speed"] = []
         for th in a.speed_threads:

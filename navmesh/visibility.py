@@ -582,9 +582,9 @@ class GoalDistance:
             q, dq, rq = last
             best = dq + sx.walk(q, p, rq, rp)  # a clear straight move from a point of known distance
         d = self._cxy - np.array((x, y))
-        lb = np.sqrt((d * d).sum(1)) + self.cdist
+        d2 = (d * d).sum(1)
+        lb = np.sqrt(d2) + self.cdist
         # corners that could beat ``best`` and may be the path's first bend (tangent there)
-        d2 = d[:, 0] ** 2 + d[:, 1] ** 2
         ok = (self._qx * d[:, 0]) * (self._qy * d[:, 1]) <= TANGENT_SLACK * d2 + TANGENT_HAIR * np.sqrt(d2) + 1e-15
         if best < math.inf:
             ok &= lb < best - 1e-12

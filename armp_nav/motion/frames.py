@@ -96,8 +96,9 @@ def _rot_shape(vs: tuple, cs: tuple) -> tuple:
     return np.broadcast_shapes(vs, cs + (1,))
 
 
-def rot2(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """Rotate planar vectors ``v (n, ..., 2)`` by ``yaw (n,)`` (counter-clockwise)."""
+def _rot_xy(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``v (n, ..., k)`` with its first two components rotated counter-clockwise by ``yaw (n,)``
+    and the others copied."""
     shape = (-1,) + (1,) * (v.ndim - 2)
     c = np.cos(yaw).reshape(shape)
     s = np.sin(yaw).reshape(shape)
@@ -105,20 +106,19 @@ def rot2(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     x, y = v[..., 0], v[..., 1]
     out[..., 0] = c * x - s * y
     out[..., 1] = s * x + c * y
+    if v.shape[-1] > 2:
+        out[..., 2:] = v[..., 2:]
     return out
+
+
+def rot2(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Rotate planar vectors ``v (n, ..., 2)`` by ``yaw (n,)`` (counter-clockwise)."""
+    return _rot_xy(v, yaw)
 
 
 def rot3(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Rotate 3-vectors ``v (n, ..., 3)`` about z by ``yaw (n,)``."""
-    shape = (-1,) + (1,) * (v.ndim - 2)
-    c = np.cos(yaw).reshape(shape)
-    s = np.sin(yaw).reshape(shape)
-    out = np.empty(_rot_shape(v.shape, c.shape))
-    x, y = v[..., 0], v[..., 1]
-    out[..., 0] = c * x - s * y
-    out[..., 1] = s * x + c * y
-    out[..., 2] = v[..., 2]
-    return out
+    return _rot_xy(v, yaw)
 
 
 def rot6d(R: np.ndarray) -> np.ndarray:
