@@ -36,15 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
-from armp_nav.errors import InvalidConfigError, InvalidStartError, UnreachableTargetError
+from armp_nav.errors import InvalidConfigError, InvalidStartError
+from armp_nav.motion import _kernels as _k
 from armp_nav.motion import frames as fr
-from armp_nav.motion.blending import BlendSigmas, blend_trajectory
+from armp_nav.motion.blending import BlendSigmas, blend_weight
 from armp_nav.motion.commands import (
     HeadingCommand, VelocityCommand, as_commands, heading_targets, path_targets, velocity_targets,
 )
-from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec, terrain_points, traj_blocks
+from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
 from armp_nav.motion.features import (
-    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, INPUT, N_PAST, OUTPUT, SAMPLE_OFFSETS, STATE,
+    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, INPUT, N_PAST, OUTPUT, SAMPLE_OFFSETS, STATE, TERRAIN_LATERAL,
 )
 from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
 
@@ -59,6 +60,10 @@ _FB_FRAMES = 15  # velocity feedback averages this many frames
 _CENTRE = int(np.argmin(np.abs(GROUND_SAMPLES)))  # the ground sample under the base
 _SNAP_GROUND = 0.3  # m: terrain samples off the navmesh take the height of its nearest point this close
 _FOLDED = 0.45  # of thigh + calf: the closest a stance foot may come to its hip when the trunk is lowered
+_SLOT_OFFSETS = SAMPLE_OFFSETS[:N_PAST]  # history slots of the past samples (+ frame count, mod _HIST)
+_SMOOTH_OFFSETS = SAMPLE_OFFSETS[:N_PAST, None] + np.arange(-(SMOOTH_FRAMES // 2), SMOOTH_FRAMES // 2 + 1)
+_IN_OFF = _k.input_offsets()
+_OUT_OFF = _k.output_offsets()
 
 
 @dataclass(frozen=True)
@@ -263,13 +268,17 @@ class ARMP:
     """Autoregressive motion planner over a trained :class:`~armp_nav.motion.model.MANN`."""
 
     def __init__(self, model, manifest: dict | None = None, config: ARMPConfig | None = None):
-        from armp_nav.motion.model import NumpyMANN
-
         self.model = model.eval()
         self.manifest = manifest or {}
         self.config = config or ARMPConfig()
-        self._np_net = NumpyMANN(model)
-        self.robot = aliengo()
+        self._np_net = _k.NumbaMANN(model)  # small batches; larger ones run the torch model
+        self.robot = r = aliengo()
+        sg = self.config.sigmas
+        self._blend_w = np.stack([blend_weight(FUTURE_Z, x) for x in (sg.position, sg.direction, sg.velocity)])
+        self._cos_tilt = float(np.cos(np.radians(self.config.max_tilt_deg)))
+        f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+        self._leg = (f(r.hip_offsets), float(r.hip_length), float(r.thigh_length), float(r.calf_length),
+                     f(r.side_sign), f(r.joint_lower), f(r.joint_upper), f(r.nominal_feet))
         self._n = 0
 
     # ------------------------------------------------------------------ construction
@@ -370,6 +379,7 @@ class ARMP:
         self._display_contacts = np.ones((n, 4), dtype=bool)
         self._locked = np.zeros((n, 4), dtype=bool)
         self._display_base = np.zeros((n, 3))
+        self._quat = np.zeros((n, 4))
         self._lift = np.zeros(n)
         joints = self._stand(np.arange(n), p, y)
         self._last_joints = joints
@@ -422,6 +432,7 @@ class ARMP:
         self._display_contacts[idx] = True
         self._locked[idx] = False
         self._display_base[idx] = base
+        self._quat[idx] = fr.matrix_to_quat(R)
         self._lift[idx] = 0.0
         return leg_ik(fr.rot3(feet - base[:, None, :], -y))
 
@@ -500,7 +511,7 @@ class ARMP:
 
     def _network(self, X: np.ndarray) -> np.ndarray:
         if X.shape[0] <= self.config.numpy_max_batch:
-            return self._np_net(X).astype(np.float64)
+            return self._np_net(X)
         import torch
 
         with torch.inference_mode():
@@ -512,42 +523,32 @@ class ARMP:
         if self._n == 0:
             raise InvalidStartError("call reset(position=..., yaw=..., navmesh=...) before step()")
         cmds = as_commands(command, self._n)
-        cfg, r, n = self.config, self.robot, self._n
+        cfg, n = self.config, self._n
         origin, yaw = self._origin, self._yaw
 
         # 1. target on the navmesh
         t_pos, t_yaw, t_vel = self._targets(cmds)
         c_pos = self._ground.constrain(self._anchor, t_pos, cfg.constraint)
-        moved = np.linalg.norm(c_pos - t_pos, axis=-1) > 1e-4
-        if moved.any():
-            prev = np.concatenate([origin[:, None, :2], c_pos[:, :-1]], 1)
-            fd = (c_pos - prev) / (FUTURE_Z[1] - FUTURE_Z[0])
-            t_vel = np.where(moved[..., None], fd, t_vel)
-        target = {"pos": c_pos, "dir": heading_vec(t_yaw), "vel": t_vel}
 
-        # 2. blend with the previous prediction
-        fut = blend_trajectory(self._pred, target, FUTURE_Z, cfg.sigmas)
-
-        # 3. features: past samples from the history, future from the blend, terrain from the ground
+        # 2. blend with the previous prediction; 3. features (past samples from the
+        # history, future from the blend, terrain from the ground) -- compiled kernels
         c = self._count
-        slots = (c + SAMPLE_OFFSETS[:N_PAST]) % _HIST
-        sm = (c + SAMPLE_OFFSETS[:N_PAST, None] + np.arange(-(SMOOTH_FRAMES // 2), SMOOTH_FRAMES // 2 + 1)) % _HIST
-        past_pos = self._hist_xy[:, slots]
-        past_dir = heading_vec(self._hist_yaw[:, slots])
-        past_vel = self._hist_vel[:, sm].mean(2)
-        pos = np.concatenate([past_pos, fut["pos"]], 1)
-        dirs = np.concatenate([past_dir, fut["dir"]], 1)
-        vel = np.concatenate([past_vel, fut["vel"]], 1)
-        pts = terrain_points(pos, dirs)
+        K = len(SAMPLE_OFFSETS)
+        pos, dirs, vel = np.empty((n, K, 2)), np.empty((n, K, 2)), np.empty((n, K, 2))
+        pts = np.empty((n, K, len(TERRAIN_LATERAL), 2))
+        pred = self._pred
+        _k.traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred["pos"], pred["dir"], pred["vel"], self._hist_xy,
+                       self._hist_yaw, self._hist_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
+                       self._blend_w, FUTURE_Z[1] - FUTURE_Z[0], TERRAIN_LATERAL, pos, dirs, vel, pts)
         zq = np.repeat(origin[:, 2], pts.shape[1] * pts.shape[2])
         h = self._ground.heights(pts.reshape(-1, 2), zq)
         if not np.isfinite(h).all():  # samples beside the navmesh (its eroded margin): the nearest navigable height
             h = self._ground.off_mesh(pts.reshape(-1, 2), zq, h, radius=_SNAP_GROUND)
         h = h.reshape(pts.shape[:-1])
-        state = fr.encode_state(self._world, origin, yaw)
-        parts = {b.name: STATE.get(state, b.name) for b in STATE.blocks}
-        parts.update(traj_blocks(origin, yaw, pos, dirs, vel, h))
-        X = INPUT.pack(parts)
+        w = self._world
+        X = np.empty((n, INPUT.size))
+        _k.pack_input(X, _IN_OFF, w["base_pos"], w["base_rot"], w["base_vel"], w["base_angvel"], w["feet_pos"],
+                      w["feet_vel"], w["contacts"], origin, yaw, pos, dirs, vel, h)
 
         # 4. network (+ the NaN guard)
         Y = self._network(X)
@@ -555,49 +556,35 @@ class ARMP:
         bad = ~np.isfinite(Y).all(1)
         severe = bad.copy()
         if bad.any():
-            Y[bad] = self._still_output(state[bad])
+            Y[bad] = self._still_output(X[bad, :STATE.size])
             self._guard["nan"] += bad
             events += bad
 
-        # guard: the frame may not jump
-        g = OUTPUT.get
-        d = g(Y, "delta")
-        step_len = np.linalg.norm(d[:, :2], axis=1)
-        big = (step_len > cfg.max_speed * DT) | (np.abs(d[:, 2]) > cfg.max_yaw_rate * DT)
+        # 5. guard: the frame may not jump; the next frame and the world state in it
+        # (heights relative to the new frame's ground, added once one navmesh query has
+        # given that ground and the feet's terrain); foot locking and re-steps
+        ng = len(GROUND_SAMPLES)
+        big = np.empty(n, dtype=bool)
+        new_xy, new_yaw = np.empty((n, 2)), np.empty(n)
+        world = dict(base_pos=np.empty((n, 3)), base_rot=np.empty((n, 3, 3)), base_vel=np.empty((n, 3)),
+                     base_angvel=np.empty((n, 3)), feet_pos=np.empty((n, 4, 3)), feet_vel=np.empty((n, 4, 3)),
+                     contacts=np.empty((n, 4)))
+        lock, restep, shown = (np.empty((n, 4), dtype=bool) for _ in range(3))
+        disp_xy = np.empty((n, 4, 2))
+        qxy, qz, qplane = np.empty((n, ng + 4, 2)), np.empty((n, ng + 4)), np.empty((n, ng + 4))
+        prev = self._display_feet
+        _k.next_frame(Y, _OUT_OFF, origin, yaw, cfg.max_speed * DT, cfg.max_yaw_rate * DT, cfg.contact_threshold,
+                      cfg.foot_lock, cfg.lock_release, prev, self._display_contacts, GROUND_SAMPLES,
+                      big, new_xy, new_yaw, world["base_pos"], world["base_rot"], world["base_vel"],
+                      world["base_angvel"], world["feet_pos"], world["feet_vel"], world["contacts"],
+                      lock, restep, shown, disp_xy, qxy, qz, qplane)
         if big.any():
-            d[:, :2] *= np.minimum(1.0, cfg.max_speed * DT / np.maximum(step_len, 1e-12))[:, None]
-            d[:, 2] = np.clip(d[:, 2], -cfg.max_yaw_rate * DT, cfg.max_yaw_rate * DT)
             self._guard["step"] += big
             events += big
             severe |= big
-
-        # 5. next frame and world state (heights relative to the new frame's ground, added
-        # once one navmesh query has given that ground and the candidate feet's terrain)
-        new_xy = origin[:, :2] + fr.rot2(d[:, None, :2], yaw)[:, 0]
-        new_yaw = yaw + d[:, 2]
-        ystate = Y[:, :STATE.size]
-        world = fr.decode_state(ystate, np.column_stack([new_xy, np.zeros(n)]), new_yaw)
-        world["contacts"] = np.clip(world["contacts"], 0.0, 1.0)
-        contact = world["contacts"] > cfg.contact_threshold
-        prev = self._display_feet
-        lock = np.zeros((n, 4), dtype=bool)
-        restep = np.zeros((n, 4), dtype=bool)
-        if cfg.foot_lock:
-            near = np.linalg.norm(prev[..., :2] - world["feet_pos"][..., :2], axis=-1) < cfg.lock_release
-            lock = contact & self._display_contacts & near
-            # a stance foot the network has carried lock_release away is not dragged there on
-            # the ground: it is lifted for this frame and set down where the network has it
-            restep = contact & self._display_contacts & ~near
-        shown = contact & ~restep  # the displayed contacts
-        disp_xy = np.where(lock[..., None], prev[..., :2], world["feet_pos"][..., :2])
-        gpts = new_xy[:, None, :] + GROUND_SAMPLES[None, :, None] * heading_vec(new_yaw)[:, None, :]
-        ng = len(GROUND_SAMPLES)
         # feet are looked up near their own height (locked: where they stand; else the
         # network's foot height over the last ground), so stairs pick the right tread
-        fzq = np.where(lock, prev[..., 2], origin[:, 2, None] + world["feet_pos"][..., 2])
-        zq_all = np.concatenate([np.repeat(origin[:, 2, None], ng, 1), fzq], 1)
-        hq = self._ground.heights(np.concatenate([gpts, disp_xy], 1).reshape(-1, 2), zq_all.reshape(-1),
-                                  np.repeat(origin[:, 2], ng + 4)).reshape(n, ng + 4)
+        hq = self._ground.heights(qxy.reshape(-1, 2), qz.reshape(-1), qplane.reshape(-1)).reshape(n, ng + 4)
         hg = hq[:, :ng]
         centre_ok = np.isfinite(hg[:, _CENTRE])
         anchor_new = np.column_stack([new_xy, np.zeros(n)])
@@ -607,7 +594,7 @@ class ARMP:
             # ground samples fall a hair off it: take the nearest navigable height, or the
             # trunk's ground would stop following stairs
             gz = np.repeat(origin[:, 2], ng)
-            hg = self._ground.off_mesh(gpts.reshape(-1, 2), gz, hg.reshape(-1), radius=_SNAP_GROUND,
+            hg = self._ground.off_mesh(qxy[:, :ng].reshape(-1, 2), gz, hg.reshape(-1), radius=_SNAP_GROUND,
                                        fallback=np.full(n * ng, np.nan)).reshape(n, ng)
             off = ~centre_ok
             if self._ground.nm is not None and off.any():
@@ -617,117 +604,66 @@ class ARMP:
                 idx = np.nonzero(off)[0][good]
                 anchor_new[idx] = snap[good]
                 snapped[idx] = True
-        new_ground, _ = _mean_ground(hg)
-        new_ground = np.where(np.isfinite(new_ground), new_ground, origin[:, 2])
-        fg = self._ground.off_mesh(disp_xy.reshape(-1, 2), fzq.reshape(-1), hq[:, ng:].reshape(-1),
-                                   fallback=np.repeat(new_ground, 4)).reshape(n, 4)
+        new_ground = np.empty(n)
+        _k.mean_ground(np.ascontiguousarray(hg), origin[:, 2], new_ground)
+        fg = hq[:, ng:]
+        if not np.isfinite(fg).all():
+            fg = self._ground.off_mesh(disp_xy.reshape(-1, 2), qz[:, ng:].reshape(-1), fg.reshape(-1),
+                                       fallback=np.repeat(new_ground, 4)).reshape(n, 4)
         new_origin = np.column_stack([new_xy, new_ground])
-        world["base_pos"][:, 2] += new_ground
-        world["feet_pos"][..., 2] += new_ground[:, None]
         if self._ground.surface is not None:
-            fg = self._ground.feet(disp_xy.reshape(-1, 2), np.repeat(world["base_pos"][:, 2] + _RAY_ABOVE, 4),
+            fg = self._ground.feet(disp_xy.reshape(-1, 2), np.repeat(world["base_pos"][:, 2] + new_ground + _RAY_ABOVE, 4),
                                    fg.reshape(-1)).reshape(n, 4)
+        fg = np.ascontiguousarray(fg, dtype=float)
 
-        # guard: base height and tilt
+        # guard: base height and tilt; the network's own feet within the legs' reach. The
+        # network's state (guarded) is what it sees next, as PFNN / MANN feed back their
+        # prediction; foot locking and terrain contact shape the displayed frame only.
         lo, hi = cfg.height_range
-        hgt = world["base_pos"][:, 2] - new_ground
-        out_h = (hgt < lo) | (hgt > hi)
-        if out_h.any():
-            world["base_pos"][:, 2] = new_ground + np.clip(hgt, lo, hi)
-            world["base_vel"][out_h, 2] = 0.0
-            self._guard["height"] += out_h
-            events += out_h
-            severe |= out_h
-        up = world["base_rot"][:, 2, 2]
-        tilt = up < np.cos(np.radians(cfg.max_tilt_deg))
-        if tilt.any():
-            world["base_rot"][tilt] = fr.rotz(new_yaw[tilt])
-            world["base_angvel"][tilt] = 0.0
-            self._guard["tilt"] += tilt
-            events += tilt
-            severe |= tilt
-
-
-        # guard: the network's own feet must stay within the legs' reach. The network's
-        # state (guarded) is what it sees next, as PFNN / MANN feed back their prediction;
-        # foot locking and terrain contact shape the displayed frame only.
+        out_h, tilt, hit = (np.empty(n, dtype=bool) for _ in range(3))
+        ok, moved = np.empty((n, 4), dtype=bool), np.empty((n, 4), dtype=bool)
+        feet = np.empty((n, 4, 3))
+        _k.guard_state(new_ground, new_yaw, lo, hi, self._cos_tilt, world["base_pos"], world["base_rot"],
+                       world["base_vel"], world["base_angvel"], world["feet_pos"], lock, prev, disp_xy,
+                       *self._leg, out_h, tilt, ok, hit, feet, moved)
+        for kind, flag in (("height", out_h), ("tilt", tilt)):
+            if flag.any():
+                self._guard[kind] += flag
+                events += flag
+                severe |= flag
         base, R = world["base_pos"], world["base_rot"]
-        body = np.einsum("nji,nkj->nki", R, world["feet_pos"] - base[:, None, :])  # R^T (feet - base)
-        ok = leg_ik_reachable(body, r)
-        hit = np.zeros(n, dtype=bool)
-        if not ok.all():
-            body = self._pull_feet_back(body, ok)
-            world["feet_pos"] = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
-            hit |= (~ok).any(1)
-
-        # displayed feet: stance feet locked in place and on the terrain (the height
-        # difference on stairs is taken up by the leg IK), swing feet above the terrain
-        feet = world["feet_pos"].copy()
-        feet[..., :2] = np.where(lock[..., None], prev[..., :2], feet[..., :2])
-        moved = ~lock & np.any(feet[..., :2] != disp_xy, axis=-1)  # the reach guard moved them
-        if moved.any():
+        if moved.any():  # the reach guard moved them: their terrain again
             fg[moved] = self._ground.feet(feet[moved][:, :2], np.repeat(base[:, 2] + _RAY_ABOVE, 4).reshape(n, 4)[moved],
                                           self._foot_ground(feet[moved][:, :2], feet[moved][:, 2],
                                                             np.broadcast_to(new_ground[:, None], (n, 4))[moved]))
-        floor = fg + r.foot_radius
-        feet[..., 2] = np.where(shown, floor, np.maximum(feet[..., 2], floor + np.where(restep, cfg.restep_lift, 0.0)))
-        # terrain compensation (stairs): the displayed trunk is raised until it is at least
-        # min_stance_clearance above its highest stance foot's ground, so the leg IK reaches
-        # that foot; the network keeps its own trunk height
-        top = np.max(np.where(shown, fg, -np.inf), axis=1)
-        want = np.maximum(0.0, top + cfg.min_stance_clearance - base[:, 2])
-        want = np.where(np.isfinite(want), want, 0.0)
-        # ... but never so high (or low) that a stance leg cannot reach its foot: going down
-        # stairs the front feet stand a tread or two below the hind ones, and a trunk held
-        # above the hind feet would drag the front feet (the reach guard) instead
-        want = self._reachable_lift(want, base, R, feet, shown)
-        rate = cfg.max_lift_rate * DT  # the displayed trunk never jumps
-        self._lift = np.clip(want, self._lift - rate, self._lift + rate)
-        base = base.copy()
-        base[:, 2] += self._lift
-        self._display_base = base
-        dbody = np.einsum("nji,nkj->nki", R, feet - base[:, None, :])
-        try:
-            joints = leg_ik(dbody, r)
-            dok = np.ones((n, 4), dtype=bool)
-        except UnreachableTargetError:  # rare: pull the displayed feet back too
-            dok = leg_ik_reachable(dbody, r)
-            dbody = self._pull_feet_back(dbody, dok)
-            feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, dbody)
-            hit |= (~dok).any(1)
-            joints = leg_ik(dbody, r)
-            # a stance foot pulled toward its hip has left the ground: shown as a re-step, set
-            # down where it now is (not slid there in stance)
-            pulled = shown & ~dok
-            if pulled.any():
-                shown = shown & ~pulled
-                restep = restep | pulled
+
+        # 6. displayed feet: stance feet locked in place and on the terrain (the height
+        # difference on stairs is taken up by the leg IK and a rate-limited trunk lift
+        # within the stance legs' reach), swing feet above it; the leg IK
+        dbase, joints, quat = np.empty((n, 3)), np.empty((n, 12)), np.empty((n, 4))
+        dok = np.empty((n, 4), dtype=bool)
+        _k.display(fg, shown, restep, ok, feet, base, R, self._lift, self.robot.foot_radius, cfg.restep_lift,
+                   cfg.min_stance_clearance, cfg.max_lift_rate * DT, _FOLDED, *self._leg, dbase, joints, dok, quat)
+        hit |= ~dok.all(1)
+        self._display_base = dbase
+        self._quat = quat
         self._reach_guarded = ~(ok & dok)
         if hit.any():
             self._guard["reach"] += hit
             events += hit
         self._display_feet, self._display_contacts = feet, shown
-        if restep.any():
-            rs = restep.any(1)
+        rs = restep.any(1)
+        if rs.any():
             self._guard["restep"] += rs
             events += rs
         self._locked = lock & ~self._reach_guarded
 
         # predicted future (next frame) to world, history, anchor
-        self._pred = {
-            "pos": new_origin[:, None, :2] + fr.rot2(g(Y, "future_pos").reshape(n, _NF, 2), new_yaw),
-            "dir": fr.rot2(g(Y, "future_dir").reshape(n, _NF, 2), new_yaw),
-            "vel": fr.rot2(g(Y, "future_vel").reshape(n, _NF, 2), new_yaw),
-        }
-        nrm = np.linalg.norm(self._pred["dir"], axis=-1, keepdims=True)
-        self._pred["dir"] = np.where(nrm > 1e-6, self._pred["dir"] / np.maximum(nrm, 1e-12), heading_vec(new_yaw)[:, None])
         self._count = c = c + 1
-        slot = c % _HIST
-        self._hist_xy[:, slot] = new_xy
-        self._hist_yaw[:, slot] = new_yaw
-        self._hist_vel[:, slot] = world["base_vel"][:, :2]
-        anchor_new[:, 2] = np.where(snapped, anchor_new[:, 2], new_ground)
-        self._anchor = np.where((centre_ok | snapped)[:, None], anchor_new, self._anchor)
+        self._pred = {"pos": np.empty((n, _NF, 2)), "dir": np.empty((n, _NF, 2)), "vel": np.empty((n, _NF, 2))}
+        _k.advance(Y, _OUT_OFF, new_xy, new_yaw, new_ground, world["base_vel"], self._pred["pos"], self._pred["dir"],
+                   self._pred["vel"], self._hist_xy, self._hist_yaw, self._hist_vel, c % _HIST, self._anchor,
+                   anchor_new, centre_ok, snapped)
         self._origin, self._yaw, self._world = new_origin, new_yaw, world
         self.t += DT
 
@@ -741,31 +677,10 @@ class ARMP:
                 self._guard["recover"][rec] += 1
                 events[rec] += 1
                 self._streak[rec] = 0
-        self._last_joints, self._last_traj, self._last_target = joints, fut["pos"], c_pos
-        return self._frame(joints, events, fut["pos"], c_pos)
+        self._last_joints, self._last_traj, self._last_target = joints, pos[:, N_PAST:], c_pos
+        return self._frame(joints, events, pos[:, N_PAST:], c_pos)
 
     # ------------------------------------------------------------------ guard helpers
-    def _reachable_lift(self, want: np.ndarray, base: np.ndarray, R: np.ndarray, feet: np.ndarray,
-                        contact: np.ndarray) -> np.ndarray:
-        """``want (n,)`` clipped to the trunk lifts at which every stance foot is within the
-        leg's length from its hip (5 % short of straight, and no closer than
-        ``_FOLDED`` of it); where the stance feet admit no common lift, the middle."""
-        r = self.robot
-        if not contact.any():
-            return want
-        hips = base[:, None, :] + np.einsum("nij,kj->nki", R, r.hip_offsets)
-        dxy2 = ((feet[..., :2] - hips[..., :2]) ** 2).sum(-1)
-        l1 = r.hip_length
-        far = (0.95 * (r.thigh_length + r.calf_length)) ** 2 + l1 * l1
-        near = (_FOLDED * (r.thigh_length + r.calf_length)) ** 2 + l1 * l1
-        dz = feet[..., 2] - hips[..., 2]  # lift at which the hip is level with the foot
-        hi = np.where(contact, dz + np.sqrt(np.maximum(far - dxy2, 0.0)), np.inf).min(1)
-        lo = np.where(contact, dz + np.sqrt(np.maximum(near - dxy2, 0.0)), -np.inf).max(1)
-        ok = lo <= hi  # (robots with no stance foot: lo = -inf, hi = inf)
-        mid = 0.5 * (np.maximum(lo, -1e9) + np.minimum(hi, 1e9))
-        return np.where(ok, np.clip(want, lo, hi), mid)
-
-
     def _pull_feet_back(self, body: np.ndarray, ok: np.ndarray) -> np.ndarray:
         """Move unreachable feet (body frame) toward the nominal stance until IK reaches them."""
         r = self.robot
@@ -798,7 +713,7 @@ class ARMP:
 
     def _frame(self, joints, events, traj, target) -> Frame:
         w = self._world
-        quat = fr.matrix_to_quat(w["base_rot"])
+        quat = self._quat.copy()
         feet = self._display_feet
         s = (lambda a: a[0]) if self._single else (lambda a: a)
         return Frame(t=self.t, base_pos=s(self._display_base.copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),

@@ -1,0 +1,655 @@
+"""Compiled (numba) pieces of the planner step and the network, for small batches.
+
+The planner's frame is a few hundred small array operations; in numpy each costs
+its call overhead, which for one robot dominates the frame. These kernels do the
+same arithmetic in loops over robots, legs and samples, between the navmesh
+queries (which stay calls into :mod:`navmesh`). Each kernel mirrors one stretch of
+:meth:`armp_nav.motion.planner.ARMP.step` and says which; the formulas, their
+order and the guards are those of the numpy code they replace (see the planner's
+docstrings for what they mean). Block offsets into the feature vectors come from
+:mod:`.features` (``input_offsets`` / ``output_offsets``), never written here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from armp_nav.motion.features import INPUT, OUTPUT
+
+_IN_NAMES = ("root_height", "root_vel", "root_rot6d", "root_angvel", "feet_pos", "feet_vel", "contacts",
+             "traj_pos", "traj_dir", "traj_vel", "traj_speed", "traj_terrain")
+_OUT_NAMES = ("root_height", "root_vel", "root_rot6d", "root_angvel", "feet_pos", "feet_vel", "contacts",
+              "delta", "future_pos", "future_dir", "future_vel")
+
+
+def input_offsets() -> np.ndarray:
+    """Start column of each ``_IN_NAMES`` block in :data:`INPUT` (checked to be all of it)."""
+    if sorted(_IN_NAMES) != sorted(b.name for b in INPUT.blocks):  # pragma: no cover - layout guard
+        raise RuntimeError(f"planner kernels know blocks {_IN_NAMES}, the layout is {INPUT.describe()}")
+    return np.array([INPUT.slices[n].start for n in _IN_NAMES], dtype=np.int64)
+
+
+def output_offsets() -> np.ndarray:
+    if sorted(_OUT_NAMES) != sorted(b.name for b in OUTPUT.blocks):  # pragma: no cover - layout guard
+        raise RuntimeError(f"planner kernels know blocks {_OUT_NAMES}, the layout is {OUTPUT.describe()}")
+    return np.array([OUTPUT.slices[n].start for n in _OUT_NAMES], dtype=np.int64)
+
+
+# ---------------------------------------------------------------------------- trajectory
+@njit(cache=True)
+def traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
+                slots, sm, w, dz, lateral, pos, dirs, vel, pts):
+    """Step 1-3 of ``ARMP.step``: the constrained target's velocities (finite differences
+    where the navmesh moved a sample), the blend with the prediction, the past samples
+    from the history and the terrain sample points. Fills pos, dirs, vel (n, K, 2) and
+    pts (n, K, 3, 2); ``w`` (3, F) are the blend weights z^sigma (pos, dir, vel)."""
+    n, nf = c_pos.shape[0], c_pos.shape[1]
+    npast = slots.shape[0]
+    nsm = sm.shape[1]
+    for i in range(n):
+        for k in range(npast):
+            s = slots[k]
+            pos[i, k, 0] = hist_xy[i, s, 0]
+            pos[i, k, 1] = hist_xy[i, s, 1]
+            dirs[i, k, 0] = np.cos(hist_yaw[i, s])
+            dirs[i, k, 1] = np.sin(hist_yaw[i, s])
+            vx = 0.0
+            vy = 0.0
+            for m in range(nsm):
+                vx += hist_vel[i, sm[k, m], 0]
+                vy += hist_vel[i, sm[k, m], 1]
+            vel[i, k, 0] = vx / nsm
+            vel[i, k, 1] = vy / nsm
+        px = origin[i, 0]
+        py = origin[i, 1]
+        for f in range(nf):
+            cx, cy = c_pos[i, f, 0], c_pos[i, f, 1]
+            ex, ey = cx - t_pos[i, f, 0], cy - t_pos[i, f, 1]
+            tvx, tvy = t_vel[i, f, 0], t_vel[i, f, 1]
+            if np.sqrt(ex * ex + ey * ey) > 1e-4:
+                tvx = (cx - px) / dz
+                tvy = (cy - py) / dz
+            px, py = cx, cy
+            k = npast + f
+            wp, wd, wv = w[0, f], w[1, f], w[2, f]
+            pos[i, k, 0] = (1.0 - wp) * pred_pos[i, f, 0] + wp * cx
+            pos[i, k, 1] = (1.0 - wp) * pred_pos[i, f, 1] + wp * cy
+            tdx, tdy = np.cos(t_yaw[i, f]), np.sin(t_yaw[i, f])
+            dx = (1.0 - wd) * pred_dir[i, f, 0] + wd * tdx
+            dy = (1.0 - wd) * pred_dir[i, f, 1] + wd * tdy
+            nrm = np.sqrt(dx * dx + dy * dy)
+            if nrm > 1e-6:
+                nrm = max(nrm, 1e-12)
+                dirs[i, k, 0] = dx / nrm
+                dirs[i, k, 1] = dy / nrm
+            else:
+                dirs[i, k, 0] = tdx
+                dirs[i, k, 1] = tdy
+            vel[i, k, 0] = (1.0 - wv) * pred_vel[i, f, 0] + wv * tvx
+            vel[i, k, 1] = (1.0 - wv) * pred_vel[i, f, 1] + wv * tvy
+        for k in range(pos.shape[1]):
+            lx, ly = -dirs[i, k, 1], dirs[i, k, 0]
+            for j in range(lateral.shape[0]):
+                pts[i, k, j, 0] = pos[i, k, 0] + lateral[j] * lx
+                pts[i, k, j, 1] = pos[i, k, 1] + lateral[j] * ly
+
+
+@njit(cache=True)
+def pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, origin, yaw,
+               pos, dirs, vel, h):
+    """``encode_state`` + ``traj_blocks`` + ``INPUT.pack`` into ``X (n, INPUT.size)``."""
+    n = X.shape[0]
+    K = pos.shape[1]
+    for i in range(n):
+        c = np.cos(-yaw[i])
+        s = np.sin(-yaw[i])
+        ox, oy, oz = origin[i, 0], origin[i, 1], origin[i, 2]
+        X[i, off[0]] = base_pos[i, 2] - oz
+        o = off[1]
+        vx, vy = base_vel[i, 0], base_vel[i, 1]
+        X[i, o] = c * vx - s * vy
+        X[i, o + 1] = s * vx + c * vy
+        X[i, o + 2] = base_vel[i, 2]
+        # r_local = rotz(-yaw) @ R: rows 0, 1 rotate, row 2 stays; 6D = columns 0 and 1
+        o = off[2]
+        for col in range(2):
+            r0, r1, r2 = base_rot[i, 0, col], base_rot[i, 1, col], base_rot[i, 2, col]
+            X[i, o + 3 * col] = c * r0 + (-s) * r1 + 0.0 * r2
+            X[i, o + 3 * col + 1] = s * r0 + c * r1 + 0.0 * r2
+            X[i, o + 3 * col + 2] = 0.0 * r0 + 0.0 * r1 + 1.0 * r2
+        o = off[3]
+        ax, ay = base_angvel[i, 0], base_angvel[i, 1]
+        X[i, o] = c * ax - s * ay
+        X[i, o + 1] = s * ax + c * ay
+        X[i, o + 2] = base_angvel[i, 2]
+        for leg in range(4):
+            o = off[4] + 3 * leg
+            fx, fy = feet_pos[i, leg, 0] - ox, feet_pos[i, leg, 1] - oy
+            X[i, o] = c * fx - s * fy
+            X[i, o + 1] = s * fx + c * fy
+            X[i, o + 2] = feet_pos[i, leg, 2] - oz
+            o = off[5] + 3 * leg
+            fx, fy = feet_vel[i, leg, 0], feet_vel[i, leg, 1]
+            X[i, o] = c * fx - s * fy
+            X[i, o + 1] = s * fx + c * fy
+            X[i, o + 2] = feet_vel[i, leg, 2]
+            X[i, off[6] + leg] = contacts[i, leg]
+        for k in range(K):
+            px, py = pos[i, k, 0] - ox, pos[i, k, 1] - oy
+            X[i, off[7] + 2 * k] = c * px - s * py
+            X[i, off[7] + 2 * k + 1] = s * px + c * py
+            dx, dy = dirs[i, k, 0], dirs[i, k, 1]
+            X[i, off[8] + 2 * k] = c * dx - s * dy
+            X[i, off[8] + 2 * k + 1] = s * dx + c * dy
+            vx, vy = vel[i, k, 0], vel[i, k, 1]
+            X[i, off[9] + 2 * k] = c * vx - s * vy
+            X[i, off[9] + 2 * k + 1] = s * vx + c * vy
+            X[i, off[10] + k] = np.sqrt(vx * vx + vy * vy)
+            for j in range(h.shape[2]):
+                X[i, off[11] + 3 * k + j] = h[i, k, j] - oz
+
+
+# ---------------------------------------------------------------------------- network
+@njit(cache=True, fastmath=True)
+def _elu_(v):
+    for j in range(v.shape[0]):
+        if not v[j] > 0:
+            v[j] = np.expm1(min(v[j], np.float32(0.0)))
+
+
+@njit(cache=True, fastmath=True)
+def _affine(x, W, b, out):
+    """out = x @ W + b (float32; W row-major (in, out), streamed once)."""
+    m = W.shape[1]
+    for j in range(m):
+        out[j] = 0.0
+    for r in range(W.shape[0]):
+        xr = x[r]
+        for j in range(m):
+            out[j] += xr * W[r, j]
+    for j in range(m):
+        out[j] += b[j]
+
+
+@njit(cache=True, fastmath=True)
+def mann_forward(X, x_mean, x_std, y_mean, y_std, gi, g_w, g_b, g_n, e_w, e_b, e_in, e_out, E, Y):
+    """The MANN forward pass (see :class:`~armp_nav.motion.model.MANN`), float32, one row
+    at a time: gating MLP (ELU, softmax) -> per layer all experts' affine maps, blended.
+    Gating layers are packed in ``g_w`` / ``g_b`` with sizes ``g_n``; expert layers in
+    ``e_w`` / ``e_b`` (flattened, (in, E*out) and (E, out) each) with sizes e_in, e_out."""
+    n = X.shape[0]
+    n_in = X.shape[1]
+    big = 0
+    for L in range(e_out.shape[0]):
+        big = max(big, E * e_out[L])
+    for L in range(g_n.shape[0]):
+        big = max(big, g_n[L])
+    xn = np.empty(n_in, np.float32)
+    ha = np.empty(big, np.float32)
+    hb = np.empty(big, np.float32)
+    y = np.empty(big, np.float32)
+    a = np.empty(E, np.float32)
+    for i in range(n):
+        for j in range(n_in):
+            xn[j] = (np.float32(X[i, j]) - x_mean[j]) / x_std[j]
+        # gating
+        m = gi.shape[0]
+        for j in range(m):
+            ha[j] = xn[gi[j]]
+        wo = 0
+        bo = 0
+        for L in range(g_n.shape[0] - 1):
+            k_in, k_out = g_n[L], g_n[L + 1]
+            W = g_w[wo:wo + k_in * k_out].reshape((k_in, k_out))
+            _affine(ha[:k_in], W, g_b[bo:bo + k_out], hb[:k_out])
+            wo += k_in * k_out
+            bo += k_out
+            if L < g_n.shape[0] - 2:
+                _elu_(hb[:k_out])
+            ha[:k_out] = hb[:k_out]
+        mx = ha[0]
+        for e in range(1, E):
+            mx = max(mx, ha[e])
+        tot = np.float32(0.0)
+        for e in range(E):
+            a[e] = np.exp(ha[e] - mx)
+            tot += a[e]
+        for e in range(E):
+            a[e] = a[e] / tot
+        # experts
+        h = xn
+        wo = 0
+        bo = 0
+        nl = e_out.shape[0]
+        for L in range(nl):
+            k_in, k_out = e_in[L], e_out[L]
+            W = e_w[wo:wo + k_in * E * k_out].reshape((k_in, E * k_out))
+            _affine(h[:k_in], W, e_b[bo:bo + E * k_out], y[:E * k_out])
+            wo += k_in * E * k_out
+            bo += E * k_out
+            out = ha if L % 2 == 0 else hb
+            for j in range(k_out):
+                acc = np.float32(0.0)
+                for e in range(E):
+                    acc += a[e] * y[e * k_out + j]
+                out[j] = acc
+            if L < nl - 1:
+                _elu_(out[:k_out])
+            h = out
+        for j in range(Y.shape[1]):
+            Y[i, j] = np.float64(h[j] * y_std[j] + y_mean[j])
+
+
+class NumbaMANN:
+    """The eval-mode MANN as :func:`mann_forward` (float32), for small batches: the same
+    network as :class:`~armp_nav.motion.model.NumpyMANN` without numpy's per-call cost."""
+
+    def __init__(self, model):
+        sd = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in model.state_dict().items()}
+        self.gi = sd["gating_index"].astype(np.int64)
+        self.x_mean, self.x_std, self.y_mean, self.y_std = (np.ascontiguousarray(sd[k]) for k in
+                                                            ("x_mean", "x_std", "y_mean", "y_std"))
+        gw, gb, gn = [], [], [len(self.gi)]
+        for i in range(0, len(model.gate), 2):
+            w = sd[f"gate.{i}.weight"].T  # (in, out)
+            gw.append(w.reshape(-1))
+            gb.append(sd[f"gate.{i}.bias"])
+            gn.append(w.shape[1])
+        self.g_w, self.g_b = np.concatenate(gw), np.concatenate(gb)
+        self.g_n = np.array(gn, dtype=np.int64)
+        ew, eb, ein, eout = [], [], [], []
+        for i, layer in enumerate(model.layers):
+            w = sd[f"layers.{i}.weight"]  # (in, E * out)
+            ew.append(w.reshape(-1))
+            eb.append(sd[f"layers.{i}.bias"].reshape(-1))  # (E, out) -> E * out, expert-major as y
+            ein.append(w.shape[0])
+            eout.append(layer.n_out)
+        self.E = int(model.layers[0].E)
+        self.e_w, self.e_b = np.concatenate(ew), np.concatenate(eb)
+        self.e_in, self.e_out = np.array(ein, dtype=np.int64), np.array(eout, dtype=np.int64)
+        self.n_out = int(eout[-1])
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """(B, n_in) raw float64 -> (B, n_out) raw float64 (float32 arithmetic)."""
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        Y = np.empty((X.shape[0], self.n_out))
+        mann_forward(X, self.x_mean, self.x_std, self.y_mean, self.y_std, self.gi, self.g_w, self.g_b, self.g_n,
+                     self.e_w, self.e_b, self.e_in, self.e_out, self.E, Y)
+        return Y
+
+
+# ---------------------------------------------------------------------------- the next frame
+@njit(cache=True)
+def next_frame(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock, lock_release,
+               prev_feet, prev_contacts, ground_samples,
+               big, new_xy, new_yaw, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts,
+               lock, restep, shown, disp_xy, qxy, qz, qplane):
+    """Step 4-5 of ``ARMP.step`` up to the ground query: the frame-jump guard on the
+    network's delta (``big``, in place in Y), the next frame, the world state decoded in
+    it (heights still relative to its ground, contacts clipped), foot locking and
+    re-steps, and the ground query points ``qxy (n, G + 4, 2)`` at heights ``qz`` (plane
+    ``qplane``): the G ground samples on the new heading line, then the displayed feet."""
+    n = Y.shape[0]
+    ng = ground_samples.shape[0]
+    od = off[7]
+    for i in range(n):
+        dx, dy, dw = Y[i, od], Y[i, od + 1], Y[i, od + 2]
+        step_len = np.sqrt(dx * dx + dy * dy)
+        big[i] = (step_len > max_step) or (abs(dw) > max_dyaw)
+        if big[i]:
+            f = min(1.0, max_step / max(step_len, 1e-12))
+            dx *= f
+            dy *= f
+            dw = min(max(dw, -max_dyaw), max_dyaw)
+            Y[i, od], Y[i, od + 1], Y[i, od + 2] = dx, dy, dw
+        c, s = np.cos(yaw[i]), np.sin(yaw[i])
+        nx = origin[i, 0] + (c * dx - s * dy)
+        ny = origin[i, 1] + (s * dx + c * dy)
+        new_xy[i, 0], new_xy[i, 1] = nx, ny
+        nw = yaw[i] + dw
+        new_yaw[i] = nw
+        c, s = np.cos(nw), np.sin(nw)
+        base_pos[i, 0], base_pos[i, 1] = nx, ny
+        base_pos[i, 2] = 0.0 + Y[i, off[0]]
+        # from_rot6d (Gram-Schmidt), then rotz(new_yaw) @ it
+        o = off[2]
+        a0, a1, a2 = Y[i, o], Y[i, o + 1], Y[i, o + 2]
+        b0, b1, b2 = Y[i, o + 3], Y[i, o + 4], Y[i, o + 5]
+        na = max(np.sqrt(a0 * a0 + a1 * a1 + a2 * a2), 1e-9)
+        x0, x1, x2 = a0 / na, a1 / na, a2 / na
+        dot = x0 * b0 + x1 * b1 + x2 * b2
+        b0, b1, b2 = b0 - dot * x0, b1 - dot * x1, b2 - dot * x2
+        nb_ = max(np.sqrt(b0 * b0 + b1 * b1 + b2 * b2), 1e-9)
+        y0, y1, y2 = b0 / nb_, b1 / nb_, b2 / nb_
+        z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+        for col, (m0, m1, m2) in enumerate(((x0, x1, x2), (y0, y1, y2), (z0, z1, z2))):
+            base_rot[i, 0, col] = c * m0 + (-s) * m1 + 0.0 * m2
+            base_rot[i, 1, col] = s * m0 + c * m1 + 0.0 * m2
+            base_rot[i, 2, col] = 0.0 * m0 + 0.0 * m1 + 1.0 * m2
+        o = off[1]
+        base_vel[i, 0] = c * Y[i, o] - s * Y[i, o + 1]
+        base_vel[i, 1] = s * Y[i, o] + c * Y[i, o + 1]
+        base_vel[i, 2] = Y[i, o + 2]
+        o = off[3]
+        base_angvel[i, 0] = c * Y[i, o] - s * Y[i, o + 1]
+        base_angvel[i, 1] = s * Y[i, o] + c * Y[i, o + 1]
+        base_angvel[i, 2] = Y[i, o + 2]
+        for g in range(ng):
+            qxy[i, g, 0] = nx + ground_samples[g] * c
+            qxy[i, g, 1] = ny + ground_samples[g] * s
+            qz[i, g] = origin[i, 2]
+            qplane[i, g] = origin[i, 2]
+        for leg in range(4):
+            o = off[4] + 3 * leg
+            fx, fy = Y[i, o], Y[i, o + 1]
+            feet_pos[i, leg, 0] = (c * fx - s * fy) + nx
+            feet_pos[i, leg, 1] = (s * fx + c * fy) + ny
+            feet_pos[i, leg, 2] = Y[i, o + 2] + 0.0
+            o = off[5] + 3 * leg
+            fx, fy = Y[i, o], Y[i, o + 1]
+            feet_vel[i, leg, 0] = c * fx - s * fy
+            feet_vel[i, leg, 1] = s * fx + c * fy
+            feet_vel[i, leg, 2] = Y[i, o + 2]
+            ct = min(max(Y[i, off[6] + leg], 0.0), 1.0)
+            contacts[i, leg] = ct
+            con = ct > contact_threshold
+            lock[i, leg] = False
+            restep[i, leg] = False
+            if foot_lock:
+                ex = prev_feet[i, leg, 0] - feet_pos[i, leg, 0]
+                ey = prev_feet[i, leg, 1] - feet_pos[i, leg, 1]
+                near = np.sqrt(ex * ex + ey * ey) < lock_release
+                lock[i, leg] = con and prev_contacts[i, leg] and near
+                restep[i, leg] = con and prev_contacts[i, leg] and not near
+            shown[i, leg] = con and not restep[i, leg]
+            if lock[i, leg]:
+                disp_xy[i, leg, 0], disp_xy[i, leg, 1] = prev_feet[i, leg, 0], prev_feet[i, leg, 1]
+                qz[i, ng + leg] = prev_feet[i, leg, 2]
+            else:
+                disp_xy[i, leg, 0], disp_xy[i, leg, 1] = feet_pos[i, leg, 0], feet_pos[i, leg, 1]
+                qz[i, ng + leg] = origin[i, 2] + feet_pos[i, leg, 2]
+            qxy[i, ng + leg, 0], qxy[i, ng + leg, 1] = disp_xy[i, leg, 0], disp_xy[i, leg, 1]
+            qplane[i, ng + leg] = origin[i, 2]
+
+
+@njit(cache=True)
+def _pairwise_sum(v, m):
+    """numpy's summation order for a contiguous row of m < 128 values (``np.sum``)."""
+    if m < 8:
+        res = 0.0
+        for j in range(m):
+            res += v[j]
+        return res
+    r = np.empty(8)
+    for j in range(8):
+        r[j] = v[j]
+    top = m - m % 8
+    for k in range(8, top, 8):
+        for j in range(8):
+            r[j] += v[k + j]
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    for j in range(top, m):
+        res += v[j]
+    return res
+
+
+@njit(cache=True)
+def mean_ground(hg, fallback, out):
+    """``_mean_ground`` then ``fallback`` where no sample is known: out (n,) the mean of
+    the finite samples of each row of ``hg (n, G)``."""
+    v = np.empty(hg.shape[1])
+    for i in range(hg.shape[0]):
+        cnt = 0
+        for g in range(hg.shape[1]):
+            if np.isfinite(hg[i, g]):
+                v[g] = hg[i, g]
+                cnt += 1
+            else:
+                v[g] = 0.0
+        out[i] = _pairwise_sum(v, hg.shape[1]) / max(cnt, 1) if cnt > 0 else fallback[i]
+
+
+@njit(cache=True)
+def _ik_leg(px, py, pz, hx, hy, hz, l1, l2, l3, side, lo0, lo1, lo2, hi0, hi1, hi2):
+    """One leg of ``robot._ik_arrays``: (q0, q1, q2, reachable)."""
+    x, py, pz = px - hx, py - hy, pz - hz
+    ryz2 = py ** 2 + pz ** 2 - l1 ** 2
+    close = ryz2 < 0.0
+    zp = -np.sqrt(max(ryz2, 0.0))
+    q0 = np.arctan2(pz, py) - np.arctan2(zp, side * l1)
+    q0 = (q0 + np.pi) % (2 * np.pi) - np.pi
+    cos_k = (x ** 2 + zp ** 2 - l2 ** 2 - l3 ** 2) / (2 * l2 * l3)
+    far = abs(cos_k) > 1.0
+    q2 = -np.arccos(min(max(cos_k, -1.0), 1.0))
+    q1 = np.arctan2(-x, -zp) - np.arctan2(l3 * np.sin(q2), l2 + l3 * np.cos(q2))
+    tol = 1e-9
+    outside = (q0 < lo0 - tol or q0 > hi0 + tol or q1 < lo1 - tol or q1 > hi1 + tol
+               or q2 < lo2 - tol or q2 > hi2 + tol)
+    return q0, q1, q2, not (close or far or outside)
+
+
+@njit(cache=True)
+def _reach(body, i, leg, hip, l1, l2, l3, side, lo, hi):
+    return _ik_leg(body[i, leg, 0], body[i, leg, 1], body[i, leg, 2], hip[leg, 0], hip[leg, 1], hip[leg, 2],
+                   l1, l2, l3, side[leg], lo[3 * leg], lo[3 * leg + 1], lo[3 * leg + 2],
+                   hi[3 * leg], hi[3 * leg + 1], hi[3 * leg + 2])[3]
+
+
+@njit(cache=True)
+def _pull_back(body, i, ok, nominal, hip, l1, l2, l3, side, lo, hi):
+    """``ARMP._pull_feet_back`` for robot i: unreachable feet toward the nominal stance
+    (fractions 0.2 ... 1.0) until IK reaches them; ``ok (4,)`` bool of robot i."""
+    for leg in range(4):
+        if ok[leg]:
+            continue
+        sx, sy, sz = body[i, leg, 0], body[i, leg, 1], body[i, leg, 2]
+        for f in (0.2, 0.4, 0.6, 0.8, 1.0):
+            tx = (1 - f) * sx + f * nominal[leg, 0]
+            ty = (1 - f) * sy + f * nominal[leg, 1]
+            tz = (1 - f) * sz + f * nominal[leg, 2]
+            if _ik_leg(tx, ty, tz, hip[leg, 0], hip[leg, 1], hip[leg, 2], l1, l2, l3, side[leg],
+                       lo[3 * leg], lo[3 * leg + 1], lo[3 * leg + 2], hi[3 * leg], hi[3 * leg + 1],
+                       hi[3 * leg + 2])[3]:
+                body[i, leg, 0], body[i, leg, 1], body[i, leg, 2] = tx, ty, tz
+                break
+
+
+@njit(cache=True)
+def guard_state(new_ground, new_yaw, h_lo, h_hi, cos_tilt, base_pos, base_rot, base_vel, base_angvel, feet_pos,
+                lock, prev_feet, disp_xy, hip, l1, l2, l3, side, lo, hi, nominal,
+                out_h, tilt, ok, hit, feet, moved):
+    """Step 5 of ``ARMP.step`` after the ground query: heights onto the new ground, the
+    base height and tilt guards, the reach guard on the network's own feet (pulled back
+    toward the nominal stance, world feet updated), the displayed feet's xy (locked
+    ones held) and which feet the reach guard moved off their queried xy."""
+    n = base_pos.shape[0]
+    body = np.empty((1, 4, 3))
+    okr = np.empty(4, np.bool_)
+    for i in range(n):
+        g = new_ground[i]
+        base_pos[i, 2] += g
+        for leg in range(4):
+            feet_pos[i, leg, 2] += g
+        hgt = base_pos[i, 2] - g
+        out_h[i] = (hgt < h_lo) or (hgt > h_hi)
+        if out_h[i]:
+            base_pos[i, 2] = g + min(max(hgt, h_lo), h_hi)
+            base_vel[i, 2] = 0.0
+        tilt[i] = base_rot[i, 2, 2] < cos_tilt
+        if tilt[i]:
+            c, s = np.cos(new_yaw[i]), np.sin(new_yaw[i])
+            for r in range(3):
+                for q in range(3):
+                    base_rot[i, r, q] = 0.0
+                base_angvel[i, r] = 0.0
+            base_rot[i, 0, 0], base_rot[i, 0, 1], base_rot[i, 1, 0], base_rot[i, 1, 1] = c, -s, s, c
+            base_rot[i, 2, 2] = 1.0
+        # R^T (feet - base)
+        allok = True
+        for leg in range(4):
+            ex = feet_pos[i, leg, 0] - base_pos[i, 0]
+            ey = feet_pos[i, leg, 1] - base_pos[i, 1]
+            ez = feet_pos[i, leg, 2] - base_pos[i, 2]
+            for q in range(3):
+                body[0, leg, q] = base_rot[i, 0, q] * ex + base_rot[i, 1, q] * ey + base_rot[i, 2, q] * ez
+            okr[leg] = _reach(body, 0, leg, hip, l1, l2, l3, side, lo, hi)
+            ok[i, leg] = okr[leg]
+            allok = allok and okr[leg]
+        hit[i] = not allok
+        if not allok:
+            _pull_back(body, 0, okr, nominal, hip, l1, l2, l3, side, lo, hi)
+            for leg in range(4):
+                for r in range(3):
+                    feet_pos[i, leg, r] = base_pos[i, r] + (base_rot[i, r, 0] * body[0, leg, 0]
+                                                            + base_rot[i, r, 1] * body[0, leg, 1]
+                                                            + base_rot[i, r, 2] * body[0, leg, 2])
+        for leg in range(4):
+            feet[i, leg, 2] = feet_pos[i, leg, 2]
+            if lock[i, leg]:
+                feet[i, leg, 0], feet[i, leg, 1] = prev_feet[i, leg, 0], prev_feet[i, leg, 1]
+            else:
+                feet[i, leg, 0], feet[i, leg, 1] = feet_pos[i, leg, 0], feet_pos[i, leg, 1]
+            moved[i, leg] = (not lock[i, leg]) and (feet[i, leg, 0] != disp_xy[i, leg, 0]
+                                                   or feet[i, leg, 1] != disp_xy[i, leg, 1])
+
+
+@njit(cache=True)
+def _quat(R, i, q):
+    """``frames.matrix_to_quat`` of R[i] into q (4,): (x, y, z, w), w >= 0."""
+    d0, d1, d2 = R[i, 0, 0], R[i, 1, 1], R[i, 2, 2]
+    w = 0.5 * np.sqrt(max(0.0, 1.0 + d0 + d1 + d2))
+    x = np.copysign(0.5 * np.sqrt(max(0.0, 1.0 + d0 - d1 - d2)), R[i, 2, 1] - R[i, 1, 2])
+    y = np.copysign(0.5 * np.sqrt(max(0.0, 1.0 - d0 + d1 - d2)), R[i, 0, 2] - R[i, 2, 0])
+    z = np.copysign(0.5 * np.sqrt(max(0.0, 1.0 - d0 - d1 + d2)), R[i, 1, 0] - R[i, 0, 1])
+    nq = np.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / nq, y / nq, z / nq, w / nq
+    if w < 1e-3:  # Shepperd near half turns
+        tr = d0 + d1 + d2
+        best = 0
+        top = tr
+        for k, v in enumerate((d0, d1, d2)):
+            if v > top:
+                top = v
+                best = k + 1
+        if best == 0:
+            x, y, z, w = R[i, 2, 1] - R[i, 1, 2], R[i, 0, 2] - R[i, 2, 0], R[i, 1, 0] - R[i, 0, 1], 1 + tr
+        elif best == 1:
+            x, y, z, w = 1 + d0 - d1 - d2, R[i, 0, 1] + R[i, 1, 0], R[i, 0, 2] + R[i, 2, 0], R[i, 2, 1] - R[i, 1, 2]
+        elif best == 2:
+            x, y, z, w = R[i, 0, 1] + R[i, 1, 0], 1 + d1 - d0 - d2, R[i, 1, 2] + R[i, 2, 1], R[i, 0, 2] - R[i, 2, 0]
+        else:
+            x, y, z, w = R[i, 0, 2] + R[i, 2, 0], R[i, 1, 2] + R[i, 2, 1], 1 + d2 - d0 - d1, R[i, 1, 0] - R[i, 0, 1]
+        nq = np.sqrt(x * x + y * y + z * z + w * w)
+        sg = -1.0 if w / nq < 0 else 1.0
+        x, y, z, w = x / nq * sg, y / nq * sg, z / nq * sg, w / nq * sg
+    q[0], q[1], q[2], q[3] = x, y, z, w
+
+
+@njit(cache=True)
+def display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, restep_lift, min_clear, lift_rate,
+            folded, hip, l1, l2, l3, side, lo, hi, nominal, dbase, joints, dok, quat):
+    """Step 6 of ``ARMP.step``: displayed feet on the terrain ``fg`` (stance on it, swing
+    above it, re-steps lifted), the trunk lift (stairs: at least ``min_clear`` above the
+    highest stance foot's ground, within the stance legs' reach, rate-limited; updates
+    ``lift``), the leg IK of the displayed frame (feet IK cannot reach pulled back, shown
+    as re-steps) and the trunk quaternion. Returns whether any display foot was pulled."""
+    n = fg.shape[0]
+    far = (0.95 * (l2 + l3)) ** 2 + l1 * l1
+    near = (folded * (l2 + l3)) ** 2 + l1 * l1
+    body = np.empty((1, 4, 3))
+    okr = np.empty(4, np.bool_)
+    hxyz = np.empty(3)
+    anyp = False
+    for i in range(n):
+        top = -np.inf
+        for leg in range(4):
+            floor = fg[i, leg] + foot_radius
+            if shown[i, leg]:
+                feet[i, leg, 2] = floor
+                top = max(top, fg[i, leg])
+            else:
+                feet[i, leg, 2] = max(feet[i, leg, 2], floor + (restep_lift if restep[i, leg] else 0.0))
+        want = max(0.0, top + min_clear - base_pos[i, 2])
+        if not np.isfinite(want):
+            want = 0.0
+        # _reachable_lift
+        lo_l = -np.inf
+        hi_l = np.inf
+        for leg in range(4):
+            if not shown[i, leg]:
+                continue
+            for r in range(3):
+                hxyz[r] = base_pos[i, r] + (base_rot[i, r, 0] * hip[leg, 0] + base_rot[i, r, 1] * hip[leg, 1]
+                                            + base_rot[i, r, 2] * hip[leg, 2])
+            dxy2 = (feet[i, leg, 0] - hxyz[0]) ** 2 + (feet[i, leg, 1] - hxyz[1]) ** 2
+            dz = feet[i, leg, 2] - hxyz[2]
+            hi_l = min(hi_l, dz + np.sqrt(max(far - dxy2, 0.0)))
+            lo_l = max(lo_l, dz + np.sqrt(max(near - dxy2, 0.0)))
+        if lo_l <= hi_l:
+            want = min(max(want, lo_l), hi_l)
+        else:
+            want = 0.5 * (max(lo_l, -1e9) + min(hi_l, 1e9))
+        lift[i] = min(max(want, lift[i] - lift_rate), lift[i] + lift_rate)
+        dbase[i, 0], dbase[i, 1], dbase[i, 2] = base_pos[i, 0], base_pos[i, 1], base_pos[i, 2] + lift[i]
+        allok = True
+        for leg in range(4):
+            ex = feet[i, leg, 0] - dbase[i, 0]
+            ey = feet[i, leg, 1] - dbase[i, 1]
+            ez = feet[i, leg, 2] - dbase[i, 2]
+            for q in range(3):
+                body[0, leg, q] = base_rot[i, 0, q] * ex + base_rot[i, 1, q] * ey + base_rot[i, 2, q] * ez
+            okr[leg] = _reach(body, 0, leg, hip, l1, l2, l3, side, lo, hi)
+            dok[i, leg] = okr[leg]
+            allok = allok and okr[leg]
+        if not allok:
+            anyp = True
+            _pull_back(body, 0, okr, nominal, hip, l1, l2, l3, side, lo, hi)
+            for leg in range(4):
+                for r in range(3):
+                    feet[i, leg, r] = dbase[i, r] + (base_rot[i, r, 0] * body[0, leg, 0]
+                                                     + base_rot[i, r, 1] * body[0, leg, 1]
+                                                     + base_rot[i, r, 2] * body[0, leg, 2])
+                if not okr[leg] and shown[i, leg]:
+                    shown[i, leg] = False
+                    restep[i, leg] = True
+        for leg in range(4):
+            q0, q1, q2, _ = _ik_leg(body[0, leg, 0], body[0, leg, 1], body[0, leg, 2], hip[leg, 0], hip[leg, 1],
+                                    hip[leg, 2], l1, l2, l3, side[leg], lo[3 * leg], lo[3 * leg + 1],
+                                    lo[3 * leg + 2], hi[3 * leg], hi[3 * leg + 1], hi[3 * leg + 2])
+            joints[i, 3 * leg], joints[i, 3 * leg + 1], joints[i, 3 * leg + 2] = q0, q1, q2
+        _quat(base_rot, i, quat[i])
+    return anyp
+
+
+@njit(cache=True)
+def advance(Y, off, new_xy, new_yaw, new_ground, base_vel, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw,
+            hist_vel, slot, anchor, anchor_new, centre_ok, snapped):
+    """End of ``ARMP.step``: the network's predicted future into the world (next frame,
+    directions renormalised), the history slot, the navigable anchor."""
+    n = Y.shape[0]
+    nf = pred_pos.shape[1]
+    for i in range(n):
+        c, s = np.cos(new_yaw[i]), np.sin(new_yaw[i])
+        for f in range(nf):
+            px, py = Y[i, off[8] + 2 * f], Y[i, off[8] + 2 * f + 1]
+            pred_pos[i, f, 0] = new_xy[i, 0] + (c * px - s * py)
+            pred_pos[i, f, 1] = new_xy[i, 1] + (s * px + c * py)
+            dx, dy = Y[i, off[9] + 2 * f], Y[i, off[9] + 2 * f + 1]
+            rx, ry = c * dx - s * dy, s * dx + c * dy
+            nrm = np.sqrt(rx * rx + ry * ry)
+            if nrm > 1e-6:
+                nrm = max(nrm, 1e-12)
+                pred_dir[i, f, 0], pred_dir[i, f, 1] = rx / nrm, ry / nrm
+            else:
+                pred_dir[i, f, 0], pred_dir[i, f, 1] = c, s
+            vx, vy = Y[i, off[10] + 2 * f], Y[i, off[10] + 2 * f + 1]
+            pred_vel[i, f, 0] = c * vx - s * vy
+            pred_vel[i, f, 1] = s * vx + c * vy
+        hist_xy[i, slot, 0], hist_xy[i, slot, 1] = new_xy[i, 0], new_xy[i, 1]
+        hist_yaw[i, slot] = new_yaw[i]
+        hist_vel[i, slot, 0], hist_vel[i, slot, 1] = base_vel[i, 0], base_vel[i, 1]
+        if not snapped[i]:
+            anchor_new[i, 2] = new_ground[i]
+        if centre_ok[i] or snapped[i]:
+            anchor[i, 0], anchor[i, 1], anchor[i, 2] = anchor_new[i, 0], anchor_new[i, 1], anchor_new[i, 2]
