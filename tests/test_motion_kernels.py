@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 from pathlib import Path
 
@@ -31,6 +32,7 @@ def test_compiled_step_reproduces_the_numpy_step(monkeypatch):
 
     def numpy_net(self, *a, **k):
         init(self, *a, **k)
+        self.config = dataclasses.replace(self.config, numpy_max_batch=64)  # batches too
         net = NumpyMANN(self.model)
         self._np_net = lambda X: net(X).astype(np.float64)
 
@@ -61,3 +63,20 @@ def test_numba_network_matches_torch(batch):
     assert np.all(np.abs(got - ref) <= 1e-4 * scale + 1e-6)
     # and the numpy twin (what the golden replay uses) is the same network
     np.testing.assert_allclose(NumpyMANN(model)(X.astype(np.float32)), ref, atol=1e-4 * scale.max())
+
+
+def test_velocity_target_kernel_equals_the_numpy_targets():
+    from armp_nav.motion import _kernels as K
+    from armp_nav.motion.commands import velocity_targets
+    from armp_nav.motion.features import DT, FUTURE_OFFSETS
+
+    rng = np.random.default_rng(0)
+    n = 50
+    xy, yaw = rng.normal(size=(n, 2)), rng.uniform(-4, 4, n)
+    vx, vy, wz = rng.uniform(-1, 1, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-2, 2, n)
+    wz[:5] = 0.0  # the straight-line limit of the chord
+    ref = velocity_targets(xy, yaw, vx, vy, wz, FUTURE_OFFSETS - 1)
+    out = (np.empty((n, 6, 2)), np.empty((n, 6)), np.empty((n, 6, 2)))
+    K.velocity_targets(xy, yaw, vx, vy, wz, FUTURE_OFFSETS * DT, *out)
+    for a, b in zip(out, ref):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)

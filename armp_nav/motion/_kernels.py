@@ -152,93 +152,98 @@ def pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet
 
 # ---------------------------------------------------------------------------- network
 @njit(cache=True, fastmath=True)
-def _elu_(v):
-    for j in range(v.shape[0]):
-        if not v[j] > 0:
-            v[j] = np.expm1(min(v[j], np.float32(0.0)))
+def _affine(H, W, b, out):
+    """out (B, m) = H (B, k) @ W (k, m) + b (float32): W (row-major) is streamed once
+    for all B rows, each of its rows reused from cache by every sample."""
+    B, m = out.shape
+    for i in range(B):
+        for j in range(m):
+            out[i, j] = b[j]
+    for r in range(W.shape[0]):
+        w = W[r]
+        for i in range(B):
+            x = H[i, r]
+            o = out[i]
+            for j in range(m):
+                o[j] += x * w[j]
 
 
 @njit(cache=True, fastmath=True)
-def _affine(x, W, b, out):
-    """out = x @ W + b (float32; W row-major (in, out), streamed once)."""
-    m = W.shape[1]
-    for j in range(m):
-        out[j] = 0.0
-    for r in range(W.shape[0]):
-        xr = x[r]
+def _elu2(v):
+    B, m = v.shape
+    for i in range(B):
         for j in range(m):
-            out[j] += xr * W[r, j]
-    for j in range(m):
-        out[j] += b[j]
+            if not v[i, j] > 0:
+                v[i, j] = np.expm1(min(v[i, j], np.float32(0.0)))
 
 
 @njit(cache=True, fastmath=True)
 def mann_forward(X, x_mean, x_std, y_mean, y_std, gi, g_w, g_b, g_n, e_w, e_b, e_in, e_out, E, Y):
-    """The MANN forward pass (see :class:`~armp_nav.motion.model.MANN`), float32, one row
-    at a time: gating MLP (ELU, softmax) -> per layer all experts' affine maps, blended.
-    Gating layers are packed in ``g_w`` / ``g_b`` with sizes ``g_n``; expert layers in
-    ``e_w`` / ``e_b`` (flattened, (in, E*out) and (E, out) each) with sizes e_in, e_out."""
-    n = X.shape[0]
-    n_in = X.shape[1]
-    big = 0
-    for L in range(e_out.shape[0]):
-        big = max(big, E * e_out[L])
-    for L in range(g_n.shape[0]):
-        big = max(big, g_n[L])
-    xn = np.empty(n_in, np.float32)
-    ha = np.empty(big, np.float32)
-    hb = np.empty(big, np.float32)
-    y = np.empty(big, np.float32)
-    a = np.empty(E, np.float32)
-    for i in range(n):
+    """The MANN forward pass (see :class:`~armp_nav.motion.model.MANN`) in float32 for
+    the B rows of ``X`` together: gating MLP (ELU, softmax) -> per layer all experts'
+    affine maps in one product, blended per sample, ELU between layers. Gating layers
+    are packed in ``g_w`` / ``g_b`` with sizes ``g_n``; expert layers in ``e_w`` /
+    ``e_b`` (flattened (in, E*out) and (E, out) each) with sizes e_in, e_out."""
+    B, n_in = X.shape
+    xn = np.empty((B, n_in), np.float32)
+    for i in range(B):
         for j in range(n_in):
-            xn[j] = (np.float32(X[i, j]) - x_mean[j]) / x_std[j]
-        # gating
-        m = gi.shape[0]
-        for j in range(m):
-            ha[j] = xn[gi[j]]
-        wo = 0
-        bo = 0
-        for L in range(g_n.shape[0] - 1):
-            k_in, k_out = g_n[L], g_n[L + 1]
-            W = g_w[wo:wo + k_in * k_out].reshape((k_in, k_out))
-            _affine(ha[:k_in], W, g_b[bo:bo + k_out], hb[:k_out])
-            wo += k_in * k_out
-            bo += k_out
-            if L < g_n.shape[0] - 2:
-                _elu_(hb[:k_out])
-            ha[:k_out] = hb[:k_out]
-        mx = ha[0]
+            xn[i, j] = (np.float32(X[i, j]) - x_mean[j]) / x_std[j]
+    # gating
+    g = np.empty((B, gi.shape[0]), np.float32)
+    for i in range(B):
+        for j in range(gi.shape[0]):
+            g[i, j] = xn[i, gi[j]]
+    wo = 0
+    bo = 0
+    nlg = g_n.shape[0] - 1
+    for L in range(nlg):
+        k_in, k_out = g_n[L], g_n[L + 1]
+        nxt = np.empty((B, k_out), np.float32)
+        _affine(g, g_w[wo:wo + k_in * k_out].reshape((k_in, k_out)), g_b[bo:bo + k_out], nxt)
+        wo += k_in * k_out
+        bo += k_out
+        if L < nlg - 1:
+            _elu2(nxt)
+        g = nxt
+    a = np.empty((B, E), np.float32)
+    for i in range(B):
+        mx = g[i, 0]
         for e in range(1, E):
-            mx = max(mx, ha[e])
+            mx = max(mx, g[i, e])
         tot = np.float32(0.0)
         for e in range(E):
-            a[e] = np.exp(ha[e] - mx)
-            tot += a[e]
+            a[i, e] = np.exp(g[i, e] - mx)
+            tot += a[i, e]
         for e in range(E):
-            a[e] = a[e] / tot
-        # experts
-        h = xn
-        wo = 0
-        bo = 0
-        nl = e_out.shape[0]
-        for L in range(nl):
-            k_in, k_out = e_in[L], e_out[L]
-            W = e_w[wo:wo + k_in * E * k_out].reshape((k_in, E * k_out))
-            _affine(h[:k_in], W, e_b[bo:bo + E * k_out], y[:E * k_out])
-            wo += k_in * E * k_out
-            bo += E * k_out
-            out = ha if L % 2 == 0 else hb
+            a[i, e] = a[i, e] / tot
+    # experts
+    h = xn
+    wo = 0
+    bo = 0
+    nl = e_out.shape[0]
+    for L in range(nl):
+        k_in, k_out = e_in[L], e_out[L]
+        y = np.dot(h, e_w[wo:wo + k_in * E * k_out].reshape((k_in, E * k_out)))  # BLAS
+        bias = e_b[bo:bo + E * k_out]
+        for i in range(B):
+            for j in range(E * k_out):
+                y[i, j] += bias[j]
+        wo += k_in * E * k_out
+        bo += E * k_out
+        out = np.empty((B, k_out), np.float32)
+        for i in range(B):
             for j in range(k_out):
                 acc = np.float32(0.0)
                 for e in range(E):
-                    acc += a[e] * y[e * k_out + j]
-                out[j] = acc
-            if L < nl - 1:
-                _elu_(out[:k_out])
-            h = out
+                    acc += a[i, e] * y[i, e * k_out + j]
+                out[i, j] = acc
+        if L < nl - 1:
+            _elu2(out)
+        h = out
+    for i in range(B):
         for j in range(Y.shape[1]):
-            Y[i, j] = np.float64(h[j] * y_std[j] + y_mean[j])
+            Y[i, j] = np.float64(h[i, j] * y_std[j] + y_mean[j])
 
 
 class NumbaMANN:
@@ -653,3 +658,26 @@ def advance(Y, off, new_xy, new_yaw, new_ground, base_vel, pred_pos, pred_dir, p
             anchor_new[i, 2] = new_ground[i]
         if centre_ok[i] or snapped[i]:
             anchor[i, 0], anchor[i, 1], anchor[i, 2] = anchor_new[i, 0], anchor_new[i, 1], anchor_new[i, 2]
+
+
+# ---------------------------------------------------------------------------- command targets
+@njit(cache=True)
+def velocity_targets(xy0, yaw0, vx, vy, wz, z, pos, yaw, vel):
+    """:func:`armp_nav.motion.commands.velocity_targets` at times ``z (F,)`` into pos (n, F, 2),
+    yaw (n, F), vel (n, F, 2): the unicycle's exact chord of the arc."""
+    for i in range(xy0.shape[0]):
+        for f in range(z.shape[0]):
+            zf = z[f]
+            yw = yaw0[i] + wz[i] * zf
+            yaw[i, f] = yw
+            half = 0.5 * wz[i] * zf
+            x = half / np.pi
+            y = np.pi * (x if x != 0 else 1.0e-20)  # np.sinc
+            chord = zf * (np.sin(y) / y)
+            mid = yaw0[i] + half
+            c, s = np.cos(mid), np.sin(mid)
+            pos[i, f, 0] = xy0[i, 0] + chord * (c * vx[i] - s * vy[i])
+            pos[i, f, 1] = xy0[i, 1] + chord * (s * vx[i] + c * vy[i])
+            cy, sy = np.cos(yw), np.sin(yw)
+            vel[i, f, 0] = cy * vx[i] - sy * vy[i]
+            vel[i, f, 1] = sy * vx[i] + cy * vy[i]

@@ -41,7 +41,7 @@ from armp_nav.motion import _kernels as _k
 from armp_nav.motion import frames as fr
 from armp_nav.motion.blending import BlendSigmas, blend_weight
 from armp_nav.motion.commands import (
-    HeadingCommand, VelocityCommand, as_commands, heading_targets, path_targets, velocity_targets,
+    HeadingCommand, VelocityCommand, as_commands, heading_targets, path_targets,
 )
 from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
 from armp_nav.motion.features import (
@@ -62,6 +62,7 @@ _SNAP_GROUND = 0.3  # m: terrain samples off the navmesh take the height of its 
 _FOLDED = 0.45  # of thigh + calf: the closest a stance foot may come to its hip when the trunk is lowered
 _SLOT_OFFSETS = SAMPLE_OFFSETS[:N_PAST]  # history slots of the past samples (+ frame count, mod _HIST)
 _SMOOTH_OFFSETS = SAMPLE_OFFSETS[:N_PAST, None] + np.arange(-(SMOOTH_FRAMES // 2), SMOOTH_FRAMES // 2 + 1)
+_FUTURE_T = FUTURE_OFFSETS * DT  # s: the future samples' times in the command's target (its frames 1..F)
 _IN_OFF = _k.input_offsets()
 _OUT_OFF = _k.output_offsets()
 
@@ -81,7 +82,8 @@ class ARMPConfig:
         of its highest stance foot (stairs: the IK height compensation; the network's own
         trunk height is left alone); the lift changes by at most ``max_lift_rate`` m/s.
     max_speed, max_yaw_rate : largest frame motion (m/s, rad/s) accepted from the network (guard).
-    numpy_max_batch : batches up to this size run the numpy network, larger ones torch.
+    numpy_max_batch : batches up to this size run the compiled float32 network (numba), larger ones
+        torch (which is faster from 2 rows on with this BLAS).
     path_search : m of path ahead of the current progress searched for the nearest point.
     velocity_feedback : gain on a velocity command's tracking error added to its target
         (0: the paper's open-loop target).
@@ -105,7 +107,7 @@ class ARMPConfig:
     min_stance_clearance: float = 0.28
     max_lift_rate: float = 0.6
     max_yaw_rate: float = 4.0
-    numpy_max_batch: int = 8
+    numpy_max_batch: int = 1
     path_search: float = 1.0
     velocity_feedback: float = 0.0
     recover_after: int = 15
@@ -472,14 +474,17 @@ class ARMP:
         first = cmds[0]
         if isinstance(first, VelocityCommand) and all(c is first for c in cmds):
             vx, vy = self._feedback(np.full(n, first.vx), np.full(n, first.vy), slice(None))
-            return velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate), at)
+            _k.velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate), _FUTURE_T, pos, tyaw, vel)
+            return pos, tyaw, vel
         kinds = np.array([0 if isinstance(c, VelocityCommand) else 1 if isinstance(c, HeadingCommand) else 2
                           for c in cmds])
         idx = np.nonzero(kinds == 0)[0]
         if idx.size:
             vx, vy, wz = (np.array([getattr(cmds[i], a) for i in idx]) for a in ("vx", "vy", "yaw_rate"))
             vx, vy = self._feedback(vx, vy, idx)
-            pos[idx], tyaw[idx], vel[idx] = velocity_targets(xy[idx], yaw[idx], vx, vy, wz, at)
+            p, w, v = np.empty((idx.size, _NF, 2)), np.empty((idx.size, _NF)), np.empty((idx.size, _NF, 2))
+            _k.velocity_targets(xy[idx], yaw[idx], vx, vy, wz, _FUTURE_T, p, w, v)
+            pos[idx], tyaw[idx], vel[idx] = p, w, v
         idx = np.nonzero(kinds == 1)[0]
         if idx.size:
             p, w, v = heading_targets(xy[idx], yaw[idx], *(np.array([getattr(cmds[i], a) for i in idx])
