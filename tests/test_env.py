@@ -85,6 +85,26 @@ def test_check_env_without_camera_and_with_render_mode():
     env.close()
 
 
+@pytest.mark.parametrize("shape,low,high", [((3,), -1.0, 1.0), ((16, 2), -1.0, 1.0),
+                                            ((3,), np.array([-1.0, 0.0, -2.0], np.float32),
+                                             np.array([1.0, 0.5, 2.0], np.float32))])
+def test_action_box_samples_as_gymnasium_box(shape, low, high):
+    """ActionBox's cheaper sample() draws what gymnasium's Box.sample draws from the same seed."""
+    from gymnasium.vector.utils import batch_space
+
+    from armp_nav.sim.actions import ActionBox
+
+    ours, theirs = ActionBox(low, high, shape=shape, dtype=np.float32), gym.spaces.Box(low, high, shape=shape,
+                                                                                      dtype=np.float32)
+    assert ours == theirs
+    ours.seed(3)
+    theirs.seed(3)
+    for _ in range(200):
+        assert ours.sample().tobytes() == theirs.sample().tobytes()
+    vo, vt = ActionBox.batched(ours, 4), batch_space(theirs, 4)
+    assert vo == vt and vo.sample().tobytes() == vt.sample().tobytes()
+
+
 def test_registered_with_time_limit():
     spec = gym.spec(ENV_ID)
     assert spec.max_episode_steps == 500
@@ -286,23 +306,52 @@ def test_gymnasium_async_vector_env():
     envs.close()
 
 
-def test_own_vector_env_matches_single_envs():
-    """Sub-env i of the batched vector env seeded s behaves as a single env seeded s + i."""
+@pytest.mark.parametrize("mode", ["velocity", "discrete", "waypoint"])
+def test_own_vector_env_matches_single_envs_bit_for_bit(mode):
+    """Sub-env i of the batched vector env seeded s behaves as a single env seeded s + i,
+    to the bit: the single env steps one agent in plain floats (``PointNavSim.step_one``),
+    the vector env in numpy arrays, and both must do the same arithmetic.  STOPs end
+    episodes, so autoresets (vector) and resets (single) are compared too."""
     n, seed = 3, 5
-    envs = gym.make_vec(ENV_ID, num_envs=n, scene="two_story_house", motion="teleport", action_mode="discrete",
-                        **NO_CAMERA)
-    singles = [PointNavEnv(scene="two_story_house", motion="teleport", action_mode="discrete", **NO_CAMERA)
-               for _ in range(n)]
-    vo, _ = envs.reset(seed=seed)
-    so = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    kw = dict(scene="two_story_house", motion="teleport", action_mode=mode, **NO_CAMERA)
+    envs = gym.make_vec(ENV_ID, num_envs=n, **kw)
+    singles = [PointNavEnv(**kw) for _ in range(n)]
+    vo, vinfo = envs.reset(seed=seed)
+    so = [e.reset(seed=seed + i) for i, e in enumerate(singles)]
+    keys = ["distance_to_goal", "success", "spl", "soft_spl", "collisions", "floor", "path_length", "episode_id"]
+
+    def same(i, obs, info):
+        for k in obs:
+            assert vo[k][i].tobytes() == obs[k].tobytes(), (k, vo[k][i], obs[k])
+        for k in keys:
+            assert vinfo[k][i] == info[k], (k, vinfo[k][i], info[k])
+
+    for i in range(n):
+        same(i, *so[i])
     rng = np.random.default_rng(0)
-    for _ in range(12):
-        a = rng.choice([MOVE_FORWARD, TURN_LEFT, TURN_RIGHT], size=n)
+    done = np.zeros(n, bool)
+    stops = 0
+    for t in range(60):
+        if mode == "discrete":
+            a = rng.choice([STOP, MOVE_FORWARD, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT], size=n, p=[0.04, 0.4, 0.26, 0.15, 0.15])
+        else:
+            a = rng.uniform(-1, 1, size=(n, 3 if mode == "velocity" else 2)).astype(np.float32)
+            stop = rng.random(n) < 0.04  # a velocity / waypoint that is STOP
+            a[stop] = np.float32(-1 / 3) if mode == "velocity" else 0.0
+            if mode == "velocity":
+                a[stop, 1:] = 0.0
         vo, vr, vte, vtr, vinfo = envs.step(a)
         for i, e in enumerate(singles):
-            o, r, te, tr, info = e.step(int(a[i]))
-            np.testing.assert_allclose(vo["pointgoal_with_gps_compass"][i], o["pointgoal_with_gps_compass"])
-            assert vr[i] == pytest.approx(r) and vinfo["collisions"][i] == info["collisions"]
+            if done[i]:  # the vector env's autoreset step: the single env's reset
+                obs, info = e.reset()
+                assert vr[i] == 0.0 and not vte[i]
+            else:
+                obs, r, te, tr, info = e.step(a[i])
+                assert vr[i] == r and vte[i] == te and vtr[i] == tr
+            same(i, obs, info)
+        done = vte | vtr
+        stops += int(vte.sum())
+    assert stops >= 2  # the resets were exercised
     envs.close()
 
 

@@ -14,6 +14,7 @@ whether the robot teleports or walks:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +52,57 @@ class BodyCommand:
         return ~np.isnan(self.waypoint[:, 0])
 
 
+class AgentCommand:
+    """:class:`BodyCommand` for one robot in plain floats (the single env's fast path).
+
+    vx, vy, wz : robot frame m/s, m/s, rad/s (zero where ``waypoint`` is used or on STOP);
+    waypoint : (dx, dy) robot frame metres, or None; stop : bool; duration : seconds.
+    """
+
+    __slots__ = ("vx", "vy", "wz", "waypoint", "stop", "duration")
+
+    def __init__(self, vx: float, vy: float, wz: float, waypoint: tuple[float, float] | None, stop: bool,
+                 duration: float) -> None:
+        self.vx, self.vy, self.wz, self.waypoint, self.stop, self.duration = vx, vy, wz, waypoint, stop, duration
+
+    def batched(self) -> BodyCommand:
+        """The same command as a one-robot :class:`BodyCommand`."""
+        wp = (math.nan, math.nan) if self.waypoint is None else self.waypoint
+        return BodyCommand(np.array([[self.vx, self.vy, self.wz]]), np.array([wp], float),
+                           np.array([self.stop]), self.duration)
+
+
+class ActionBox(spaces.Box):
+    """gymnasium's ``Box`` whose :meth:`sample` skips ``Box.sample``'s per-call masks for
+    a float box bounded on every side: the same single ``uniform`` draw, so the same
+    samples from the same seed (random-action loops paid ~20 us a step for it)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        ok = self.dtype.kind == "f" and bool(np.all(self.bounded_below & self.bounded_above))
+        # Box.sample passes low/high to uniform, which converts them to float64 and draws
+        # low + (high - low) * u per entry; equal bounds everywhere go in as two floats
+        lo, hi = self.low.astype(np.float64), self.high.astype(np.float64)
+        if ok and lo.size and (lo == lo.flat[0]).all() and (hi == hi.flat[0]).all():
+            lo, hi = float(lo.flat[0]), float(hi.flat[0])
+        self._uniform_bounds = (lo, hi) if ok else None
+
+    def sample(self, mask: None = None, probability: None = None) -> np.ndarray:
+        b = getattr(self, "_uniform_bounds", None)
+        if b is None or mask is not None or probability is not None:
+            return super().sample(mask, probability)
+        return self.np_random.uniform(low=b[0], high=b[1], size=self.shape).astype(self.dtype)
+
+    @classmethod
+    def batched(cls, space: "ActionBox", n: int) -> "ActionBox":
+        """``gymnasium.vector.utils.batch_space(space, n)`` as an ActionBox (same bounds, same seed state)."""
+        from copy import deepcopy
+
+        repeats = tuple([n] + [1] * space.low.ndim)
+        return cls(low=np.tile(space.low, repeats), high=np.tile(space.high, repeats), dtype=space.dtype,
+                   seed=deepcopy(space.np_random))
+
+
 def _rescale(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return lo + (u + 1.0) * 0.5 * (hi - lo)
 
@@ -75,6 +127,15 @@ class ActionMode:
     def to_command(self, actions: np.ndarray) -> BodyCommand:
         raise NotImplementedError
 
+    def validate_one(self, action):
+        """One action -> plain Python values (a tuple of floats, or an int), exactly the
+        row :meth:`validate` gives; bad input raises as :meth:`validate` does."""
+        raise NotImplementedError
+
+    def command_one(self, a) -> AgentCommand:
+        """:meth:`to_command` of one :meth:`validate_one` value, in plain floats (the same numbers)."""
+        raise NotImplementedError
+
     def _bad(self, what: str) -> InvalidCommandError:
         return InvalidCommandError(f"{self.name} action {what}; the action space is {self.space}")
 
@@ -83,9 +144,9 @@ class _BoxMode(ActionMode):
     dims = 0
 
     def _space(self) -> spaces.Box:
-        return spaces.Box(-1.0, 1.0, shape=(self.dims,), dtype=np.float32)
+        return ActionBox(-1.0, 1.0, shape=(self.dims,), dtype=np.float32)
 
-    def validate(self, action, n: int | None = None) -> np.ndarray:
+    def _as_array(self, action, n: int | None) -> np.ndarray:
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -93,9 +154,22 @@ class _BoxMode(ActionMode):
         want = (self.dims,) if n is None else (n, self.dims)
         if a.shape != want:
             raise self._bad(f"must have shape {want}, got {a.shape}")
+        return a
+
+    def validate(self, action, n: int | None = None) -> np.ndarray:
+        a = self._as_array(action, n)
         if not np.isfinite(a).all():
             raise self._bad(f"holds NaN or inf: {np.round(a, 4).tolist()}")
-        return np.clip(a, -1.0, 1.0).reshape(-1, self.dims)
+        # np.clip's values (the input is finite), without its Python-level dispatch
+        return np.minimum(np.maximum(a, -1.0), 1.0).reshape(-1, self.dims)
+
+    def validate_one(self, action) -> tuple[float, ...]:
+        a = self._as_array(action, None)
+        u = a.tolist()
+        for x in u:
+            if not math.isfinite(x):
+                raise self._bad(f"holds NaN or inf: {np.round(a, 4).tolist()}")
+        return tuple([min(max(x, -1.0), 1.0) for x in u])
 
 
 class VelocityMode(_BoxMode):
@@ -109,6 +183,7 @@ class VelocityMode(_BoxMode):
         self._lo = np.array([lo for lo, _ in ranges])
         self._span = np.array([hi - lo for lo, hi in ranges])
         self._min_speed = np.array([cfg.min_abs_lin_speed, cfg.min_abs_lin_speed, cfg.min_abs_ang_speed])
+        self._one = tuple(zip(self._lo.tolist(), self._span.tolist(), self._min_speed.tolist()))
 
     def to_command(self, actions: np.ndarray) -> BodyCommand:
         c = self.cfg
@@ -117,6 +192,13 @@ class VelocityMode(_BoxMode):
         v[stop] = 0.0
         n = len(actions)
         return BodyCommand(v, np.full((n, 2), np.nan), stop, c.time_step)
+
+    def command_one(self, a: tuple[float, ...]) -> AgentCommand:
+        v = [lo + (u + 1.0) * 0.5 * span for u, (lo, span, _) in zip(a, self._one)]
+        stop = abs(v[0]) < self._one[0][2] and abs(v[1]) < self._one[1][2] and abs(v[2]) < self._one[2][2]
+        if stop:
+            return AgentCommand(0.0, 0.0, 0.0, None, True, self.cfg.time_step)
+        return AgentCommand(v[0], v[1], v[2], None, False, self.cfg.time_step)
 
 
 class WaypointMode(_BoxMode):
@@ -130,12 +212,34 @@ class WaypointMode(_BoxMode):
         w = np.where(stop[:, None], np.nan, w)
         return BodyCommand(np.zeros((len(actions), 3)), w, stop, c.time_step)
 
+    def command_one(self, a: tuple[float, ...]) -> AgentCommand:
+        c = self.cfg
+        x, y = a[0] * c.waypoint_range, a[1] * c.waypoint_range
+        stop = math.sqrt(x * x + y * y) < c.min_waypoint_distance  # np.linalg.norm's sum of squares
+        return AgentCommand(0.0, 0.0, 0.0, None if stop else (x, y), stop, c.time_step)
+
 
 class DiscreteMode(ActionMode):
     name = "discrete"
 
     def _space(self) -> spaces.Discrete:
         return spaces.Discrete(len(DISCRETE_ACTIONS))
+
+    def __init__(self, cfg: EnvConfig) -> None:
+        super().__init__(cfg)
+        t = cfg.time_step
+        # (vx, wz) per action, the numbers to_command writes
+        self._one = ((0.0, 0.0), (cfg.forward_step_size / t, 0.0), (0.0, cfg.turn_angle / t), (0.0, -cfg.turn_angle / t))
+
+    def validate_one(self, action) -> int:
+        if type(action) is int or type(action) is np.int64:  # the common valid inputs, as validate() takes them
+            if 0 <= action < len(DISCRETE_ACTIONS):
+                return int(action)
+        return int(self.validate(action)[0])
+
+    def command_one(self, a: int) -> AgentCommand:
+        vx, wz = self._one[a]
+        return AgentCommand(vx, 0.0, wz, None, a == STOP, self.cfg.time_step)
 
     def validate(self, action, n: int | None = None) -> np.ndarray:
         a = np.asarray(action)
@@ -176,6 +280,7 @@ def make_action_mode(cfg: EnvConfig) -> ActionMode:
 
 
 __all__ = [
+    "ActionBox",
     "ActionMode",
     "BodyCommand",
     "DISCRETE_ACTIONS",

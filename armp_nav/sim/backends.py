@@ -20,16 +20,18 @@ horizontally (the navmesh moves the point onto stairs vertically, which is no co
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError
-from armp_nav.sim.actions import BodyCommand
+from armp_nav.sim.actions import AgentCommand, BodyCommand
 from armp_nav.sim.config import EnvConfig, did_you_mean
 
 MOTION_HZ = 30.0
 COLLISION_EPS = 1e-5  # habitat-sim's EPS in step_filter (on squared distances)
+_PI, _TWO_PI = math.pi, 2 * math.pi
 
 
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:
@@ -103,6 +105,7 @@ class MotionBackend:
         self.state: RobotState | None = None
         self._step_fn = navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding
         self._stance_joints: dict[int, np.ndarray] = {}  # nominal joints tiled for n robots
+        self._contacts_one = np.ones((1, 4), bool)  # step_one's stance contacts (copied into each state)
 
     # ------------------------------------------------------------------ shared
     @property
@@ -162,6 +165,13 @@ class MotionBackend:
     def step(self, cmd: BodyCommand) -> StepOutcome:
         raise NotImplementedError
 
+    def step_one(self, cmd: AgentCommand) -> tuple[bool, int, float, StepOutcome | None]:
+        """:meth:`step` for a one-robot backend given an :class:`AgentCommand` ->
+        (collided, frames, walked, the :class:`StepOutcome` or None when the caller may
+        build it from those three: no guard events, no trajectory)."""
+        out = self.step(cmd.batched())
+        return bool(out.collided[0]), int(out.frames[0]), float(out.walked[0]), out
+
     def close(self) -> None:
         pass
 
@@ -197,6 +207,61 @@ class TeleportBackend(MotionBackend):
             collided=collided, frames=np.where(moving, 1, 0), walked=walked,
             trajectory=[self.state.copy()] if self.record else [],
         )
+
+    def step_one(self, cmd: AgentCommand) -> tuple[bool, int, float, StepOutcome | None]:
+        """:meth:`step` for one robot in plain floats: the same operations in the same
+        order (IEEE doubles either way; the one ``arctan2`` stays numpy's), so the same
+        bits, without numpy's per-call cost on (1, k) arrays."""
+        st = self.state
+        px, py, pz = st.position[0].tolist()
+        yaw = st.yaw.item(0)
+        t = cmd.duration
+        # commanded_target
+        if cmd.stop:
+            tx, ty, tz = px, py, pz
+            new_yaw = yaw
+        else:
+            c, s = math.cos(yaw), math.sin(yaw)
+            w = cmd.waypoint
+            if w is None:
+                lx, ly = cmd.vx * t, cmd.vy * t
+                new_yaw = yaw + cmd.wz * t
+            else:
+                dist = math.sqrt(w[0] * w[0] + w[1] * w[1])
+                scale = min(1.0, self.cfg.waypoint_speed * t / max(dist, 1e-12))
+                lx, ly = w[0] * scale, w[1] * scale
+                new_yaw = yaw + float(np.arctan2(w[1], w[0]))
+            tx = px + (c * lx - s * ly)
+            ty = py + (s * lx + c * ly)
+            tz = pz + 0.0
+        new_yaw = (new_yaw + _PI) % _TWO_PI - _PI
+        # filter_and_collide
+        if cmd.stop:
+            fx, fy, fz = px, py, pz
+            collided = False
+        else:
+            # the (1, 3) query filter_and_collide makes
+            fx, fy, fz = np.asarray(self._step_fn(st.position, np.array([[tx, ty, tz]])), float).reshape(3).tolist()
+            bx, by, ax, ay = tx - px, ty - py, fx - px, fy - py
+            collided = (ax * ax + ay * ay) + COLLISION_EPS < (bx * bx + by * by)
+        dx, dy, dz = fx - px, fy - py, fz - pz
+        walked = math.sqrt(dx * dx + dy * dy + dz * dz)
+        # stance_state
+        half = new_yaw / 2
+        joints = self._stance_joints.get(1)
+        if joints is None:
+            joints = self._stance_joints[1] = np.tile(self.robot.nominal_joints, (1, 1))
+        self.state = RobotState(
+            position=np.array([[fx, fy, fz]]), yaw=np.array([new_yaw]),
+            base_pos=np.array([[fx, fy, fz + self.base_height]]),
+            base_quat=np.array([[0.0, 0.0, math.sin(half), math.cos(half)]]),
+            joint_angles=joints.copy(), contacts=self._contacts_one.copy(),
+        )
+        if self.record:
+            return collided, 0 if cmd.stop else 1, walked, StepOutcome(
+                collided=np.array([collided]), frames=np.array([0 if cmd.stop else 1]), walked=np.array([walked]),
+                trajectory=[self.state.copy()])
+        return collided, 0 if cmd.stop else 1, walked, None
 
 
 class ArmpBackend(MotionBackend):

@@ -63,16 +63,42 @@ class PointNavSim:
         self.task = PointNavTask(self.navmesh, self.n, cfg.success_distance, cfg.success_reward, cfg.slack_reward)
         self.current: list[ep.Episode | None] = [None] * self.n
         self.guard_totals: dict[str, np.ndarray] = {}
-        self.last_outcome: StepOutcome | None = None
+        self._outcome: StepOutcome | None = None
+        self._outcome_one: tuple[bool, int, float] | None = None  # step_one's, built into a StepOutcome on demand
         self._renderer = None
         self._topdown = None
         self._generated = 0
         self.observation_space = self._observation_space()
         self._floor_heights = [float(h) for _, h in self.floors]
         self._floor_names = [name for name, _ in self.floors]
-        if "proprio" in cfg.sensors:
+        self._pointgoal = "pointgoal_with_gps_compass" in cfg.sensors
+        self._proprio = "proprio" in cfg.sensors
+        if self._proprio:
             box = self.observation_space["proprio"]
             self._proprio_bounds = (box.low, box.high)
+            # the bounds as float64 pairs (np.clip's values in observations()), per entry
+            self._proprio_lohi = list(zip(box.low.astype(float).tolist(), box.high.astype(float).tolist()))
+            self._proprio_tail: tuple[bytes, list[float]] = (b"", [])
+
+    @property
+    def last_outcome(self) -> StepOutcome | None:
+        """The last :meth:`step`'s (or :meth:`step_one`'s) :class:`StepOutcome`; None after a reset."""
+        if self._outcome is None and self._outcome_one is not None:
+            collided, frames, walked = self._outcome_one
+            self._outcome = StepOutcome(collided=np.array([collided]), frames=np.array([frames], np.int64),
+                                        walked=np.array([walked]))
+        return self._outcome
+
+    @last_outcome.setter
+    def last_outcome(self, out: StepOutcome | None) -> None:
+        self._outcome = out
+        self._outcome_one = None
+
+    @property
+    def last_trajectory(self) -> list[RobotState]:
+        """The last step's recorded per-frame states (``backend.record``), else []."""
+        out = self._outcome
+        return out.trajectory if out is not None else []
 
     # ------------------------------------------------------------------ setup
     def _episode_list(self) -> list[ep.Episode] | None:
@@ -183,6 +209,23 @@ class PointNavSim:
         r = self.task.update(self.backend.state.position, cmd.stop, out.collided, out.frames, out.walked)
         return r, cmd.stop.copy()
 
+    def step_one(self, action) -> tuple[float, bool]:
+        """:meth:`step` of a one-agent sim (``n == 1``) given one :meth:`ActionMode.validate_one`
+        value -> (reward, terminated), in plain floats where numpy's per-call cost on
+        (1, k) arrays dominated (the same numbers: tests/test_env.py checks it against
+        the batched path bit for bit)."""
+        cmd = self.actions.command_one(action)
+        collided, frames, walked, out = self.backend.step_one(cmd)
+        if out is None:
+            self._outcome, self._outcome_one = None, (collided, frames, walked)
+        else:
+            self.last_outcome = out
+            for k, v in out.guard.items():
+                self.guard_totals.setdefault(k, np.zeros(self.n, np.int64))
+                self.guard_totals[k] += np.asarray(v, np.int64)
+        r = self.task.update_one(self.backend.state.position, cmd.stop, collided, frames, walked)
+        return r, cmd.stop
+
     # ------------------------------------------------------------------ observations
     def observations(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Batched observations of agents ``index`` (default all): each key (k, ...)."""
@@ -212,6 +255,41 @@ class PointNavSim:
             obs["proprio"] = np.clip(p, lo, hi).astype(np.float32)
         return obs
 
+    def observations_one(self) -> dict[str, np.ndarray]:
+        """``{k: v[0] for k, v in observations().items()}`` of a one-agent sim: the same
+        values (float64 arithmetic in plain floats, numpy's arctan2), without the (1, k) arrays."""
+        st: RobotState = self.backend.state
+        c = self.cfg
+        obs: dict[str, np.ndarray] = {}
+        if c.renders:
+            rgb, depth = self.renderer.egocentric(st, 0, depth="depth" in c.sensors)
+            if "rgb" in c.sensors:
+                obs["rgb"] = np.array(rgb)  # a copy, as np.stack made
+            if "depth" in c.sensors:
+                obs["depth"] = np.array(depth)
+        px, py, pz = st.position[0].tolist()
+        if self._pointgoal:
+            yaw = st.yaw.item(0)
+            gx, gy = self.task.goal[0, :2].tolist()
+            dx, dy = gx - px, gy - py
+            phi = (float(np.arctan2(dy, dx)) - yaw + math.pi) % (2 * math.pi) - math.pi
+            obs["pointgoal_with_gps_compass"] = np.array([math.sqrt(dx * dx + dy * dy), phi], np.float32)
+        if self._proprio:
+            x, y, z, w = st.base_quat[0].tolist()
+            p = [st.base_pos.item(0, 2) - pz,  # base height, then _quat_to_6d
+                 1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w),
+                 2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)]
+            lohi = self._proprio_lohi
+            # np.clip's values (NaN stays NaN: max/min return their first argument)
+            p = [min(max(v, lo), hi) for v, (lo, hi) in zip(p, lohi)]
+            joints, contacts = st.joint_angles[0], st.contacts[0]
+            key = joints.tobytes() + contacts.tobytes()
+            if key != self._proprio_tail[0]:  # joints and contacts, clipped (constant while teleporting)
+                tail = joints.tolist() + [1.0 if k else 0.0 for k in contacts.tolist()]
+                self._proprio_tail = (key, [min(max(v, lo), hi) for v, (lo, hi) in zip(tail, lohi[7:])])
+            obs["proprio"] = np.array(p + self._proprio_tail[1], np.float32)
+        return obs
+
     def floor_name(self, z: float) -> str:
         # topdown.floor_index for one height: the highest floor at or below z + 0.3
         h = self._floor_heights
@@ -221,20 +299,21 @@ class PointNavSim:
     def agent_info(self, i: int) -> dict[str, Any]:
         t = self.task
         e = self.current[i]
+        spl, soft_spl = t.measures_one(i)
         info: dict[str, Any] = {
-            "distance_to_goal": float(t.distance[i]),
-            "success": bool(t.success[i]),
-            "spl": float(t.spl[i]),
-            "soft_spl": float(t.soft_spl[i]),
-            "collisions": int(t.collisions[i]),
-            "floor": self.floor_name(float(self.backend.state.position[i, 2])),
-            "path_length": float(t.path_length[i]),
-            "motion_frames": int(t.motion_frames[i]),
-            "unreachable_steps": int(t.unreachable[i]),
+            "distance_to_goal": t.distance.item(i),
+            "success": t.success.item(i),
+            "spl": spl,
+            "soft_spl": soft_spl,
+            "collisions": t.collisions.item(i),
+            "floor": self.floor_name(self.backend.state.position.item(i, 2)),
+            "path_length": t.path_length.item(i),
+            "motion_frames": t.motion_frames.item(i),
+            "unreachable_steps": t.unreachable.item(i),
             "episode_id": e.episode_id if e is not None else "",
         }
         for k, v in self.guard_totals.items():
-            info[f"guard_{k}"] = int(v[i])
+            info[f"guard_{k}"] = v.item(i)
         return info
 
     def batched_info(self) -> dict[str, np.ndarray]:

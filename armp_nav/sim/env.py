@@ -57,17 +57,16 @@ class PointNavEnv(gym.Env):
             raise EnvStateError(
                 "step() called before reset() (or after the episode ended); call env.reset() first"
             )
-        a = self.sim.actions.validate(action)
-        reward, terminated = self.sim.step(a)
-        out = self.sim.last_outcome
-        if out is not None and out.trajectory:
-            self._trajectory += [s.position[0].copy() for s in out.trajectory]
+        sim = self.sim
+        reward, done = sim.step_one(sim.actions.validate_one(action))
+        recorded = sim.last_trajectory
+        if recorded:
+            self._trajectory += [s.position[0].copy() for s in recorded]
         else:
-            self._trajectory.append(self.sim.backend.state.position[0].copy())
-        done = bool(terminated[0])
+            self._trajectory.append(sim.backend.state.position[0].copy())
         if done:
             self._needs_reset = True
-        return self._obs(), float(reward[0]), done, False, self.sim.agent_info(0)
+        return sim.observations_one(), reward, done, False, sim.agent_info(0)
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -81,7 +80,7 @@ class PointNavEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _obs(self) -> dict[str, np.ndarray]:
-        return {k: v[0] for k, v in self.sim.observations().items()}
+        return self.sim.observations_one()
 
     @property
     def episode(self):

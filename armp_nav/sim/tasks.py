@@ -16,7 +16,14 @@ and :class:`PointNavTask`, the per-episode bookkeeping for ``n`` agents.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def _np_max(a: float, b: float) -> float:
+    """``np.maximum`` of two floats (NaN from either side propagates), without numpy."""
+    return a if (a >= b or a != a) else b
 
 
 def spl(success: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
@@ -75,6 +82,10 @@ class PointNavTask:
         self._last = np.zeros((n, 3))
         self._to_goal: dict[tuple, object] = {}
         self._keys: list[tuple | None] = [None] * n  # each agent's goal key, set on reset
+        # each agent's _to_goal entry as (generation, callable); the generation counts
+        # clears of _to_goal, so a held callable is the one the dict would give
+        self._held: list[tuple | None] = [None] * n
+        self._generation = 0
 
     def geodesic(self, positions: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """Geodesic distance of each position to its goal, through a per-goal
@@ -93,7 +104,20 @@ class PointNavTask:
         if f is None:
             if len(self._to_goal) > 64:
                 self._to_goal.clear()
+                self._generation += 1
             f = self._to_goal[key] = self.nm.distance_to(g)
+        return f
+
+    def _agent_field(self, i: int):
+        """Agent ``i``'s ``_field(self._keys[i], self.goal[i])``, without hashing its key every step."""
+        held = self._held[i]
+        if held is not None and held[0] == self._generation:
+            return held[1]
+        key = self._keys[i]
+        if key is None:
+            key = self._keys[i] = self._goal_key(self.goal[i])
+        f = self._field(key, self.goal[i])
+        self._held[i] = (self._generation, f)
         return f
 
     def reset(self, index: np.ndarray, positions: np.ndarray, goals: np.ndarray, start_distance: np.ndarray | None = None) -> None:
@@ -104,6 +128,7 @@ class PointNavTask:
         self.goal[index] = goals
         for i in np.arange(self.n)[index].tolist():
             self._keys[i] = self._goal_key(self.goal[i])
+            self._held[i] = None
         self.distance[index] = d
         self.start_distance[index] = d if start_distance is None else np.asarray(start_distance, float)
         self.path_length[index] = 0.0
@@ -127,10 +152,7 @@ class PointNavTask:
             # as geodesic(positions[idx], self.goal[idx]), with the goal keys kept from reset
             new = np.empty(len(idx))
             for k, i in enumerate(idx.tolist()):
-                key = self._keys[i]
-                if key is None:
-                    key = self._keys[i] = self._goal_key(self.goal[i])
-                new[k] = self._field(key, self.goal[i])(positions[i])
+                new[k] = self._agent_field(i)(positions[i])
             # a point the navmesh cannot connect to the goal (a robot pushed off its island)
             # keeps the last distance, and the event is counted
             bad = ~np.isfinite(new)
@@ -148,6 +170,37 @@ class PointNavTask:
         r = reward(self.distance, d, self.success, self.slack_reward, self.success_reward)
         self.distance = d
         return r
+
+    def update_one(self, positions: np.ndarray, stop: bool, collided: bool, frames: int, walked: float) -> float:
+        """:meth:`update` of a one-agent task (``positions`` (1, 3)) in plain floats ->
+        the reward (the same operations, so the same numbers)."""
+        p = positions[0]
+        prev = d = self.distance.item(0)
+        if p.tolist() != self._last[0].tolist():
+            new = float(self._agent_field(0)(p))
+            if math.isfinite(new):
+                d = new
+            else:
+                self.unreachable[0] += 1
+        self.path_length[0] += walked
+        self._last[0] = p
+        self.collisions[0] += collided
+        self.steps[0] += 1
+        self.motion_frames[0] += frames
+        self.stopped[0] = stop
+        success = bool(stop) and d < self.success_distance
+        self.success[0] = success
+        self.distance[0] = d
+        return self.slack_reward + (prev - d) + self.success_reward * (1.0 if success else 0.0)
+
+    def measures_one(self, i: int) -> tuple[float, float]:
+        """(spl, soft_spl) of agent ``i`` as floats: :func:`spl` / :func:`soft_spl` of its entries."""
+        l, p = self.start_distance.item(i), self.path_length.item(i)
+        s = 1.0 if self.success.item(i) else 0.0
+        spl_i = s * l / _np_max(_np_max(p, l), 1e-12)
+        l = _np_max(l, 1e-12)
+        soft = _np_max(0.0, 1.0 - self.distance.item(i) / l)
+        return spl_i, soft * l / _np_max(l, p)
 
     @property
     def spl(self) -> np.ndarray:

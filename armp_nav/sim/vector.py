@@ -24,6 +24,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from armp_nav.errors import EnvStateError, InvalidConfigError
+from armp_nav.sim.actions import ActionBox
 from armp_nav.sim.config import EnvConfig
 from armp_nav.sim.core import PointNavSim
 
@@ -45,7 +46,10 @@ class PointNavVectorEnv(VectorEnv):
         self.sim = PointNavSim(self.config, n=self.num_envs)
         self.single_action_space = self.sim.actions.space
         self.single_observation_space = self.sim.observation_space
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        if isinstance(self.single_action_space, ActionBox):  # batch_space's Box, with the cheaper sample()
+            self.action_space = ActionBox.batched(self.single_action_space, self.num_envs)
+        else:
+            self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(self.num_envs)]
         self._autoreset = np.zeros(self.num_envs, bool)
