@@ -17,6 +17,8 @@ stood up again (``ARMP.reset(index=...)``); the others keep walking undisturbed.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from armp_nav.sim.actions import BodyCommand
@@ -38,6 +40,10 @@ class BatchedArmp:
         self.surface = self._surface(cfg.scene)
         self.frame = None
         self._position = np.zeros((self.n, 3))
+        from armp_nav.robot import aliengo
+
+        r = aliengo()
+        self._ground_offset = np.array([0.0, 0.0, r.standing_height + r.foot_radius])  # trunk origin -> ground
 
     @staticmethod
     def _surface(scene: str):
@@ -51,13 +57,19 @@ class BatchedArmp:
 
     # ------------------------------------------------------------------ state
     def _ground_points(self, base_pos: np.ndarray) -> np.ndarray:
-        from armp_nav.robot import aliengo
-
-        r = aliengo()
-        q = base_pos - np.array([0.0, 0.0, r.standing_height + r.foot_radius])
+        if self.n == 1:  # one robot: one (3,) query and plain floats (the same numbers)
+            x, y, z = base_pos[0].tolist()
+            q = [x - 0.0, y - 0.0, z - self._ground_offset.item(2)]
+            h = self.nm.height_at(np.array(q))
+            if math.isfinite(h):
+                return np.array([[q[0], q[1], h]])
+        q = base_pos - self._ground_offset
         h = np.asarray(self.nm.height_at(q), float).reshape(-1)
-        out = q.copy()
         ok = np.isfinite(h)
+        if ok.all():  # the common case: every trunk above the navmesh
+            q[:, 2] = h
+            return q
+        out = q.copy()
         out[ok, 2] = h[ok]
         if (~ok).any():
             snapped = np.asarray(self.nm.snap_point(q[~ok], max_search_radius=_SNAP_RADIUS), float).reshape(-1, 3)
@@ -67,18 +79,24 @@ class BatchedArmp:
             out[fix[~good]] = self._position[fix[~good]]  # keep the last known point
         return out
 
-    def _state_of(self, f) -> RobotState:
+    def _state_of(self, f, ground: bool = True) -> RobotState:
+        """The robots' state in frame ``f``; ``ground=False`` keeps ``_position`` as their
+        navmesh points (already computed for this very frame)."""
         base = np.asarray(f.base_pos, float).reshape(self.n, 3)
         quat = np.asarray(f.base_quat, float).reshape(self.n, 4)
-        self._position = self._ground_points(base)
+        if ground:
+            self._position = self._ground_points(base)
         return RobotState(
             position=self._position.copy(), yaw=quat_yaw(quat), base_pos=base.copy(), base_quat=quat.copy(),
             joint_angles=np.asarray(f.joint_angles, float).reshape(self.n, 12).copy(),
             contacts=np.asarray(f.contacts, bool).reshape(self.n, 4).copy(),
         )
 
-    def state(self) -> RobotState:
-        return self._state_of(self.frame)
+    def state(self, ground: bool = True) -> RobotState:
+        """The state in the current frame; ``ground=False`` right after :meth:`run` reuses
+        the ground points it computed for that frame (the same numbers: computing them
+        again from the same trunk positions and the same last points gives them back)."""
+        return self._state_of(self.frame, ground)
 
     # ------------------------------------------------------------------ interface
     def reset(self, index: np.ndarray, positions: np.ndarray, yaws: np.ndarray) -> None:
@@ -121,21 +139,22 @@ class BatchedArmp:
         step {kind: (n,)}, walked (n,) metres the robot's navmesh point travelled in 3D,
         as the teleport backend and ``find_path`` measure)."""
         cmds = self.commands(cmd, st)
-        before = {k: np.asarray(v, np.int64).reshape(self.n).copy() for k, v in self.frame.guard.items()}
+        before = {k: np.array(v, np.int64).reshape(self.n) for k, v in self.frame.guard.items()}
         traj: list[RobotState] = []
-        walked = np.zeros(self.n)
-        prev = self._position.copy()
+        points = [self._position.copy()]
         for _ in range(max(1, frames)):
             self.frame = self.planner.step(cmds)
             if record:
                 s = self._state_of(self.frame)
                 traj.append(s)
-                pos = s.position
+                points.append(s.position)
             else:  # only the ground point per frame; the full state is built once after the step
-                pos = self._position = self._ground_points(np.asarray(self.frame.base_pos, float).reshape(self.n, 3))
-            # the ground point's 3D travel: on stairs it climbs as the navmesh path does
-            walked += np.linalg.norm(pos - prev, axis=1)
-            prev = pos
+                self._position = self._ground_points(np.asarray(self.frame.base_pos, float).reshape(self.n, 3))
+                points.append(self._position)
+        # the ground point's 3D travel: on stairs it climbs as the navmesh path does.  The
+        # frames' distances summed in frame order (cumsum), as one += per frame would
+        p = np.stack(points)
+        walked = np.cumsum(np.linalg.norm(p[1:] - p[:-1], axis=2), axis=0)[-1]
         guard = {k: np.asarray(v, np.int64).reshape(self.n) - before.get(k, 0) for k, v in self.frame.guard.items()}
         return traj, guard, walked
 

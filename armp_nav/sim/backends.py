@@ -292,7 +292,7 @@ class ArmpBackend(MotionBackend):
             collided[moving] = col
         frames = int(round(cmd.duration * MOTION_HZ))
         trajectory, guard, walked = self.adapter.run(cmd, st, frames, record=self.record)
-        self.state = self.adapter.state()
+        self.state = self.adapter.state(ground=False)
         return StepOutcome(collided=collided, frames=np.full(self.n, frames), walked=walked, guard=guard,
                            trajectory=trajectory)
 
