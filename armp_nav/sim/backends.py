@@ -131,12 +131,14 @@ class MotionBackend:
             local[wp] = w * scale[:, None]
             new_yaw = new_yaw.copy()
             new_yaw[wp] = yaw[wp] + np.arctan2(w[:, 1], w[:, 0])
-        dx = c * local[:, 0] - s * local[:, 1]
-        dy = s * local[:, 0] + c * local[:, 1]
-        target = position + np.column_stack([dx, dy, np.zeros_like(dx)])
+        step = np.zeros_like(position, dtype=float)  # (dx, dy, 0)
+        step[:, 0] = c * local[:, 0] - s * local[:, 1]
+        step[:, 1] = s * local[:, 0] + c * local[:, 1]
+        target = position + step
         stop = cmd.stop
-        target[stop] = position[stop]
-        new_yaw = np.where(stop, yaw, new_yaw)
+        if stop.any():
+            target[stop] = position[stop]
+            new_yaw = np.where(stop, yaw, new_yaw)
         return target, wrap_angle(new_yaw)
 
     def filter_and_collide(self, position: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,12 +197,15 @@ class TeleportBackend(MotionBackend):
         st = self.state
         target, new_yaw = self.commanded_target(cmd, st.position, st.yaw)
         moving = ~cmd.stop
-        filtered = st.position.copy()
-        collided = np.zeros(self.n, bool)
-        if moving.any():
-            f, col = self.filter_and_collide(st.position[moving], target[moving])
-            filtered[moving] = f
-            collided[moving] = col
+        if moving.all():  # the same query as below, without the masked copies
+            filtered, collided = self.filter_and_collide(st.position, target)
+        else:
+            filtered = st.position.copy()
+            collided = np.zeros(self.n, bool)
+            if moving.any():
+                f, col = self.filter_and_collide(st.position[moving], target[moving])
+                filtered[moving] = f
+                collided[moving] = col
         walked = np.linalg.norm(filtered - st.position, axis=1)
         self.state = self.stance_state(filtered, new_yaw)
         return StepOutcome(

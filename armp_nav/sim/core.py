@@ -76,6 +76,7 @@ class PointNavSim:
         if self._proprio:
             box = self.observation_space["proprio"]
             self._proprio_bounds = (box.low, box.high)
+            self._proprio_bounds64 = (box.low.astype(np.float64), box.high.astype(np.float64))
             # the bounds as float64 pairs (np.clip's values in observations()), per entry
             self._proprio_lohi = list(zip(box.low.astype(float).tolist(), box.high.astype(float).tolist()))
             self._proprio_tail: tuple[bytes, list[float]] = (b"", [])
@@ -243,16 +244,18 @@ class PointNavSim:
                 obs["rgb"] = np.stack(rgbs)
             if "depth" in c.sensors:
                 obs["depth"] = np.stack(depths)
-        if "pointgoal_with_gps_compass" in c.sensors:
+        if self._pointgoal:
             obs["pointgoal_with_gps_compass"] = pointgoal_polar(st.position[idx], st.yaw[idx], self.task.goal[idx])
-        if "proprio" in c.sensors:
-            ground = st.position[idx, 2]
-            p = np.concatenate([
-                (st.base_pos[idx, 2] - ground)[:, None], _quat_to_6d(st.base_quat[idx]), st.joint_angles[idx],
-                st.contacts[idx].astype(float),
-            ], axis=1)
-            lo, hi = self._proprio_bounds
-            obs["proprio"] = np.clip(p, lo, hi).astype(np.float32)
+        if self._proprio:
+            base_z = st.base_pos[idx, 2]
+            p = np.empty((len(base_z), PROPRIO_DIM))
+            np.subtract(base_z, st.position[idx, 2], out=p[:, 0])
+            p[:, 1:7] = _quat_to_6d(st.base_quat[idx])
+            p[:, 7:19] = st.joint_angles[idx]
+            p[:, 19:23] = st.contacts[idx]
+            lo, hi = self._proprio_bounds64
+            # np.clip(p, lo, hi)'s values (NaN stays NaN), cast to float32 as astype does
+            obs["proprio"] = np.minimum(np.maximum(p, lo, out=p), hi, out=p).astype(np.float32)
         return obs
 
     def observations_one(self) -> dict[str, np.ndarray]:
@@ -318,16 +321,14 @@ class PointNavSim:
 
     def batched_info(self) -> dict[str, np.ndarray]:
         t = self.task
-        from armp_nav.topdown import floor_index
-
-        fl = floor_index(self.backend.state.position[:, 2], self._floor_heights)
+        floor = self.floor_name  # topdown.floor_index per height
         info: dict[str, np.ndarray] = {
             "distance_to_goal": t.distance.copy(),
             "success": t.success.copy(),
             "spl": t.spl,
             "soft_spl": t.soft_spl,
             "collisions": t.collisions.copy(),
-            "floor": np.array([self.floors[int(k)][0] for k in fl], dtype=object),
+            "floor": np.array([floor(z) for z in self.backend.state.position[:, 2].tolist()], dtype=object),
             "path_length": t.path_length.copy(),
             "motion_frames": t.motion_frames.copy(),
             "unreachable_steps": t.unreachable.copy(),

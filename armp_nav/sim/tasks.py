@@ -45,10 +45,11 @@ def pointgoal_polar(position: np.ndarray, yaw: np.ndarray, goal: np.ndarray) -> 
     ``rho`` the horizontal distance to the goal and ``phi`` its bearing from the robot's
     heading, counter-clockwise positive (goal to the left is phi > 0), in (-pi, pi]."""
     d = np.asarray(goal, float)[..., :2] - np.asarray(position, float)[..., :2]
-    rho = np.linalg.norm(d, axis=-1)
     phi = np.arctan2(d[..., 1], d[..., 0]) - np.asarray(yaw, float)
-    phi = (phi + np.pi) % (2 * np.pi) - np.pi
-    return np.stack([rho, phi], axis=-1).astype(np.float32)
+    out = np.empty(phi.shape + (2,), np.float32)  # float64 -> float32 on assignment, as astype
+    out[..., 0] = np.sqrt((d * d).sum(-1))  # np.linalg.norm(d, axis=-1)'s sum of squares
+    out[..., 1] = (phi + np.pi) % (2 * np.pi) - np.pi
+    return out
 
 
 def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray, slack: float, success_reward: float) -> np.ndarray:
@@ -150,14 +151,16 @@ class PointNavTask:
         if moved.any():
             idx = np.nonzero(moved)[0]
             # as geodesic(positions[idx], self.goal[idx]), with the goal keys kept from reset
-            new = np.empty(len(idx))
-            for k, i in enumerate(idx.tolist()):
-                new[k] = self._agent_field(i)(positions[i])
+            field = self._agent_field
+            new = np.array([field(i)(p) for i, p in zip(idx.tolist(), positions[idx])], float)
             # a point the navmesh cannot connect to the goal (a robot pushed off its island)
             # keeps the last distance, and the event is counted
             bad = ~np.isfinite(new)
-            self.unreachable[idx[bad]] += 1
-            d[idx[~bad]] = new[~bad]
+            if bad.any():
+                self.unreachable[idx[bad]] += 1
+                d[idx[~bad]] = new[~bad]
+            else:
+                d[idx] = new
         if walked is None:
             walked = np.linalg.norm(positions - self._last, axis=1)
         self.path_length += walked

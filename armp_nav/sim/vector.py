@@ -129,9 +129,10 @@ class PointNavVectorEnv(VectorEnv):
     def _infos(self) -> dict[str, Any]:
         info = self.sim.batched_info()
         out: dict[str, Any] = {}
+        mask = np.ones(self.num_envs, bool)
         for k, v in info.items():
             out[k] = v
-            out[f"_{k}"] = np.ones(self.num_envs, bool)
+            out[f"_{k}"] = mask.copy()
         return out
 
     def render(self):
