@@ -355,6 +355,30 @@ def test_own_vector_env_matches_single_envs_bit_for_bit(mode):
     envs.close()
 
 
+def test_single_agent_observations_match_the_batched_ones_when_clipped():
+    """observations_one (plain floats) against observations() (arrays) on states whose
+    proprio needs np.clip: out-of-range base height, a non-unit quaternion, NaN and
+    out-of-range joints."""
+    env = PointNavEnv(scene="obstacle_corridor", motion="teleport", **NO_CAMERA)
+    env.reset(seed=0)
+    sim = env.sim
+    states = []
+    for dz, quat, joint in [(5.0, (0.9, 0.9, 0.0, 0.9), np.nan), (-5.0, (0.0, 0.0, -0.0, -1.0), 100.0),
+                            (0.5, (0.0, 0.0, 0.3, 0.95), -0.0)]:
+        st = sim.backend.state.copy()
+        st.base_pos[0, 2] += dz
+        st.base_quat[0] = quat
+        st.joint_angles[0, 3] = joint
+        st.contacts[0, 1] = False
+        states.append(st)
+    for st in states:
+        sim.backend.state = st
+        one, rows = sim.observations_one(), {k: v[0] for k, v in sim.observations().items()}
+        assert one.keys() == rows.keys()
+        for k in rows:
+            assert one[k].dtype == rows[k].dtype and one[k].tobytes() == rows[k].tobytes(), (k, one[k], rows[k])
+
+
 def test_own_vector_env_autoresets_next_step():
     envs = gym.make_vec(ENV_ID, num_envs=2, scene="obstacle_corridor", motion="teleport", action_mode="discrete",
                         **NO_CAMERA)

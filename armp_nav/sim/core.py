@@ -80,6 +80,8 @@ class PointNavSim:
             # the bounds as float64 pairs (np.clip's values in observations()), per entry
             self._proprio_lohi = list(zip(box.low.astype(float).tolist(), box.high.astype(float).tolist()))
             self._proprio_tail: tuple[bytes, list[float]] = (b"", [])
+            head = self._proprio_lohi[:7]  # base height and the 6D orientation
+            self._proprio_head = (max(lo for lo, _ in head), min(hi for _, hi in head))
 
     @property
     def last_outcome(self) -> StepOutcome | None:
@@ -273,7 +275,7 @@ class PointNavSim:
         px, py, pz = st.position[0].tolist()
         if self._pointgoal:
             yaw = st.yaw.item(0)
-            gx, gy = self.task.goal[0, :2].tolist()
+            gx, gy, _ = self.task.goal.tolist()[0]
             dx, dy = gx - px, gy - py
             phi = (float(np.arctan2(dy, dx)) - yaw + math.pi) % (2 * math.pi) - math.pi
             obs["pointgoal_with_gps_compass"] = np.array([math.sqrt(dx * dx + dy * dy), phi], np.float32)
@@ -283,8 +285,11 @@ class PointNavSim:
                  1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w),
                  2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)]
             lohi = self._proprio_lohi
-            # np.clip's values (NaN stays NaN: max/min return their first argument)
-            p = [min(max(v, lo), hi) for v, (lo, hi) in zip(p, lohi)]
+            # np.clip's values: nothing to do when all lie inside the head's tightest bounds
+            # (a NaN may pass this test: it stays NaN either way), else per entry (max/min
+            # return their first argument for a NaN, as np.clip keeps it)
+            if not (self._proprio_head[0] <= min(p) and max(p) <= self._proprio_head[1]):
+                p = [min(max(v, lo), hi) for v, (lo, hi) in zip(p, lohi)]
             joints, contacts = st.joint_angles[0], st.contacts[0]
             key = joints.tobytes() + contacts.tobytes()
             if key != self._proprio_tail[0]:  # joints and contacts, clipped (constant while teleporting)
