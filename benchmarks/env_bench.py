@@ -4,6 +4,7 @@ without 128 x 128 RGB-D rendering, one env and the batched vector env (4 and 16)
     python benchmarks/env_bench.py                   # every configuration, table to stdout
     python benchmarks/env_bench.py --write           # ... and benchmarks/results/env.md
     python benchmarks/env_bench.py --motion teleport --quick
+    python benchmarks/env_bench.py --breakdown       # where a teleport step's time goes (us per piece)
 
 Random velocity actions (seeded; 0.5 s steps), the two_story_house scene with its
 same-floor episode set, after a warm-up of a few steps.  SPS counts agent-steps: a vector
@@ -128,6 +129,70 @@ def components(scene: str, width: int, model: str | None, armp: bool) -> list[tu
     return out
 
 
+def step_breakdown(scene: str, steps: int = 3000) -> tuple[float, list[tuple[str, float]]]:
+    """Where one teleport step goes (1 env, velocity, no rendering): each piece of
+    ``env.step(env.action_space.sample())`` wrapped in a CPU-time accumulator (so other
+    jobs on a shared box count less) -> (plain loop us/step in CPU time, [(piece, mean
+    us)]).  Each wrapper's clock reads add about a microsecond to its piece; the plain
+    loop runs unwrapped first."""
+    clock = time.process_time
+    env = make("teleport", False, 1, scene, 32)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    u = env.unwrapped
+    sim = u.sim
+
+    def loop(k: int) -> None:
+        for _ in range(k):
+            _, _, te, tr, _ = env.step(env.action_space.sample())
+            if te or tr:
+                env.reset()
+
+    loop(300)
+    t = time.process_time()
+    loop(steps)
+    plain = (time.process_time() - t) / steps * 1e6
+    acc: dict[str, float] = {}
+
+    def timed(fn, label):
+        def w(*a, **k):
+            t0 = clock()
+            r = fn(*a, **k)
+            acc[label] = acc.get(label, 0.0) + clock() - t0
+            return r
+        return w
+
+    field = sim.task._field
+    sim.task._field = lambda key, g: timed(field(key, g), "navmesh distance_to(goal)")
+    sim.task._held = [None]
+    sim.backend._step_fn = timed(sim.backend._step_fn, "navmesh try_step")
+    env.action_space.sample = timed(env.action_space.sample, "action_space.sample()")
+    sim.actions.validate_one = timed(sim.actions.validate_one, "action validation")
+    sim.actions.command_one = timed(sim.actions.command_one, "action -> body command")
+    sim.backend.step_one = timed(sim.backend.step_one, "teleport backend step")
+    sim.task.update_one = timed(sim.task.update_one, "task: reward, success, path length, ...")
+    sim.observations_one = timed(sim.observations_one, "observations (pointgoal, proprio)")
+    sim.agent_info = timed(sim.agent_info, "info dict (SPL, soft SPL, floor, ...)")
+    u.step = timed(u.step, "PointNavEnv.step")
+    step = timed(env.step, "loop")
+    for _ in range(steps):
+        _, _, te, tr, _ = step(env.action_space.sample())
+        if te or tr:
+            env.reset()
+    env.close()
+    us = {k: v / steps * 1e6 for k, v in acc.items()}
+    us["teleport backend step"] -= us["navmesh try_step"]
+    us["task: reward, success, path length, ..."] -= us["navmesh distance_to(goal)"]
+    inner = ["action validation", "action -> body command", "teleport backend step", "navmesh try_step",
+             "task: reward, success, path length, ...", "navmesh distance_to(goal)",
+             "observations (pointgoal, proprio)", "info dict (SPL, soft SPL, floor, ...)"]
+    rows = [("action_space.sample()", us["action_space.sample()"]),
+            ("gymnasium wrappers (TimeLimit, OrderEnforcing, PassiveEnvChecker)", us["loop"] - us["PointNavEnv.step"])]
+    rows += [(k, us[k]) for k in inner]
+    rows.append(("PointNavEnv.step glue (trajectory, flags)", us["PointNavEnv.step"] - sum(us[k] for k in inner)))
+    return plain, rows
+
+
 def armp_ok(model: str | None) -> tuple[bool, str]:
     try:
         from armp_nav.motion.planner import ARMP
@@ -151,7 +216,17 @@ def main(argv=None) -> int:
                    help="torch intra-op threads (default 1: on a shared 2-core box 2 threads ran the batched "
                    "network 2.7x slower)")
     p.add_argument("--write", action="store_true", help="write benchmarks/results/env.md")
+    p.add_argument("--breakdown", action="store_true",
+                   help="only print where a teleport step's time goes (us per piece) and exit")
     args = p.parse_args(argv)
+    if args.breakdown:
+        plain, rows = step_breakdown(args.scene)
+        print(f"teleport, 1 env, no rendering: {plain:.1f} us per step (CPU time) = {1e6 / plain:.0f} SPS; per piece "
+              "(instrumented, mean us):")
+        for label, us in rows:
+            print(f"  {label:68s} {us:7.1f}")
+        print(f"  {'sum':68s} {sum(us for _, us in rows):7.1f}")
+        return 0
     secs = 1.0 if args.quick else args.seconds
     if args.torch_threads:
         import torch
