@@ -1,0 +1,617 @@
+"""Exact geodesics: a visibility graph over the navmesh's reflex corners.
+
+A shortest path in a polygonal domain bends only at reflex corners of the free
+space, and only where it is tangent to the obstacle there.  The navigable cells of
+one layer form such a domain; links carry it across stairs and ramps.  So:
+
+* **corners** — a cell corner where three navigable cells meet and the fourth
+  (diagonal) is not reachable is a reflex corner; the missing quadrant is its
+  obstacle;
+* **line of sight** — a straight xy segment is walked rectangle by rectangle
+  (the decomposition of :mod:`navmesh.pathfind`): from the rectangle it is in, to the
+  neighbour across the portal where it leaves, until it ends (visible) or leaves
+  through an edge with no portal (blocked).  Its length adds the 3D pieces between
+  the portal crossings (portal heights), as ``find_path`` measures paths;
+* **graph** — every pair of corners that see each other and are tangent at both
+  ends is an edge; all-pairs shortest distances are computed once (lazily);
+* **query** — the start and goal connect to the corners they see (only corners in
+  the ellipse that could beat a known path are tried) and the best
+  ``d(s, c_i) + D[i, j] + d(c_j, g)`` wins.
+
+Rays start and end a hair (1e-6 of a cell) inside their segment, so a ray from a
+corner starts in the cell it enters, not in the obstacle beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from navmesh.heightfield import Grid, diagonal_neighbours
+from navmesh.pathfind import Rects, rect_bounds
+
+_TOL = 1e-7  # m, slack when matching an exit point to a portal
+ON_CORNER = 1e-4  # m (3D): a path end this close to a reflex corner stands on it
+TANGENT_SLACK = 1e-4  # rad (about): see tangent()
+TANGENT_HAIR = 2e-6  # m: see tangent()
+_QUADS = ((0, 1, 1, 1), (2, 1, -1, 1), (2, 3, -1, -1), (0, 3, 1, -1))  # (x link, y link, sx, sy)
+
+
+@dataclass
+class RectIndex:
+    """Rectangle boxes and the portals on each of their sides, for walking rays."""
+
+    box: np.ndarray  # (R, 4) x0, x1, y0, y1 world
+    stride: float  # key stride between (rect, side) groups: the grid's extent + 1 m
+    group: np.ndarray  # (E,) rect * 4 + side
+    key: np.ndarray  # (E,) sorted group * stride + lo
+    lo: np.ndarray  # (E,) along-coordinate range of the portal (relative to the grid origin)
+    hi: np.ndarray
+    nb: np.ndarray  # (E,) rectangle across
+    z0: np.ndarray  # (E,) heights at lo / hi
+    z1: np.ndarray
+    dz: np.ndarray  # (E,) height change per metre along the portal
+
+
+def rect_index(grid: Grid, col: np.ndarray, rects: Rects) -> RectIndex:
+    box = rect_bounds(grid, col, rects.rect, rects.count)
+    cs = grid.cell_size
+    ox, oy = grid.origin
+    p = rects.portals
+    other = 1 - p.axis
+    org = np.array([ox, oy])
+    lo = p.p0[np.arange(len(p.axis)), other] - org[other]
+    hi = p.p1[np.arange(len(p.axis)), other] - org[other]
+    # low-side rect sees the portal on its + side (0 / 1), the high-side rect on its - side (2 / 3)
+    rect = np.concatenate([p.rect_a, p.rect_b])
+    side = np.concatenate([p.axis, p.axis + 2])
+    nb = np.concatenate([p.rect_b, p.rect_a])
+    lo2, hi2 = np.concatenate([lo, lo]), np.concatenate([hi, hi])
+    z0, z1 = np.concatenate([p.p0[:, 2], p.p0[:, 2]]), np.concatenate([p.p1[:, 2], p.p1[:, 2]])
+    stride = float(max(grid.nx, grid.ny) * cs + 1.0)
+    group = rect * 4 + side
+    key = group * stride + lo2
+    order = np.argsort(key, kind="stable")
+    lo2, hi2, z0, z1 = lo2[order], hi2[order], z0[order], z1[order]
+    dz = (z1 - z0) / np.maximum(hi2 - lo2, 1e-12)
+    return RectIndex(box, stride, group[order], key[order], lo2, hi2, nb[order], z0, z1, dz)
+
+
+def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarray, b: np.ndarray, record: bool = False):
+    """Walk segments a -> b (n, 3) from rectangle ``ra`` and see whether they end in ``rb``.
+
+    Returns (visible (n,) bool, length (n,) m along the surface, crossings) where
+    crossings, when ``record``, is ``(ray (k,), point (k, 3))``: every portal crossing,
+    in walking order within each ray.
+    """
+    n = len(ra)
+    org = np.asarray(grid.origin)
+    a2 = a[:, :2]
+    d = b[:, :2] - a2
+    cur = ra.astype(np.int64).copy()
+    t = np.zeros(n)
+    prev = a.copy()
+    length = np.zeros(n)
+    visible = np.zeros(n, dtype=bool)
+    rec_ray: list[np.ndarray] = []
+    rec_pt: list[np.ndarray] = []
+    movx, movy = d[:, 0] != 0, d[:, 1] != 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(d != 0, 1.0 / d, 0.0)
+    colx = np.where(d[:, 0] > 0, 1, 0)  # which box bound each ray meets in x (x1 or x0), y (y1 or y0)
+    coly = np.where(d[:, 1] > 0, 3, 2)
+    sidex = np.where(d[:, 0] > 0, 0, 2)
+    sidey = np.where(d[:, 1] > 0, 1, 3)
+    active = np.nonzero(cur >= 0)[0]
+    for _ in range(4 * len(ix.box) + 8):
+        if active.size == 0:
+            break
+        r = cur[active]
+        tx = np.where(movx[active], (ix.box[r, colx[active]] - a2[active, 0]) * inv[active, 0], np.inf)
+        ty = np.where(movy[active], (ix.box[r, coly[active]] - a2[active, 1]) * inv[active, 1], np.inf)
+        texit = np.minimum(tx, ty)
+        done = texit >= 1.0
+        if done.any():
+            i = active[done]
+            visible[i[cur[i] == rb[i]]] = True
+            q = b[i] - prev[i]
+            length[i] += np.sqrt(np.einsum("ij,ij->i", q, q))
+            go = ~done
+            active, r, tx, ty, texit = active[go], r[go], tx[go], ty[go], texit[go]
+            if active.size == 0:
+                break
+        i = active
+        texit = np.maximum(texit, t[i])
+        xside = tx <= ty
+        e = a2[i] + texit[:, None] * d[i]
+        eo = e - org
+        nb, z = _lookup(ix, r, np.where(xside, sidex[i], sidey[i]), np.where(xside, eo[:, 1], eo[:, 0]))
+        # an exit exactly through a corner: the other side's portal may be the way on
+        tie = (nb < 0) & (np.abs(tx - ty) < 1e-12)
+        if tie.any():
+            nb2, z2 = _lookup(ix, r, np.where(xside, sidey[i], sidex[i]), np.where(xside, eo[:, 0], eo[:, 1]))
+            use = tie & (nb2 >= 0)
+            nb = np.where(use, nb2, nb)
+            z = np.where(use, z2, z)
+        keep = nb >= 0
+        j = i[keep]
+        pt = np.empty((len(j), 3))
+        pt[:, :2] = e[keep]
+        pt[:, 2] = z[keep]
+        q = pt - prev[j]
+        length[j] += np.sqrt(np.einsum("ij,ij->i", q, q))
+        prev[j] = pt
+        t[j] = texit[keep]
+        cur[j] = nb[keep]
+        if record:
+            rec_ray.append(j)
+            rec_pt.append(pt)
+        active = j
+    if not record:
+        return visible, length, None
+    if rec_ray:
+        ray, pts = np.concatenate(rec_ray), np.concatenate(rec_pt)
+        order = np.argsort(ray, kind="stable")  # iterations are in walking order
+        return visible, length, (ray[order], pts[order])
+    return visible, length, (np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+
+
+def _lookup(ix: RectIndex, rect: np.ndarray, side: np.ndarray, along: np.ndarray):
+    """Portal of ``rect`` on ``side`` containing ``along``: (neighbour rect or -1, height)."""
+    if len(ix.key) == 0:
+        return np.full(len(rect), -1), np.zeros(len(rect))
+    group = rect * 4 + side
+    pos = np.searchsorted(ix.key, group * ix.stride + along + _TOL, side="right") - 1
+    pos[pos < 0] = 0
+    lo = ix.lo[pos]
+    inside = (ix.group[pos] == group) & (lo - _TOL <= along) & (along <= ix.hi[pos] + _TOL)
+    z0 = ix.z0[pos]
+    z = z0 + (along - lo) * ix.dz[pos]
+    return np.where(inside, ix.nb[pos], -1), z
+
+
+@dataclass
+class CornerGraph:
+    xyz: np.ndarray  # (C, 3) corner points on their surface
+    quad: np.ndarray  # (C, 2) obstacle quadrant signs (sx, sy)
+    island: np.ndarray  # (C,)
+    dist: np.ndarray  # (C, C) geodesic distances over the graph (inf where none)
+    pred: np.ndarray  # (C, C) predecessors
+    rect_start: np.ndarray  # (R + 1,) CSR offsets: corners on each rectangle's boundary
+    rect_corner: np.ndarray  # corner ids
+    edge_id: dict  # (i, j) with i < j -> edge index
+    edge_start: np.ndarray  # (E + 1,) CSR offsets into edge_pts
+    edge_pts: np.ndarray  # (K, 3) portal crossings of each edge walked from i to j
+
+
+def corners(grid: Grid, col: np.ndarray, z: np.ndarray, links: np.ndarray, island: np.ndarray):
+    """Reflex corners: (xyz (C, 3), quadrant (C, 2), island (C,))."""
+    diag = diagonal_neighbours(links)
+    c = grid.centers(col)
+    h = 0.5 * grid.cell_size
+    pts, quad, isl = [], [], []
+    for k, (lx, ly, sx, sy) in enumerate(_QUADS):
+        m = (links[:, lx] >= 0) & (links[:, ly] >= 0) & (diag[:, k] < 0)
+        s = np.nonzero(m)[0]
+        # a hair (1e-5 of a cell) off the obstacle, so paths touching it stay on navigable cells
+        inset = h * (1 - 2e-5)
+        pts.append(np.column_stack([c[s, 0] + sx * inset, c[s, 1] + sy * inset, z[s]]))
+        quad.append(np.tile([sx, sy], (len(s), 1)))
+        isl.append(island[s])
+    return np.concatenate(pts), np.concatenate(quad), np.concatenate(isl)
+
+
+def tangent(quad: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Whether a line through a corner in direction u (n, 2) keeps its obstacle quadrant on
+    one side, to within ``TANGENT_SLACK`` rad or ``TANGENT_HAIR`` m across: corners sit a
+    hair (1e-5 of a cell) off their obstacle, so a ray along the obstacle's edge from a
+    point on that edge (a robot against a wall) leans into the quadrant by that hair.  Tangency only prunes the search;
+    the walk decides visibility, so a little slack never gives a wrong length."""
+    u2 = u[:, 0] ** 2 + u[:, 1] ** 2
+    return (quad[:, 0] * u[:, 0]) * (quad[:, 1] * u[:, 1]) <= TANGENT_SLACK * u2 + TANGENT_HAIR * np.sqrt(u2) + 1e-15
+
+
+def locate_rect(nm, p: np.ndarray) -> np.ndarray:
+    """Rectangle (n,) of the cell under each point (its own surface within 0.5 m), -1 none."""
+    s = nm._locate(p, 0.5)
+    return np.where(s >= 0, nm._rects.rect[np.maximum(s, 0)], -1)
+
+
+def nudged(p: np.ndarray, q: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Segment ends moved ``eps`` toward each other (xy), for locating their rectangles."""
+    d = q[:, :2] - p[:, :2]
+    L = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    u = d / L
+    p2, q2 = p.copy(), q.copy()
+    p2[:, :2] += eps * u
+    q2[:, :2] -= eps * u
+    return p2, q2
+
+
+def build_graph(nm, max_corners: int, batch: int = 20000) -> CornerGraph | None:
+    """The corner visibility graph and its all-pairs distances; None above ``max_corners``."""
+    s = nm._spans
+    xyz, quad, isl = corners(nm.grid, s.col, s.z, s.links, nm._island)
+    C = len(xyz)
+    if C > max_corners:
+        return None
+    ix = nm._rect_index
+    eps = 1e-6 * nm.grid.cell_size
+    ii, jj = np.triu_indices(C, k=1)
+    same = isl[ii] == isl[jj]
+    ii, jj = ii[same], jj[same]
+    u = xyz[jj, :2] - xyz[ii, :2]
+    ok = tangent(quad[ii], u) & tangent(quad[jj], u) & (np.abs(u).sum(axis=1) > 0)
+    ii, jj = ii[ok], jj[ok]
+    src, dst, w, counts, pts = [], [], [], [], []
+    for k in range(0, len(ii), batch):
+        a, b = xyz[ii[k : k + batch]], xyz[jj[k : k + batch]]
+        a2, b2 = nudged(a, b, eps)
+        ra, rb = locate_rect(nm, a2), locate_rect(nm, b2)
+        vis, length, (ray, cpts) = walk(ix, nm.grid, ra, rb, a2, b2, record=True)
+        vis &= (ra >= 0) & (rb >= 0)
+        src.append(ii[k : k + batch][vis])
+        dst.append(jj[k : k + batch][vis])
+        w.append(length[vis] + 2 * eps)
+        keep = vis[ray]
+        counts.append(np.bincount(ray[keep], minlength=len(a))[vis])
+        pts.append(cpts[keep])
+    src = np.concatenate(src) if src else np.zeros(0, dtype=np.int64)
+    dst = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int64)
+    w = np.concatenate(w) if w else np.zeros(0)
+    edge_start = np.concatenate([[0], np.cumsum(np.concatenate(counts))]) if counts else np.zeros(1, dtype=np.int64)
+    edge_pts = np.concatenate(pts) if pts else np.zeros((0, 3))
+    edge_id = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(src.tolist(), dst.tolist()))}
+    g = coo_matrix((np.maximum(w, 1e-12), (src, dst)), shape=(C, C)).tocsr()
+    dist, pred = dijkstra(g, directed=False, return_predecessors=True)
+    # the rectangles each corner bounds (it sees all of them: they are convex)
+    owner_r, owner_c = [], []
+    for qx, qy in ((-1, -1), (1, -1), (-1, 1)):
+        p = xyz.copy()
+        p[:, 0] += qx * quad[:, 0] * 1e3 * eps
+        p[:, 1] += qy * quad[:, 1] * 1e3 * eps
+        r = locate_rect(nm, p)
+        owner_r.append(r)
+        owner_c.append(np.arange(C))
+    owner_r, owner_c = np.concatenate(owner_r), np.concatenate(owner_c)
+    keep = owner_r >= 0
+    order = np.argsort(owner_r[keep], kind="stable")
+    rc = owner_c[keep][order]
+    rs = np.searchsorted(owner_r[keep][order], np.arange(nm._rects.count + 1))
+    return CornerGraph(xyz, quad, isl, dist, pred, rs, rc, edge_id, edge_start.astype(np.int64), edge_pts)
+
+
+def upper_bound(g: CornerGraph, ra: int, rb: int, a: np.ndarray, b: np.ndarray) -> float:
+    """Length of the best path a -> corner of a's rectangle -> graph -> corner of b's
+    rectangle -> b (each end leg lies in one convex rectangle, so it is clear)."""
+    ca = g.rect_corner[g.rect_start[ra] : g.rect_start[ra + 1]]
+    cb = g.rect_corner[g.rect_start[rb] : g.rect_start[rb + 1]]
+    if ca.size == 0 or cb.size == 0:
+        return np.inf
+    la = np.linalg.norm(g.xyz[ca] - a, axis=1)
+    lb = np.linalg.norm(g.xyz[cb] - b, axis=1)
+    return float((la[:, None] + g.dist[np.ix_(ca, cb)] + lb[None, :]).min())
+
+
+def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np.inf):
+    """Corner sequence of the shortest a -> b path (no longer than ``bound``), or None.
+
+    Returns (path points (m, 3) with every portal crossing, length); the straight
+    segment and every start and goal leg are walked in one batch, and the corner to
+    corner pieces come from the crossings stored with the graph.
+    """
+    ix = nm._rect_index
+    eps = 1e-6 * nm.grid.cell_size
+    isl = nm._island[nm._locate(a[None], 0.5)[0]]
+    da = np.linalg.norm(g.xyz[:, :2] - a[:2], axis=1)
+    db = np.linalg.norm(g.xyz[:, :2] - b[:2], axis=1)
+    cand = np.nonzero((g.island == isl) & (da + db <= bound + 1e-9))[0]
+    c = g.xyz[cand]
+    # an end that sits on a corner (a robot that walked to a path's bend) leaves it in any
+    # direction: the degenerate direction to it says nothing about tangency
+    on_a = np.linalg.norm(c - a, axis=1) < ON_CORNER
+    on_b = np.linalg.norm(c - b, axis=1) < ON_CORNER
+    tan_a = tangent(g.quad[cand], c[:, :2] - a[:2]) | on_a
+    tan_b = tangent(g.quad[cand], b[:2] - c[:, :2]) | on_b
+    ka, kb = cand[tan_a], cand[tan_b]
+    starts = np.vstack([a[None], np.broadcast_to(a, (len(ka), 3)), g.xyz[kb]])
+    ends = np.vstack([b[None], g.xyz[ka], np.broadcast_to(b, (len(kb), 3))])
+    s2, e2 = nudged(starts, ends, eps)
+    r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
+    vis, L, (ray, cpts) = walk(ix, nm.grid, r1, r2, s2, e2, record=True)
+    vis &= (r1 >= 0) & (r2 >= 0)
+    on = np.concatenate([[False], on_a[tan_a], on_b[tan_b]])
+    if on.any():  # the hair between an end and its corner is clear
+        vis |= on
+        L = np.where(on, np.linalg.norm(ends - starts, axis=1), L)
+        ray_keep = ~on[ray]
+        ray, cpts = ray[ray_keep], cpts[ray_keep]
+    starts_of = np.searchsorted(ray, np.arange(len(r1) + 1))
+
+    def leg(k: int) -> np.ndarray:
+        return cpts[starts_of[k] : starts_of[k + 1]]
+
+    if vis[0]:
+        return np.vstack([a[None], leg(0), b[None]]), float(L[0])
+    va, vb = vis[1 : 1 + len(ka)], vis[1 + len(ka) :]
+    ia, ib = ka[va], kb[vb]
+    if ia.size == 0 or ib.size == 0:
+        return None
+    dA, dB = L[1 : 1 + len(ka)][va], L[1 + len(ka) :][vb]
+    total = dA[:, None] + g.dist[np.ix_(ia, ib)] + dB[None, :]
+    k = np.unravel_index(np.argmin(total), total.shape)
+    best = float(total[k])
+    if not np.isfinite(best) or best > bound + 1e-9:
+        return None
+    i, j = int(ia[k[0]]), int(ib[k[1]])
+    seq = [j]
+    while seq[-1] != i:
+        p = int(g.pred[i, seq[-1]])
+        if p < 0:
+            return None
+        seq.append(p)
+    seq = seq[::-1]
+    out = [a[None], leg(1 + int(np.nonzero(ka == i)[0][0]))]
+    for u, v in zip(seq[:-1], seq[1:]):
+        out.append(g.xyz[u][None])
+        e = g.edge_id[(min(u, v), max(u, v))]
+        piece = g.edge_pts[g.edge_start[e] : g.edge_start[e + 1]]
+        out.append(piece if u < v else piece[::-1])
+    out += [g.xyz[j][None], leg(1 + len(ka) + int(np.nonzero(kb == j)[0][0])), b[None]]
+    return np.vstack(out), best
+
+
+# --------------------------------------------------------------------------- one ray, plain floats
+
+
+class ScalarIndex:
+    """The rectangle index as Python lists, for walking one ray without numpy's
+    per-call cost (what a per-step distance query needs)."""
+
+    def __init__(self, nm):
+        ix: RectIndex = nm._rect_index
+        self.box = ix.box.tolist()
+        self.org = (float(nm.grid.origin[0]), float(nm.grid.origin[1]))
+        self.side: dict[int, tuple[list, list, list, list, list]] = {}
+        for g in np.unique(ix.group).tolist():
+            m = ix.group == g
+            self.side[g] = (ix.lo[m].tolist(), ix.hi[m].tolist(), ix.nb[m].tolist(), ix.z0[m].tolist(), ix.dz[m].tolist())
+        s = nm._spans
+        self.col_start = s.col_start
+        self.z = s.z
+        self.rect = nm._rects.rect
+        self.cs = float(nm.grid.cell_size)
+        self.nx, self.ny = nm.grid.nx, nm.grid.ny
+        # plain-list copies for the per-ray hot path
+        self._col_start = s.col_start.tolist()
+        self._z = s.z.tolist()
+        self._rect = nm._rects.rect.tolist()
+        self._island = nm._island.tolist()
+        self._eps = 1e-6 * self.cs
+        self._iters = 4 * len(self.box) + 8
+
+    def locate(self, x: float, y: float, z: float) -> int:
+        """Rectangle of the cell under (x, y) whose surface is nearest z within 0.5 m, -1 none."""
+        ix = math.floor((x - self.org[0]) / self.cs)
+        iy = math.floor((y - self.org[1]) / self.cs)
+        if not (0 <= ix < self.nx and 0 <= iy < self.ny):
+            return -1
+        c = iy * self.nx + ix
+        best, best_dz = -1, 0.5
+        cs_, z_ = self._col_start, self._z
+        for s in range(cs_[c], cs_[c + 1]):
+            dz = abs(z_[s] - z)
+            if dz <= best_dz:
+                best, best_dz = s, dz
+        return self._rect[best] if best >= 0 else -1
+
+    def span_of(self, x: float, y: float, z: float, max_dz: float = 0.5) -> int:
+        """Span under (x, y) whose surface is nearest z within ``max_dz``, -1 none: one
+        point of ``NavMesh._locate`` (same rule: the first of equally near spans)."""
+        qx = math.floor((x - self.org[0]) / self.cs)
+        qy = math.floor((y - self.org[1]) / self.cs)
+        if not (0 <= qx < self.nx and 0 <= qy < self.ny):
+            return -1
+        c = qy * self.nx + qx
+        best, best_dz = -1, math.inf
+        z_ = self._z
+        for s in range(self._col_start[c], self._col_start[c + 1]):
+            dz = abs(z_[s] - z)
+            if dz <= max_dz and dz < best_dz:
+                best, best_dz = s, dz
+        return best
+
+    def steady_rect(self, x: float, y: float, z: float) -> int | None:
+        """The rectangle :meth:`locate` gives for every point within 1e-6 of a cell of
+        (x, y, z) (the nudged end of any ray from or to it), or None when the point is too
+        near a cell border for that to hold (then each ray locates its own end)."""
+        fx = (x - self.org[0]) / self.cs
+        fy = (y - self.org[1]) / self.cs
+        fx -= math.floor(fx)
+        fy -= math.floor(fy)
+        if min(fx, fy, 1.0 - fx, 1.0 - fy) <= 5e-6:
+            return None
+        return self.locate(x, y, z)
+
+    def walk(self, a, b, ra: int | None = None, rb: int | None = None) -> float:
+        """Surface length of the straight segment a -> b (3,) if it stays on the navmesh
+        (ends nudged 1e-6 of a cell inward, as :func:`walk`), else inf.  ``ra`` / ``rb``:
+        the rectangles of the nudged ends when the caller knows them (:meth:`steady_rect`)."""
+        a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+        b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+        eps = self._eps
+        dx, dy = b0 - a0, b1 - a1
+        L = (dx * dx + dy * dy) ** 0.5
+        if L < 1e-12:
+            return abs(b2 - a2)  # = hypot(0, dz)
+        ux, uy = dx / L, dy / L
+        ax, ay = a0 + eps * ux, a1 + eps * uy
+        bx, by = b0 - eps * ux, b1 - eps * uy
+        r = self.locate(ax, ay, a2) if ra is None else ra
+        if r < 0:
+            return math.inf
+        if rb is None:
+            rb = self.locate(bx, by, b2)
+        if rb < 0:
+            return math.inf
+        dx, dy = bx - ax, by - ay
+        movx, movy = dx != 0, dy != 0
+        inv_x = 1.0 / dx if movx else 0.0
+        inv_y = 1.0 / dy if movy else 0.0
+        bcol_x = 1 if dx > 0 else 0
+        bcol_y = 3 if dy > 0 else 2
+        side_x = 0 if dx > 0 else 2
+        side_y = 1 if dy > 0 else 3
+        px, py, pz = a0, a1, a2
+        length, t = 0.0, 0.0
+        ox, oy = self.org
+        box, sides, inf = self.box, self.side, math.inf
+        for _ in range(self._iters):
+            bx_ = box[r]
+            tx = (bx_[bcol_x] - ax) * inv_x if movx else inf
+            ty = (bx_[bcol_y] - ay) * inv_y if movy else inf
+            te = tx if tx <= ty else ty
+            if te >= 1.0:
+                if r != rb:
+                    return inf
+                return length + ((b0 - px) ** 2 + (b1 - py) ** 2 + (b2 - pz) ** 2) ** 0.5
+            if te < t:
+                te = t
+            ex, ey = ax + te * dx, ay + te * dy
+            if tx <= ty:
+                side, along = side_x, ey - oy
+            else:
+                side, along = side_y, ex - ox
+            nb = -1
+            entry = sides.get(r * 4 + side)
+            if entry is not None:
+                lo = entry[0]
+                k = bisect_right(lo, along + _TOL) - 1
+                if k >= 0 and not along > entry[1][k] + _TOL:
+                    nb, z = entry[2][k], entry[3][k] + (along - lo[k]) * entry[4][k]
+            if nb < 0 and abs(tx - ty) < 1e-12:
+                nb, z = self._lookup(r, side_y if tx <= ty else side_x, (ex - ox) if tx <= ty else (ey - oy))
+            if nb < 0:
+                return inf
+            length += ((ex - px) ** 2 + (ey - py) ** 2 + (z - pz) ** 2) ** 0.5
+            px, py, pz, t, r = ex, ey, z, te, nb
+        return inf
+
+    def _lookup(self, rect: int, side: int, along: float) -> tuple[int, float]:
+        entry = self.side.get(rect * 4 + side)
+        if entry is None:
+            return -1, 0.0
+        lo, hi, nb, z0, dz = entry
+        k = bisect_right(lo, along + _TOL) - 1
+        if k < 0 or along > hi[k] + _TOL:
+            return -1, 0.0
+        return nb[k], z0[k] + (along - lo[k]) * dz[k]
+
+
+class GoalDistance:
+    """Exact geodesic distance from any point to one fixed goal (PointNav's
+    ``distance_to_goal``), cheap for a robot that moves a little between queries.
+
+    Built once per goal: the goal's distance ``dG`` to every reflex corner (its legs
+    plus the all-pairs table).  A query ranks the goal and the corners by the lower
+    bound ``|p c| + dG[c]`` and walks lines of sight (one ray at a time, plain
+    floats) best-first until no remaining bound beats the best found; the previous
+    answer plus a clear straight move since then bounds the search from above.
+    Corner points, the goal and the query point locate their rectangles once
+    (:meth:`ScalarIndex.steady_rect`), not once per ray.
+    """
+
+    def __init__(self, nm, graph: CornerGraph, goal: np.ndarray):
+        self.nm, self.g = nm, graph
+        self.sx = nm._scalar_index
+        self.goal = np.asarray(goal, float)
+        span = nm._locate(self.goal[None], 0.5)[0]
+        self.island = int(nm._island[span]) if span >= 0 else -1
+        dist = np.full(len(graph.xyz), np.inf)
+        if self.island >= 0:
+            idx = np.nonzero(graph.island == self.island)[0]
+            c = graph.xyz[idx]
+            idx, c = idx[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])], c[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])]
+            if idx.size:
+                eps = 1e-6 * nm.grid.cell_size
+                s2, e2 = nudged(c, np.broadcast_to(self.goal, c.shape).copy(), eps)
+                r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
+                vis, L, _ = walk(nm._rect_index, nm.grid, r1, r2, s2, e2)
+                vis &= (r1 >= 0) & (r2 >= 0)
+                legs = np.where(vis, L, np.inf)
+                if vis.any():
+                    dist = np.min(graph.dist[:, idx] + legs[None, :], axis=1)
+                    dist[idx] = np.minimum(dist[idx], legs)
+        self.cand = np.nonzero(np.isfinite(dist))[0]
+        self.cxyz = graph.xyz[self.cand]
+        self.cdist = dist[self.cand]
+        self.cquad = graph.quad[self.cand]
+        # per-query constants as plain floats / lists
+        self._cxy = np.ascontiguousarray(self.cxyz[:, :2])
+        self._qxy = self.cquad[:, 0] * self.cquad[:, 1]
+        self._qx, self._qy = self.cquad[:, 0].copy(), self.cquad[:, 1].copy()
+        self._cpts = self.cxyz.tolist()
+        self._cd = self.cdist.tolist()
+        self._crect = [self.sx.steady_rect(*c) for c in self._cpts]
+        self._goal = self.goal.tolist()
+        self._grect = self.sx.steady_rect(*self._goal)
+        self._last: tuple[tuple, float, int | None] | None = None
+
+    def __call__(self, p: np.ndarray) -> float:
+        p = np.asarray(p, float)
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
+        return self.query(x, y, z, self.sx.span_of(x, y, z))
+
+    def query(self, x: float, y: float, z: float, span: int) -> float:
+        """The distance of (x, y, z), which lies over ``span`` (``NavMesh._locate``'s answer
+        for it, -1 none)."""
+        sx = self.sx
+        if span < 0 or self.island < 0 or sx._island[span] != self.island:
+            self._last = None
+            return math.inf
+        p = (x, y, z)
+        rp = sx.steady_rect(x, y, z)
+        best = math.inf
+        last = self._last
+        if last is not None:
+            q, dq, rq = last
+            best = dq + sx.walk(q, p, rq, rp)  # a clear straight move from a point of known distance
+        d = self._cxy - np.array((x, y))
+        d2 = (d * d).sum(1)
+        lb = np.sqrt(d2) + self.cdist
+        # corners that could beat ``best`` and may be the path's first bend (tangent there)
+        ok = (self._qx * d[:, 0]) * (self._qy * d[:, 1]) <= TANGENT_SLACK * d2 + TANGENT_HAIR * np.sqrt(d2) + 1e-15
+        if best < math.inf:
+            ok &= lb < best - 1e-12
+        ks = np.nonzero(ok)[0]
+        order = ks[np.argsort(lb[ks], kind="stable")].tolist()
+        lbl = lb.tolist()
+        goal = self._goal
+        # the same walks in the same order as ever (the goal, then corners by bound),
+        # so the same answer to the last bit
+        if float(np.hypot(goal[0] - x, goal[1] - y)) < best:
+            v = sx.walk(p, goal, rp, self._grect)
+            if v < best:
+                best = v
+        cpts, cd, crect = self._cpts, self._cd, self._crect
+        on = np.nonzero(d2 < ON_CORNER * ON_CORNER)[0]
+        for k in on.tolist():  # standing on a corner (a robot at a path's bend): its distance, plus the hair
+            c = cpts[k]
+            v = math.sqrt(d2[k] + (c[2] - z) ** 2)
+            if v < ON_CORNER:
+                v += cd[k]
+                if v < best:
+                    best = v
+        for k in order:
+            if lbl[k] >= best - 1e-12:
+                break
+            v = sx.walk(p, cpts[k], rp, crect[k]) + cd[k]
+            if v < best:
+                best = v
+        self._last = (p, best, rp) if best < math.inf else None
+        return best
