@@ -16,19 +16,16 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from scipy.spatial import cKDTree
+from scipy.ndimage import distance_transform_cdt
 
+from navmesh import _kernels as K
 from navmesh import pathfind, visibility
 from navmesh.errors import InvalidPointError
 from navmesh.heightfield import Grid, boundary_edges, Spans
 from navmesh.settings import NavMeshSettings
-from navmesh.stepping import move_along_surface, move_one, segment_clear
 
-#: batches up to this size step in plain Python floats (same answers, less per-call cost)
-SMALL_BATCH = 64
-
-#: up to this many points are located in plain Python floats (the same answers)
-_FEW_LOCATE = 16
+#: boundary edges are bucketed for distance_to_closest_obstacle in square blocks about this wide (m)
+OBSTACLE_BLOCK = 0.25
 
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
 DEFAULT_MAX_Y_DELTA = 0.5
@@ -53,20 +50,44 @@ class ShortestPath:
 
 
 def as_points(p, name: str = "point") -> tuple[np.ndarray, bool]:
-    """Validate a ``(3,)`` or ``(n, 3)`` point argument -> ((n, 3) float64, was_single)."""
+    """Validate a ``(3,)`` or ``(n, 3)`` point argument -> ((n, 3) float64, was_single).
+
+    The array returned is C-contiguous and writeable (what the kernels take); an input
+    that already is one (float64, (n, 3)) is returned as is, without a copy.
+    """
     try:
         arr = np.asarray(p, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise InvalidPointError(f"{name} must be numbers of shape (3,) or (n, 3); could not convert: {exc}") from exc
-    single = arr.ndim == 1
+    shape = arr.shape
+    single = len(shape) == 1
     if single:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != 3:
+        if shape[0] != 3:
+            raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
+        arr = arr.reshape(1, 3)
+    elif len(shape) != 2 or shape[1] != 3:
         raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
-    if not np.isfinite(arr).all():
+    flags = arr.flags
+    if not (flags.c_contiguous and flags.writeable):
+        arr = np.array(arr, dtype=np.float64, order="C")
+    if not K.all_finite(arr):
         bad = np.nonzero(~np.isfinite(arr).all(axis=1))[0][:5].tolist()
         raise InvalidPointError(f"{name} holds NaN or inf (rows {bad}); expected finite coordinates")
     return arr, single
+
+
+def _c_points(pts: np.ndarray) -> np.ndarray:
+    """(n, 3) float64 C-contiguous writeable (an internal caller's points, unchecked)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    flags = pts.flags
+    if not (flags.c_contiguous and flags.writeable):
+        pts = np.array(pts, dtype=np.float64, order="C")
+    return pts.reshape(-1, 3)
+
+
+def _kernel_array(a, dtype) -> np.ndarray:
+    """A C-contiguous writeable copy-if-needed of ``a`` (one numba type per argument)."""
+    return np.require(a, dtype=dtype, requirements=["C", "W"])
 
 
 class NavMesh:
@@ -132,117 +153,61 @@ class NavMesh:
         return self._island.copy()
 
     # ------------------------------------------------------------------ locating
+    @cached_property
+    def _kd(self) -> tuple:
+        """The grid and span columns as the kernels take them: (ox, oy, cs, nx, ny, col_start, z)."""
+        s, g = self._spans, self.grid
+        return (float(g.origin[0]), float(g.origin[1]), float(g.cell_size), int(g.nx), int(g.ny),
+                _kernel_array(s.col_start, np.int64), _kernel_array(s.z, np.float64))
+
+    @cached_property
+    def _kd_links(self) -> tuple[np.ndarray, np.ndarray]:
+        """(col, links) of the spans as the stepping kernels take them."""
+        s = self._spans
+        return _kernel_array(s.col, np.int64), _kernel_array(s.links.reshape(-1, 4), np.int64)
+
     def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
         """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
-        n = len(pts)
-        if 0 < n <= _FEW_LOCATE:  # plain floats: the same answers without numpy's per-call cost
-            return np.array(self._locate_few(pts, max_dz), dtype=np.int64)
-        out = np.full(n, -1, dtype=np.int64)
-        if self.num_cells == 0 or n == 0:
-            return out
-        ix, iy, inside = self.grid.cell_of(pts[:, :2])
-        colid = np.where(inside, iy * self.grid.nx + ix, 0)
-        base = self._spans.col_start[colid]
-        cnt = np.where(inside, self._spans.col_start[colid + 1] - base, 0)
-        best_dz = np.full(n, np.inf)
-        for j in range(self._max_per_col):
-            has = j < cnt
-            cand = np.where(has, base + j, 0)
-            dz = np.abs(self._spans.z[cand] - pts[:, 2])
-            good = has & (dz <= max_dz) & (dz < best_dz)
-            out = np.where(good, cand, out)
-            best_dz = np.where(good, dz, best_dz)
-        return out
-
-    @cached_property
-    def _span_lists(self) -> tuple[list, list, float, float, float, int, int]:
-        s, g = self._spans, self.grid
-        return (s.col_start.tolist(), s.z.tolist(), float(g.origin[0]), float(g.origin[1]), float(g.cell_size),
-                int(g.nx), int(g.ny))
-
-    @cached_property
-    def _move_lists(self) -> tuple[list, list, list]:
-        """Span columns, links and heights as plain lists for :func:`move_one`."""
-        s = self._spans
-        return s.col.tolist(), s.links.tolist(), s.z.tolist()
-
-    def _locate_few(self, pts: np.ndarray, max_dz: float) -> list[int]:
-        """:meth:`_locate` in plain floats (the same answers), for a few points."""
-        col_start, zs, ox, oy, cs, nx, ny = self._span_lists
-        out = []
-        for x, y, z in pts.tolist():
-            ix = math.floor((x - ox) / cs)
-            iy = math.floor((y - oy) / cs)
-            best = -1
-            if 0 <= ix < nx and 0 <= iy < ny and self.num_cells:
-                c = iy * nx + ix
-                best_dz = math.inf
-                for j in range(col_start[c], col_start[c + 1]):
-                    dz = abs(zs[j] - z)
-                    if dz <= max_dz and dz < best_dz:
-                        best, best_dz = j, dz
-            out.append(best)
-        return out
+        return K.locate(_c_points(pts), float(max_dz), *self._kd)[0]
 
     def is_navigable(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Whether each point lies over a navigable cell with the surface within
         ``max_y_delta`` m vertically.  (3,) -> bool; (n, 3) -> (n,) bool."""
         pts, single = as_points(p, "p")
-        res = self._locate(pts, max_y_delta) >= 0
-        return bool(res[0]) if single else res
+        span = K.locate(pts, float(max_y_delta), *self._kd)[0]
+        return bool(span[0] >= 0) if single else span >= 0
 
     def height_at(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Surface height under each point (the navigable surface nearest its z within
         ``max_y_delta``); NaN where there is none.  (3,) -> float; (n, 3) -> (n,)."""
         pts, single = as_points(p, "p")
-        s = self._locate(pts, max_y_delta)
-        h = np.where(s >= 0, self._spans.z[np.maximum(s, 0)], np.nan)
+        h = K.locate(pts, float(max_y_delta), *self._kd)[1]
         return float(h[0]) if single else h
 
     @cached_property
-    def _center_tree(self) -> cKDTree:
-        return cKDTree(self._centers)
+    def _snap_cheb(self) -> np.ndarray:
+        """(ncols,) int32 Chebyshev distance in cells from each column to the nearest one with a span."""
+        g = self.grid
+        empty = (np.diff(self._spans.col_start) == 0).reshape(g.ny, g.nx)
+        if empty.all():
+            return np.zeros(g.ncols, dtype=np.int32)
+        return _kernel_array(distance_transform_cdt(empty, metric="chessboard").ravel(), np.int32)
 
     def _snap(self, pts: np.ndarray, max_search_radius: float) -> tuple[np.ndarray, np.ndarray]:
-        span = self._locate(pts, DEFAULT_MAX_Y_DELTA)
-        out = np.full_like(pts, np.nan)
-        on = span >= 0
-        out[on, :2] = pts[on, :2]
-        out[on, 2] = self._spans.z[span[on]]
-        off = np.nonzero(~on)[0]
-        if off.size and self.num_cells:
-            k = min(8, self.num_cells)
-            h = 0.5 * self.grid.cell_size
-            d, idx = self._center_tree.query(pts[off], k=k, distance_upper_bound=max_search_radius + 2 * h)
-            d = d.reshape(len(off), k)
-            idx = idx.reshape(len(off), k)
-            valid = np.isfinite(d)
-            idx_c = np.where(valid, idx, 0)
-            c = self._centers[idx_c]
-            eps = 1e-6 * self.grid.cell_size
-            q = np.clip(pts[off, None, :2], c[..., :2] - h + eps, c[..., :2] + h - eps)
-            qd = np.sqrt(((q - pts[off, None, :2]) ** 2).sum(-1) + (c[..., 2] - pts[off, None, 2]) ** 2)
-            qd = np.where(valid, qd, np.inf)
-            best = np.argmin(qd, axis=1)
-            r = np.arange(len(off))
-            ok = qd[r, best] <= max_search_radius
-            sel = off[ok]
-            out[sel, :2] = q[r, best][ok]
-            out[sel, 2] = c[r, best, 2][ok]
-            span[sel] = idx_c[r, best][ok]
-        return out, span
+        """(nearest navigable point (n, 3), NaN none; its span (n,), -1 none), see :meth:`snap_point`."""
+        return K.snap(_c_points(pts), float(max_search_radius), DEFAULT_MAX_Y_DELTA, *self._kd, self._snap_cheb)
 
     def snap_point(self, p, max_search_radius: float = 2.0):
         """Nearest navigable point (its surface height), NaN where nothing is within
         ``max_search_radius`` m.  A point over a navigable cell keeps its xy."""
         pts, single = as_points(p, "p")
-        out, _ = self._snap(pts, max_search_radius)
+        out, _ = K.snap(pts, float(max_search_radius), DEFAULT_MAX_Y_DELTA, *self._kd, self._snap_cheb)
         return out[0] if single else out
 
     def get_island(self, p):
         """Island id of the cell under each point, -1 off the navmesh."""
         pts, single = as_points(p, "p")
-        s = self._locate(pts, DEFAULT_MAX_Y_DELTA)
+        s = K.locate(pts, DEFAULT_MAX_Y_DELTA, *self._kd)[0]
         isl = np.where(s >= 0, self._island[np.maximum(s, 0)], -1)
         return int(isl[0]) if single else isl
 
@@ -271,29 +236,17 @@ class NavMesh:
         return self.sample_points(1, rng, island)[0]
 
     # ------------------------------------------------------------------ stepping
-    def _try_step(self, a, b, slide: bool):
+    def _two_point_sets(self, a, b) -> tuple[np.ndarray, np.ndarray, bool]:
         pa, single_a = as_points(a, "start")
         pb, single_b = as_points(b, "end")
         if len(pa) != len(pb):
             raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
-        out = pa.copy()
-        if len(pa) <= SMALL_BATCH:  # plain floats beat numpy's per-call cost for a few queries
-            col, links, z = self._move_lists
-            a_l, b_l = pa.tolist(), pb.tolist()
-            for i, sp in enumerate(self._locate_few(pa, DEFAULT_MAX_Y_DELTA)):
-                if sp >= 0:
-                    x, y, s = move_one(self.grid, col, links, sp, a_l[i], b_l[i], slide)
-                    out[i] = (x, y, z[s])
-            return out[0] if (single_a and single_b) else out
-        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
-        on = np.nonzero(span >= 0)[0]
-        if on.size:
-            xy, end_span = move_along_surface(
-                self.grid, self._spans.col, self._spans.z, self._spans.links, span[on], pa[on, :2], pb[on, :2], slide
-            )
-            out[on, :2] = xy
-            out[on, 2] = self._spans.z[end_span]
-        return out[0] if (single_a and single_b) else out
+        return pa, pb, single_a and single_b
+
+    def _try_step(self, a, b, slide: bool):
+        pa, pb, single = self._two_point_sets(a, b)
+        out = K.move(pa, pb, slide, DEFAULT_MAX_Y_DELTA, *self._kd, *self._kd_links)
+        return out[0] if single else out
 
     def try_step(self, start, end):
         """Move from ``start`` toward ``end`` along the surface, sliding along the
@@ -311,18 +264,9 @@ class NavMesh:
         reaching ``end``, from one link lookup per cell edge crossed (what planners
         need, several times faster).  False for a start off the navmesh.
         (3,) -> bool; (n, 3) -> (n,) bool."""
-        pa, single_a = as_points(start, "start")
-        pb, single_b = as_points(end, "end")
-        if len(pa) != len(pb):
-            raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
-        span = self._locate(pa, DEFAULT_MAX_Y_DELTA)
-        out = np.zeros(len(pa), dtype=bool)
-        on = np.nonzero(span >= 0)[0]
-        if on.size:
-            ok, end_span = segment_clear(self.grid, self._spans.col, self._spans.links, span[on], pa[on, :2], pb[on, :2])
-            zs = self._spans.z[np.maximum(end_span, 0)]
-            out[on] = ok & (np.abs(zs - pb[on, 2]) <= max_y_delta)
-        return bool(out[0]) if (single_a and single_b) else out
+        pa, pb, single = self._two_point_sets(start, end)
+        out = K.segments(pa, pb, float(max_y_delta), DEFAULT_MAX_Y_DELTA, *self._kd, *self._kd_links)
+        return bool(out[0]) if single else out
 
     # ------------------------------------------------------------------ paths
     @cached_property
@@ -442,74 +386,62 @@ class NavMesh:
             target = g[0]
             return lambda p: self.geodesic_distance(p, target)
         field = visibility.GoalDistance(self, graph, snapped[0])
-
-        sx = self._scalar_index
-        z = sx._z
+        on_mesh = field.on_mesh
 
         def f(p) -> float:
             q, _ = as_points(p, "p")
             if len(q) != 1:
                 raise InvalidPointError("the distance callable takes one point of shape (3,)")
-            x, y, h = q[0].tolist()
-            span = sx.span_of(x, y, h, DEFAULT_MAX_Y_DELTA)
-            if span >= 0:  # on the navmesh: _snap keeps its xy and puts it on that span's surface
-                return field.query(x, y, z[span], span)
+            d = on_mesh(q[0])  # on the navmesh: _snap keeps its xy and puts it on that span's surface
+            if d == d:
+                return d
             s, sp = self._snap(q, 2.0)
             return field(s[0]) if sp[0] >= 0 else float("inf")
 
         return f
 
     @cached_property
-    def _scalar_index(self) -> visibility.ScalarIndex:
-        return visibility.ScalarIndex(self)
+    def _walk_index(self) -> visibility.WalkIndex:
+        return visibility.WalkIndex(self)
 
     # ------------------------------------------------------------------ obstacles, islands
     @cached_property
-    def _boundary(self) -> tuple[cKDTree, np.ndarray, np.ndarray, np.ndarray]:
+    def _boundary(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Boundary edges: (span (E,), start (E, 2), end (E, 2), height (E,))."""
         es, ea, eb = boundary_edges(self._spans, self.grid)
-        z = self._spans.z[es]
-        mid = np.column_stack([0.5 * (ea + eb), z])
-        return cKDTree(mid), ea, eb, z
+        return es, ea, eb, self._spans.z[es]
 
     @cached_property
-    def _boundary_xy(self) -> cKDTree:
-        _, ea, eb, _ = self._boundary
-        return cKDTree(0.5 * (ea + eb))
+    def _obstacle_index(self) -> tuple:
+        """Boundary edges bucketed by blocks of cells for :func:`_kernels.obstacle_distance`:
+        (ox, oy, block size m, nbx, nby, CSR offsets, start, end, height, Chebyshev distance in
+        blocks to the nearest non-empty block)."""
+        es, ea, eb, ez = self._boundary
+        g = self.grid
+        B = max(1, int(round(OBSTACLE_BLOCK / g.cell_size)))
+        nbx, nby = -(-g.nx // B), -(-g.ny // B)
+        c = self._spans.col[es]
+        blk = (c // g.nx) // B * nbx + (c % g.nx) // B
+        order = np.argsort(blk, kind="stable")
+        counts = np.bincount(blk, minlength=nbx * nby)
+        start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        cheb = distance_transform_cdt((counts == 0).reshape(nby, nbx), metric="chessboard").ravel()
+        return (float(g.origin[0]), float(g.origin[1]), B * float(g.cell_size), nbx, nby, start,
+                _kernel_array(ea[order], np.float64), _kernel_array(eb[order], np.float64),
+                _kernel_array(ez[order], np.float64), _kernel_array(cheb, np.int32))
 
     def distance_to_closest_obstacle(self, p, max_search_radius: float = 2.0):
         """Horizontal distance from each point to the navmesh boundary (walls, drops and
         other non-navigable area are ``agent_radius`` beyond it) at its own level (edges
         within ``agent_height`` of the point's height), capped at ``max_search_radius``;
-        exact (boundary edges are searched by midpoint until no unsearched one can be
-        nearer).  (3,) -> float; (n, 3) -> (n,)."""
+        exact (boundary edges are bucketed on the grid and searched ring by ring until no
+        unsearched one can be nearer).  (3,) -> float; (n, 3) -> (n,)."""
         pts, single = as_points(p, "p")
-        tree, ea, eb, ez = self._boundary
-        if len(ea) == 0:
+        if len(self._boundary[0]) == 0:
             res = np.full(len(pts), max_search_radius)
         else:
-            res = np.full(len(pts), float(max_search_radius))
-            todo = np.arange(len(pts))
-            k = min(8, len(ea))
-            H = self.settings.agent_height
-            half = 0.5 * self.grid.cell_size * (1 + 1e-9)  # a boundary edge is one cell long
-            tree2 = self._boundary_xy
-            while todo.size:
-                q3 = pts[todo]
-                r, idx = tree2.query(q3[:, :2], k=k)
-                r, idx = r.reshape(len(todo), k), idx.reshape(len(todo), k)
-                a, b = ea[idx], eb[idx]
-                ab = b - a
-                t = np.clip(((q3[:, None, :2] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0, 1)
-                q = a + t[..., None] * ab
-                d = np.linalg.norm(q - q3[:, None, :2], axis=-1)
-                d = np.where(np.abs(ez[idx] - q3[:, None, 2]) <= H, d, np.inf).min(axis=1)
-                res[todo] = np.minimum(d, max_search_radius)
-                # an edge whose midpoint is not among the k nearest (xy distance >= r_k) is at
-                # least r_k - half a cell away: stop once the best found is that close
-                unseen = r[:, -1] - half
-                done = (d <= unseen) | (unseen >= max_search_radius) | (k >= len(ea))
-                todo = todo[~done]
-                k = min(4 * k, len(ea))
+            res = K.obstacle_distance(pts, float(max_search_radius), float(self.settings.agent_height),
+                                      *self._obstacle_index)
         return float(res[0]) if single else res
 
     @cached_property
