@@ -71,16 +71,23 @@ def _locate1(x, y, z, max_dz, ox, oy, cs, nx, ny, col_start, zs):
 
 
 @numba.njit(**_JIT)
-def locate(pts, max_dz, ox, oy, cs, nx, ny, col_start, zs):
-    """(span (n,), surface height (n,), NaN where span is -1) of each point (n, 3)."""
-    n = pts.shape[0]
-    span = np.empty(n, dtype=np.int64)
-    h = np.empty(n)
-    for i in range(n):
+def locate(pts, max_dz, span_out, h_out, nav_out, ox, oy, cs, nx, ny, col_start, zs):
+    """Locate each point (n, 3) on its span (:func:`_locate1`): span_out (n,) the span,
+    -1 none; h_out (n,) its surface height, NaN none; nav_out (n,) bool whether there is
+    one.  An output of length 0 is not written.  Returns the height of point 0 (NaN none)."""
+    first = np.nan
+    for i in range(pts.shape[0]):
         s = _locate1(pts[i, 0], pts[i, 1], pts[i, 2], max_dz, ox, oy, cs, nx, ny, col_start, zs)
-        span[i] = s
-        h[i] = zs[s] if s >= 0 else np.nan
-    return span, h
+        h = zs[s] if s >= 0 else np.nan
+        if i == 0:
+            first = h
+        if span_out.shape[0]:
+            span_out[i] = s
+        if h_out.shape[0]:
+            h_out[i] = h
+        if nav_out.shape[0]:
+            nav_out[i] = s >= 0
+    return first
 
 
 @numba.njit(**_HELPER)
@@ -106,7 +113,7 @@ def _ring_start(x, y, ox, oy, size, nbx, nby, cheb):
 
 
 @numba.njit(**_JIT)
-def snap(pts, max_r, max_dz, ox, oy, cs, nx, ny, col_start, zs, cheb):
+def snap(pts, max_r, max_dz, out, span, ox, oy, cs, nx, ny, col_start, zs, cheb):
     """Nearest navigable point (out (n, 3), NaN none; span (n,), -1 none) of each point.
 
     A point located on a span (within max_dz) keeps its xy on that surface; any other
@@ -115,8 +122,6 @@ def snap(pts, max_r, max_dz, ox, oy, cs, nx, ny, col_start, zs, cheb):
     the one whose cell centre is nearer, then the lower span index.
     """
     n = pts.shape[0]
-    out = np.empty((n, 3))
-    span = np.empty(n, dtype=np.int64)
     h = 0.5 * cs
     eps = 1e-6 * cs
     empty = col_start[-1] == 0
@@ -172,19 +177,19 @@ def snap(pts, max_r, max_dz, ox, oy, cs, nx, ny, col_start, zs, cheb):
             out[i, 1] = by
             out[i, 2] = bz
             span[i] = best_s
-    return out, span
 
 
 @numba.njit(**_JIT)
-def obstacle_distance(pts, max_r, max_dz, ox, oy, bsize, nbx, nby, bstart, ea, eb, ez, cheb):
+def obstacle_distance(pts, max_r, max_dz, res, ox, oy, bsize, nbx, nby, bstart, ea, eb, ez, cheb):
     """Distance (n,) in xy from each point to the nearest boundary edge whose height is
     within max_dz of the point's, capped at max_r.
 
     Edges are bucketed by blocks of ``bsize`` m (``bstart`` CSR over block ids, ``cheb``
-    the Chebyshev distance in blocks to the nearest non-empty block).
+    the Chebyshev distance in blocks to the nearest non-empty block).  Writes ``res``
+    (n,) when it is not empty; returns the distance of point 0.
     """
     n = pts.shape[0]
-    res = np.empty(n)
+    first = np.nan
     for i in range(n):
         x, y, z = pts[i, 0], pts[i, 1], pts[i, 2]
         vx, vy, r0, r1 = _ring_start(x, y, ox, oy, bsize, nbx, nby, cheb)
@@ -222,8 +227,12 @@ def obstacle_distance(pts, max_r, max_dz, ox, oy, bsize, nbx, nby, bstart, ea, e
                             d = math.sqrt(qx * qx + qy * qy)
                             if d < best:
                                 best = d
-        res[i] = min(best, max_r)
-    return res
+        d = min(best, max_r)
+        if i == 0:
+            first = d
+        if res.shape[0]:
+            res[i] = d
+    return first
 
 
 # --------------------------------------------------------------------------- stepping
@@ -240,13 +249,13 @@ def _pmax(a, b):  # Python's max(a, b)
 
 
 @numba.njit(**_JIT)
-def move(pa, pb, slide, max_dz, ox, oy, cs, nx, ny, col_start, zs, col, links):
-    """``try_step`` of each query (n, 3) -> (n, 3): ``stepping.move_one`` from the span
-    under each start (within max_dz); a start off the navmesh is returned unchanged."""
+def move(pa, pb, slide, max_dz, out, ox, oy, cs, nx, ny, col_start, zs, col, links):
+    """``try_step`` of each query (n, 3) into out (n, 3): ``stepping.move_one`` from the
+    span under each start (within max_dz); a start off the navmesh is returned unchanged."""
     n = pa.shape[0]
-    out = pa.copy()
     eps = 1e-7 * cs  # stepping._EDGE_EPS
     for i in range(n):
+        out[i, 0], out[i, 1], out[i, 2] = pa[i, 0], pa[i, 1], pa[i, 2]
         s = _locate1(pa[i, 0], pa[i, 1], pa[i, 2], max_dz, ox, oy, cs, nx, ny, col_start, zs)
         if s < 0:
             continue
@@ -329,17 +338,18 @@ def move(pa, pb, slide, max_dz, ox, oy, cs, nx, ny, col_start, zs, col, links):
         out[i, 0] = x
         out[i, 1] = y
         out[i, 2] = zs[s]
-    return out
 
 
 @numba.njit(**_JIT)
-def segments(pa, pb, max_dz, start_dz, ox, oy, cs, nx, ny, col_start, zs, col, links):
-    """``segments_navigable`` (n,) bool: the DDA of ``stepping.segment_clear`` from the
-    span under each start (within start_dz), then the end's surface within max_dz."""
+def segments(pa, pb, max_dz, start_dz, out, ox, oy, cs, nx, ny, col_start, zs, col, links):
+    """``segments_navigable`` (n,) bool into out (unless empty): the DDA of
+    ``stepping.segment_clear`` from the span under each start (within start_dz), then the
+    end's surface within max_dz.  Returns the answer of segment 0."""
     n = pa.shape[0]
-    out = np.empty(n, dtype=np.bool_)
+    first = False
     for i in range(n):
-        out[i] = False
+        if out.shape[0]:
+            out[i] = False
         ax, ay = pa[i, 0], pa[i, 1]
         s = _locate1(ax, ay, pa[i, 2], start_dz, ox, oy, cs, nx, ny, col_start, zs)
         if s < 0:
@@ -370,18 +380,28 @@ def segments(pa, pb, max_dz, start_dz, ox, oy, cs, nx, ny, col_start, zs, col, l
                 tx += dtx
             else:
                 ty += dty
-        out[i] = ok and abs(zs[s] - pb[i, 2]) <= max_dz
-    return out
+        ok = ok and abs(zs[s] - pb[i, 2]) <= max_dz
+        if i == 0:
+            first = ok
+        if out.shape[0]:
+            out[i] = ok
+    return first
 
 
 # --------------------------------------------------------------------------- geodesic distance to a goal
 
-# prm layout for goal_query (float64):
+# goal_query's inputs, packed to keep its call cheap (each array argument costs ~50 ns):
+# prm (float64): the constants below, then the offsets of the pieces of I and F;
+# I (int64): col_start | rect of each span | island of each span | gstart | portal neighbour;
+# F (float64): span heights | rectangle boxes (R x [x0, x1, y0, y1]) | portals (E x [lo, hi, z0, dz]),
+#   portals sorted by (rect * 4 + side, lo), gstart the CSR over those groups;
+# crn (C, 7): corner x, y, z, goal distance, quadrant sx, sy, steady rect (-2: none);
+# last (6,): valid, x, y, z, distance, rect of the previous finite answer.
 _P_OX, _P_OY, _P_CS, _P_EPS, _P_TOL, _P_HALF, _P_TWO, _P_SLACK, _P_HAIR, _P_ONC = range(10)
-_P_GX, _P_GY, _P_GZ, _P_GRECT, _P_ISLAND, _P_MAXDZ = range(10, 16)
-# last layout: valid, x, y, z, distance, rect
-# por columns: lo, hi, z0, dz  (sorted by (rect * 4 + side, lo), gstart the CSR over groups)
-# crn columns: x, y, z, dist, qx, qy, steady rect (-2: none)
+_P_GX, _P_GY, _P_GZ, _P_GRECT, _P_ISLAND, _P_MAXDZ, _P_NX, _P_NY = range(10, 18)
+_P_I = 18  # 5 offsets: end of col_start, rect, island, gstart, portal neighbour in I
+_P_F = 23  # 3 offsets: end of heights, boxes, portals in F
+PRM_SIZE = 26
 
 
 @numba.njit(**_HELPER)
@@ -422,14 +442,14 @@ def _portal(g, along, tol, gstart, por, pnb):
     v = along + tol
     while lo < hi:  # bisect_right
         mid = (lo + hi) // 2
-        if v < por[mid, 0]:
+        if v < por[4 * mid]:
             hi = mid
         else:
             lo = mid + 1
     k = lo - 1
-    if k < g0 or along > por[k, 1] + tol:
+    if k < g0 or along > por[4 * k + 1] + tol:
         return -1, 0.0
-    return pnb[k], por[k, 2] + (along - por[k, 0]) * por[k, 3]
+    return pnb[k], por[4 * k + 2] + (along - por[4 * k]) * por[4 * k + 3]
 
 
 @numba.njit(**_JIT)
@@ -462,9 +482,9 @@ def _walk(a0, a1, a2, b0, b1, b2, ra, rb, prm, nx, ny, col_start, zs, rect, box,
     side_y = 1 if dy > 0 else 3
     px, py, pz = a0, a1, a2
     length, t = 0.0, 0.0
-    for _ in range(4 * box.shape[0] + 8):
-        tx = (box[r, bcol_x] - ax) * inv_x if movx else inf
-        ty = (box[r, bcol_y] - ay) * inv_y if movy else inf
+    for _ in range(box.shape[0] + 8):  # 4 * rectangles + 8
+        tx = (box[4 * r + bcol_x] - ax) * inv_x if movx else inf
+        ty = (box[4 * r + bcol_y] - ay) * inv_y if movy else inf
         te = tx if tx <= ty else ty
         if te >= 1.0:
             if r != rb:
@@ -508,11 +528,17 @@ def _sift_down(heap, j, m, key):
 
 
 @numba.njit(**_JIT)
-def goal_query(x, y, z, on_mesh, prm, last, nx, ny, col_start, zs, rect, sisland, box, gstart, por, pnb, crn):
-    """``GoalDistance.query`` of (x, y, z) over the span ``NavMesh._locate`` gives it
+def goal_query(q, on_mesh, prm, last, crn, I, F):
+    """``GoalDistance.query`` of q (1, 3) over the span ``NavMesh._locate`` gives it
     (found here, within prm's max dz).  ``on_mesh``: the distance callable's call (a
     point off the navmesh returns NaN, untouched state, for the caller to snap; one on
     it is put on its span's surface); else ``GoalDistance.__call__``."""
+    i0, i1, i2, i3, i4 = int(prm[_P_I]), int(prm[_P_I + 1]), int(prm[_P_I + 2]), int(prm[_P_I + 3]), int(prm[_P_I + 4])
+    col_start, rect, sisland, gstart, pnb = I[:i0], I[i0:i1], I[i1:i2], I[i2:i3], I[i3:i4]
+    f0, f1, f2 = int(prm[_P_F]), int(prm[_P_F + 1]), int(prm[_P_F + 2])
+    zs, box, por = F[:f0], F[f0:f1], F[f1:f2]
+    nx, ny = int(prm[_P_NX]), int(prm[_P_NY])
+    x, y, z = q[0, 0], q[0, 1], q[0, 2]
     ox, oy, cs = prm[_P_OX], prm[_P_OY], prm[_P_CS]
     s = _locate1(x, y, z, prm[_P_MAXDZ], ox, oy, cs, nx, ny, col_start, zs)
     if on_mesh:
@@ -600,7 +626,7 @@ def _edge(px, py, qx, qy, x, y):
 
 
 @numba.njit(**_JIT)
-def first_below(pts, lift, max_distance, bx0, by0, bsize, bnx, bny, bstart, btri, tri, nrm):
+def first_below(pts, lift, max_distance, out, bx0, by0, bsize, bnx, bny, bstart, btri, tri, nrm):
     """Height (n,) of the first surface at or below each point: the highest triangle
     plane at or below the point's z + ``lift`` whose xy projection holds the point's xy
     (edges included), NaN when there is none or it lies more than ``max_distance`` below.
@@ -609,7 +635,6 @@ def first_below(pts, lift, max_distance, bx0, by0, bsize, bnx, bny, bstart, btri
     height is ``raycast._plane_z`` of the triangle (normal ``nrm``) at the point's xy.
     """
     n = pts.shape[0]
-    out = np.empty(n)
     for i in range(n):
         out[i] = np.nan
         x, y, oz = pts[i, 0] + 0.0, pts[i, 1] + 0.0, pts[i, 2] + lift
@@ -635,4 +660,3 @@ def first_below(pts, lift, max_distance, bx0, by0, bsize, bnx, bny, bstart, btri
                 best = zz
         if best > -math.inf and not (pts[i, 2] - best > max_distance):
             out[i] = best
-    return out

@@ -64,11 +64,10 @@ def as_points(p, name: str = "point") -> tuple[np.ndarray, bool]:
     if single:
         if shape[0] != 3:
             raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
-        arr = arr.reshape(1, 3)
+        arr = arr[None]
     elif len(shape) != 2 or shape[1] != 3:
         raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
-    flags = arr.flags
-    if not (flags.c_contiguous and flags.writeable):
+    if not arr.flags.carray:  # C-contiguous, aligned and writeable: one numba type for every caller
         arr = np.array(arr, dtype=np.float64, order="C")
     if not K.all_finite(arr):
         bad = np.nonzero(~np.isfinite(arr).all(axis=1))[0][:5].tolist()
@@ -78,11 +77,16 @@ def as_points(p, name: str = "point") -> tuple[np.ndarray, bool]:
 
 def _c_points(pts: np.ndarray) -> np.ndarray:
     """(n, 3) float64 C-contiguous writeable (an internal caller's points, unchecked)."""
-    pts = np.asarray(pts, dtype=np.float64)
-    flags = pts.flags
-    if not (flags.c_contiguous and flags.writeable):
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+    if not pts.flags.carray:
         pts = np.array(pts, dtype=np.float64, order="C")
-    return pts.reshape(-1, 3)
+    return pts
+
+
+#: a length-0 output: the kernels skip an output they are given empty
+_NO_INT = np.zeros(0, dtype=np.int64)
+_NO_FLOAT = np.zeros(0, dtype=np.float64)
+_NO_BOOL = np.zeros(0, dtype=np.bool_)
 
 
 def _kernel_array(a, dtype) -> np.ndarray:
@@ -168,21 +172,31 @@ class NavMesh:
 
     def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
         """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
-        return K.locate(_c_points(pts), float(max_dz), *self._kd)[0]
+        pts = _c_points(pts)
+        span = np.empty(len(pts), dtype=np.int64)
+        K.locate(pts, float(max_dz), span, _NO_FLOAT, _NO_BOOL, *self._kd)
+        return span
 
     def is_navigable(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Whether each point lies over a navigable cell with the surface within
         ``max_y_delta`` m vertically.  (3,) -> bool; (n, 3) -> (n,) bool."""
         pts, single = as_points(p, "p")
-        span = K.locate(pts, float(max_y_delta), *self._kd)[0]
-        return bool(span[0] >= 0) if single else span >= 0
+        if single:
+            h = K.locate(pts, float(max_y_delta), _NO_INT, _NO_FLOAT, _NO_BOOL, *self._kd)
+            return h == h
+        out = np.empty(len(pts), dtype=np.bool_)
+        K.locate(pts, float(max_y_delta), _NO_INT, _NO_FLOAT, out, *self._kd)
+        return out
 
     def height_at(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Surface height under each point (the navigable surface nearest its z within
         ``max_y_delta``); NaN where there is none.  (3,) -> float; (n, 3) -> (n,)."""
         pts, single = as_points(p, "p")
-        h = K.locate(pts, float(max_y_delta), *self._kd)[1]
-        return float(h[0]) if single else h
+        if single:
+            return K.locate(pts, float(max_y_delta), _NO_INT, _NO_FLOAT, _NO_BOOL, *self._kd)
+        out = np.empty(len(pts))
+        K.locate(pts, float(max_y_delta), _NO_INT, out, _NO_BOOL, *self._kd)
+        return out
 
     @cached_property
     def _snap_cheb(self) -> np.ndarray:
@@ -195,19 +209,25 @@ class NavMesh:
 
     def _snap(self, pts: np.ndarray, max_search_radius: float) -> tuple[np.ndarray, np.ndarray]:
         """(nearest navigable point (n, 3), NaN none; its span (n,), -1 none), see :meth:`snap_point`."""
-        return K.snap(_c_points(pts), float(max_search_radius), DEFAULT_MAX_Y_DELTA, *self._kd, self._snap_cheb)
+        pts = _c_points(pts)
+        out = np.empty((len(pts), 3))
+        span = np.empty(len(pts), dtype=np.int64)
+        K.snap(pts, float(max_search_radius), DEFAULT_MAX_Y_DELTA, out, span, *self._kd, self._snap_cheb)
+        return out, span
 
     def snap_point(self, p, max_search_radius: float = 2.0):
         """Nearest navigable point (its surface height), NaN where nothing is within
         ``max_search_radius`` m.  A point over a navigable cell keeps its xy."""
         pts, single = as_points(p, "p")
-        out, _ = K.snap(pts, float(max_search_radius), DEFAULT_MAX_Y_DELTA, *self._kd, self._snap_cheb)
+        out = np.empty((len(pts), 3))
+        K.snap(pts, float(max_search_radius), DEFAULT_MAX_Y_DELTA, out, np.empty(len(pts), dtype=np.int64), *self._kd,
+               self._snap_cheb)
         return out[0] if single else out
 
     def get_island(self, p):
         """Island id of the cell under each point, -1 off the navmesh."""
         pts, single = as_points(p, "p")
-        s = K.locate(pts, DEFAULT_MAX_Y_DELTA, *self._kd)[0]
+        s = self._locate(pts, DEFAULT_MAX_Y_DELTA)
         isl = np.where(s >= 0, self._island[np.maximum(s, 0)], -1)
         return int(isl[0]) if single else isl
 
@@ -245,7 +265,8 @@ class NavMesh:
 
     def _try_step(self, a, b, slide: bool):
         pa, pb, single = self._two_point_sets(a, b)
-        out = K.move(pa, pb, slide, DEFAULT_MAX_Y_DELTA, *self._kd, *self._kd_links)
+        out = np.empty((len(pa), 3))
+        K.move(pa, pb, slide, DEFAULT_MAX_Y_DELTA, out, *self._kd, *self._kd_links)
         return out[0] if single else out
 
     def try_step(self, start, end):
@@ -265,8 +286,11 @@ class NavMesh:
         need, several times faster).  False for a start off the navmesh.
         (3,) -> bool; (n, 3) -> (n,) bool."""
         pa, pb, single = self._two_point_sets(start, end)
-        out = K.segments(pa, pb, float(max_y_delta), DEFAULT_MAX_Y_DELTA, *self._kd, *self._kd_links)
-        return bool(out[0]) if single else out
+        if single:
+            return K.segments(pa, pb, float(max_y_delta), DEFAULT_MAX_Y_DELTA, _NO_BOOL, *self._kd, *self._kd_links)
+        out = np.empty(len(pa), dtype=np.bool_)
+        K.segments(pa, pb, float(max_y_delta), DEFAULT_MAX_Y_DELTA, out, *self._kd, *self._kd_links)
+        return out
 
     # ------------------------------------------------------------------ paths
     @cached_property
@@ -386,13 +410,13 @@ class NavMesh:
             target = g[0]
             return lambda p: self.geodesic_distance(p, target)
         field = visibility.GoalDistance(self, graph, snapped[0])
-        on_mesh = field.on_mesh
+        query, args = field._query, field._args
 
         def f(p) -> float:
             q, _ = as_points(p, "p")
             if len(q) != 1:
                 raise InvalidPointError("the distance callable takes one point of shape (3,)")
-            d = on_mesh(q[0])  # on the navmesh: _snap keeps its xy and puts it on that span's surface
+            d = query(q, True, *args)  # on the navmesh: _snap keeps its xy and puts it on that span's surface
             if d == d:
                 return d
             s, sp = self._snap(q, 2.0)
@@ -439,10 +463,11 @@ class NavMesh:
         pts, single = as_points(p, "p")
         if len(self._boundary[0]) == 0:
             res = np.full(len(pts), max_search_radius)
-        else:
-            res = K.obstacle_distance(pts, float(max_search_radius), float(self.settings.agent_height),
-                                      *self._obstacle_index)
-        return float(res[0]) if single else res
+            return float(res[0]) if single else res
+        res = _NO_FLOAT if single else np.empty(len(pts))
+        d = K.obstacle_distance(pts, float(max_search_radius), float(self.settings.agent_height), res,
+                                *self._obstacle_index)
+        return d if single else res
 
     @cached_property
     def _island_radii(self) -> np.ndarray:

@@ -55,13 +55,14 @@ class SurfaceHeights:
         """(n,) height of the first surface at or below each point (n, 3) world, NaN
         when none lies within ``max_distance``."""
         p = np.asarray(points, dtype=np.float64)
-        if p.ndim != 2 or p.shape[1] != 3 or not K.all_finite(np.ascontiguousarray(p)):
+        if p.ndim == 2 and p.shape[1] == 3 and not p.flags.carray:
+            p = np.array(p, order="C")
+        if p.ndim != 2 or p.shape[1] != 3 or not K.all_finite(p):
             raise InvalidPointError(f"points must be finite with shape (n, 3), got shape {p.shape}")
         if self.backend == "numba":
-            flags = p.flags
-            if not (flags.c_contiguous and flags.writeable):
-                p = np.array(p, order="C")
-            return K.first_below(p, _LIFT, float(max_distance), *self._buckets)
+            z = np.empty(len(p))
+            K.first_below(p, _LIFT, float(max_distance), z, *self._buckets)
+            return z
         origins = p + np.array([0.0, 0.0, _LIFT])
         if self._embree is not None:
             z = self._first_hit_embree(origins)

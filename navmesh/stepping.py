@@ -14,6 +14,11 @@ sub-step is blocked:
 
 An unblocked move ends exactly at ``b``'s xy.  The returned z is the surface height
 of the span the point ends on.
+
+:class:`~navmesh.NavMesh` answers through the compiled :func:`navmesh._kernels.move`
+and :func:`navmesh._kernels.segments`: :func:`move_one` and :func:`segment_clear`
+operation for operation, for batches of any size.  The functions here stay as the
+readable statement of the rules.
 """
 
 from __future__ import annotations

@@ -386,16 +386,15 @@ class WalkIndex:
             order = np.argsort(group, kind="stable")
         else:
             order = np.arange(len(group))
-        self.box = _kernel_array(ix.box.reshape(-1, 4), np.float64)
-        self.gstart = _kernel_array(np.searchsorted(group[order], np.arange(4 * R + 1)), np.int64)
-        self.por = _kernel_array(np.column_stack([ix.lo[order], ix.hi[order], ix.z0[order], ix.dz[order]]).reshape(-1, 4),
-                                 np.float64)
-        self.pnb = _kernel_array(ix.nb[order], np.int64)
         s = nm._spans
-        self.col_start = _kernel_array(s.col_start, np.int64)
-        self.z = _kernel_array(s.z, np.float64)
-        self.rect = _kernel_array(nm._rects.rect, np.int64)
-        self.island = _kernel_array(nm._island, np.int64)
+        gstart = np.searchsorted(group[order], np.arange(4 * R + 1))
+        ints = [s.col_start, nm._rects.rect, nm._island, gstart, ix.nb[order]]
+        floats = [s.z, ix.box.reshape(-1), np.column_stack([ix.lo[order], ix.hi[order], ix.z0[order], ix.dz[order]]).ravel()]
+        # the goal kernel's packed inputs (see navmesh._kernels): I, F and the ends of their pieces
+        self.I = _kernel_array(np.concatenate([np.asarray(a, np.int64).ravel() for a in ints]), np.int64)
+        self.F = _kernel_array(np.concatenate([np.asarray(a, np.float64).ravel() for a in floats]), np.float64)
+        self.i_ends = np.cumsum([len(np.ravel(a)) for a in ints]).tolist()
+        self.f_ends = np.cumsum([len(np.ravel(a)) for a in floats]).tolist()
         # plain-list copies for steady_rect (a goal's corners, once per goal)
         self._col_start = s.col_start.tolist()
         self._z = s.z.tolist()
@@ -444,7 +443,7 @@ class GoalDistance:
     """
 
     def __init__(self, nm, graph: CornerGraph, goal: np.ndarray):
-        from navmesh._kernels import goal_query
+        from navmesh._kernels import PRM_SIZE, goal_query
 
         self.nm, self.g = nm, graph
         wx = self.wx = nm._walk_index
@@ -478,18 +477,20 @@ class GoalDistance:
         g = self.goal.tolist()
         # pow's exponents ride in the array so they stay pow (Python's x ** 2, x ** 0.5)
         self._prm = np.array([wx.org[0], wx.org[1], wx.cs, 1e-6 * wx.cs, _TOL, 0.5, 2.0, TANGENT_SLACK, TANGENT_HAIR,
-                              ON_CORNER, g[0], g[1], g[2], wx.steady_rect(*g), self.island, 0.5], dtype=np.float64)
+                              ON_CORNER, g[0], g[1], g[2], wx.steady_rect(*g), self.island, 0.5, wx.nx, wx.ny,
+                              *wx.i_ends, *wx.f_ends], dtype=np.float64)
+        assert len(self._prm) == PRM_SIZE
         self._last = np.zeros(6)  # valid, x, y, z, distance, rect of the last finite answer
-        self._args = (self._prm, self._last, wx.nx, wx.ny, wx.col_start, wx.z, wx.rect, wx.island, wx.box, wx.gstart,
-                      wx.por, wx.pnb, self._crn)
+        self._args = (self._prm, self._last, self._crn, wx.I, wx.F)
         self._query = goal_query
 
     def __call__(self, p: np.ndarray) -> float:
         """The distance of ``p`` (3,) over the span ``NavMesh._locate`` finds it on (inf off it)."""
-        p = np.asarray(p, float)
-        return self._query(float(p[0]), float(p[1]), float(p[2]), False, *self._args)
+        q = np.array(p, dtype=np.float64).reshape(1, 3)
+        return self._query(q, False, *self._args)
 
     def on_mesh(self, p: np.ndarray) -> float:
         """The distance of ``p`` (3,) put on the surface of its span; NaN (state
         untouched) where ``p`` is off the navmesh."""
-        return self._query(p[0], p[1], p[2], True, *self._args)
+        q = np.array(p, dtype=np.float64).reshape(1, 3)
+        return self._query(q, True, *self._args)

@@ -649,3 +649,81 @@ def test_distance_to_across_islands_is_inf():
     f = nm.distance_to([X_STAIR + 2.0, 1.0, 0.25])
     assert math.isinf(f([1.0, 1.0, 0.0]))
     assert f([X_STAIR + 1.0, 1.0, 0.25]) == pytest.approx(1.0, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- numba kernels against the old code
+
+
+@pytest.fixture(scope="module")
+def ramp():
+    return navmesh.bake(ramp_scene()[0])
+
+
+@pytest.fixture(scope="module")
+def loft():
+    parts = room(6.0, 4.0, wall_h=2.5) + [box([2.0, 0.0, 1.4], [6.0, 4.0, 1.5]), box([1.9, 0.0, 1.5], [2.0, 4.0, 2.0])]
+    return navmesh.bake(scene(parts))
+
+
+@pytest.mark.parametrize("which", ["box_room", "gap_room", "stairs", "ramp", "loft", "cluttered"])
+def test_queries_match_the_old_implementation(which, request):
+    """The kernels give the pre-numba answers to the last bit (snap_point: the same or a
+    nearer point, checked against brute force over every cell; distance_to_closest_obstacle
+    also against brute force over every boundary edge) on points near and on walls, on
+    stairs and ramps, between the loft's layers, off the grid and on cell borders."""
+    from navmesh._reference import compare, probe_ends, probe_points, reference
+
+    nm = request.getfixturevalue(which)
+    rng = np.random.default_rng(13)
+    pts = probe_points(nm, 2500, rng)
+    ends = probe_ends(nm, pts, rng)
+    goals = nm.sample_points(2, rng)
+    assert compare(nm, reference(nm), pts, ends, goals, walk_n=150, brute=200) == [], which
+
+
+def test_try_step_answers_do_not_depend_on_the_batch_size(stairs):
+    """On cell borders too (the old numpy batch path could differ from its per-point
+    path there; the kernel is one code path)."""
+    from navmesh._reference import probe_ends, probe_points
+
+    rng = np.random.default_rng(4)
+    a = probe_points(stairs, 700, rng)
+    b = probe_ends(stairs, a, rng)
+    for fn in (stairs.try_step, stairs.try_step_no_sliding, stairs.segments_navigable):
+        batch = fn(a, b)
+        np.testing.assert_array_equal(np.array([fn(a[i], b[i]) for i in range(len(a))]), batch)
+        np.testing.assert_array_equal(np.concatenate([fn(a[i : i + 7], b[i : i + 7]) for i in range(0, len(a), 7)]),
+                                      batch)
+
+
+def test_point_inputs_of_any_layout_give_the_same_answers(gap_room):
+    from navmesh.navmesh import as_points
+
+    rng = np.random.default_rng(8)
+    p = gap_room.sample_points(40, rng)
+    p[:, :2] += rng.normal(0, 0.3, (40, 2))
+    q = p + [0.2, 0.1, 0.0]
+    assert as_points(p)[0] is p  # float64 (n, 3) C arrays are taken as they are
+    ro = p.copy()
+    ro.setflags(write=False)
+    for v in (p.tolist(), np.asfortranarray(p), np.hstack([p, p])[:, :3], ro):
+        np.testing.assert_array_equal(gap_room.height_at(v), gap_room.height_at(p))
+        np.testing.assert_array_equal(gap_room.is_navigable(v), gap_room.is_navigable(p))
+        np.testing.assert_array_equal(gap_room.snap_point(v), gap_room.snap_point(p))
+        np.testing.assert_array_equal(gap_room.distance_to_closest_obstacle(v), gap_room.distance_to_closest_obstacle(p))
+        np.testing.assert_array_equal(gap_room.try_step(v, q), gap_room.try_step(p, q))
+        np.testing.assert_array_equal(gap_room.segments_navigable(v, q), gap_room.segments_navigable(p, q))
+    # single points: lists, tuples, ints and read-only views answer with scalars / (3,)
+    x = p[0]
+    for v in (x.tolist(), tuple(x.tolist()), ro[0]):
+        assert gap_room.height_at(v) == gap_room.height_at(x) and isinstance(gap_room.height_at(v), float)
+        assert gap_room.is_navigable(v) is bool(gap_room.is_navigable(x))
+        assert gap_room.distance_to_closest_obstacle(v) == gap_room.distance_to_closest_obstacle(x)
+        assert gap_room.segments_navigable(v, q[0]) is bool(gap_room.segments_navigable(x, q[0]))
+        assert gap_room.try_step(v, q[0]).shape == (3,) and gap_room.snap_point(v).shape == (3,)
+    assert gap_room.is_navigable([1, 1, 0]) is True and gap_room.height_at([1, 1, 0]) == 0.0
+    assert gap_room.height_at(np.zeros((0, 3))).shape == (0,) and gap_room.try_step(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0, 3)
+    with pytest.raises(navmesh.InvalidPointError, match="rows \\[1\\]"):
+        gap_room.height_at([[1.0, 1.0, 0.0], [np.inf, 0.0, 0.0]])
+    with pytest.raises(navmesh.InvalidPointError, match="end holds NaN"):
+        gap_room.try_step(p, np.full_like(p, np.nan))

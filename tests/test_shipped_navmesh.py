@@ -145,3 +145,69 @@ def test_distance_to_closest_obstacle_is_exact(scene):
         dd = np.linalg.norm(ea + t[:, None] * ab - p[:2], axis=1)
         dd = np.where(np.abs(ez - p[2]) <= nm.settings.agent_height, dd, np.inf)
         assert got == pytest.approx(min(dd.min(), 2.0), abs=1e-12)
+
+
+# ----------------------------------------------------------------------------- the numba kernels against the old code
+
+
+def test_queries_match_the_old_implementation(shipped):
+    """Every point query (height_at, is_navigable, get_island, snap_point,
+    distance_to_closest_obstacle, try_step, try_step_no_sliding, segments_navigable, the
+    distance_to callable) gives the pre-numba code's answer to the last bit on 4000
+    awkward points (near and on walls, on stairs, between layers, off the grid, on cell
+    borders) -- except snap_point, which may now find a nearer point than the old k=8
+    candidates (checked against brute force over every cell), and the distance of such
+    a point."""
+    from navmesh._reference import compare, probe_ends, probe_points, reference
+
+    name, nm, info = shipped
+    ref = reference(nm)
+    rng = np.random.default_rng(7)
+    pts = probe_points(nm, 4000, rng)
+    ends = probe_ends(nm, pts, rng)
+    goals = [info["start"]["position"], *list(info["goals"].values())[:2]]
+    assert compare(nm, ref, pts, ends, goals, walk_n=250) == [], name
+    # the corner graph (built with the new _locate) is the old one
+    g, h = nm._corner_graph, ref._corner_graph
+    assert np.array_equal(g.xyz, h.xyz) and np.array_equal(g.dist, h.dist), name
+
+
+def test_surface_heights_match_embree_and_the_numpy_test(shipped):
+    """SurfaceHeights.below (numba, bucketed) gives embree's heights on random points and,
+    on triangle edges (box scenes: round coordinates), where embree's float32 test may
+    fall through a closed face's edge, the exact numpy test's."""
+    from navmesh._reference.raycast import SurfaceHeights as OldSurfaceHeights
+    from navmesh.raycast import SurfaceHeights
+
+    name, nm, _ = shipped
+    sc = scenes.load(name)
+    new = SurfaceHeights(sc)
+    assert new.backend == "numba"
+    exact = SurfaceHeights(sc, backend="numpy")
+    rng = np.random.default_rng(3)
+    lo, hi = nm.bounds
+    n = 6000
+    p = np.column_stack([rng.uniform(lo[0] - 0.5, hi[0] + 0.5, n), rng.uniform(lo[1] - 0.5, hi[1] + 0.5, n),
+                         rng.uniform(lo[2] - 0.3, hi[2] + 1.5, n)])
+    edges = p.copy()
+    edges[:, :2] = np.round(edges[:, :2], 2)
+    edges[: n // 2, 0] = p[: n // 2, 0]  # on one edge line, or on a corner
+    z = new.below(p)
+    try:
+        embree = OldSurfaceHeights(sc, backend="embree").below(p)
+    except ImportError:
+        embree = None
+    for ref in ([embree] if embree is not None else []) + [exact.below(p)]:
+        np.testing.assert_array_equal(np.isnan(z), np.isnan(ref))
+        assert np.nanmax(np.abs(z - ref)) <= 1e-9
+    if embree is not None:
+        np.testing.assert_array_equal(z, embree)  # the same triangle, the same plane formula
+    ze, re = new.below(edges), exact.below(edges)
+    np.testing.assert_array_equal(np.isnan(ze), np.isnan(re))
+    assert np.nanmax(np.abs(ze - re)) <= 1e-9
+    for d in (0.0, 0.3, 1.0):
+        a, b = new.below(p, max_distance=d), exact.below(p, max_distance=d)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+    # a point over nothing, and few points (the per-call path)
+    assert np.isnan(new.below([[lo[0] - 5.0, lo[1], 0.0]])).all()
+    np.testing.assert_array_equal(new.below(p[:3]), z[:3])

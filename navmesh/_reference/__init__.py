@@ -165,12 +165,15 @@ def _same(a, b) -> np.ndarray:
 
 
 def compare(nm, ref, pts: np.ndarray, ends: np.ndarray, goals=(), walk_n: int = 300, seed: int = 0,
-            brute: int = 300) -> list[str]:
+            brute: int = 300, stats: dict | None = None) -> list[str]:
     """Every query of ``nm`` against ``ref`` (:func:`reference`) on ``pts`` / ``ends``:
     bit-identical answers, except that ``snap_point`` may differ where it is at least as
-    near (checked, with the obstacle distance, against brute force on ``brute`` points).
-    Returns the failures (empty when all agree)."""
+    near (checked, with the obstacle distance, against brute force on ``brute`` points)
+    and the distance callable follows it there.  Returns the failures (empty when all
+    agree); ``stats`` (a dict) gets how many answers differ from the old ones, and why.
+    """
     fail: list[str] = []
+    stats = {} if stats is None else stats
 
     def check(name, a, b, where=None):
         ok = _same(a, b)
@@ -202,6 +205,10 @@ def compare(nm, ref, pts: np.ndarray, ends: np.ndarray, goals=(), walk_n: int = 
         da = np.linalg.norm(a - pts, axis=1)
         db = np.linalg.norm(b - pts, axis=1)
         worse = ~same & ~(np.isnan(db) | (da <= db + 1e-12))
+        stats[f"snap_point(R={R}): differs (nearer)"] = int((~same).sum())
+        gain = np.where(np.isnan(db), np.inf, db - da)[~same]
+        if gain.size:
+            stats[f"snap_point(R={R}): nearer by (m), min / max"] = (float(gain.min()), float(gain.max()))
         if worse.any():
             i = np.nonzero(worse)[0][:3]
             fail.append(f"snap(R={R}) farther than the old answer at rows {i.tolist()}: {da[i]} vs {db[i]}")
@@ -224,10 +231,19 @@ def compare(nm, ref, pts: np.ndarray, ends: np.ndarray, goals=(), walk_n: int = 
             if a[i] != bd:
                 fail.append(f"distance_to_closest_obstacle(R={R}) at row {i}: {a[i]} but brute force {bd}")
     for name in ("try_step", "try_step_no_sliding"):
+        # the old code stepped batches of up to 64 in plain floats (move_one) and larger
+        # ones in numpy (move_along_surface); the two disagree where a point lies (by
+        # rounding) just outside its cell with no motion across that edge (move_one: it
+        # meets the edge at once; numpy: +-inf or NaN from 0 / 0).  The kernel is
+        # move_one for every batch size, so it must match that path everywhere and the
+        # numpy path wherever the two old paths agree.
         new = getattr(nm, name)(pts, ends)
-        check(f"{name} (batch of {len(pts)})", new, getattr(ref, name)(pts, ends))
         few = np.vstack([getattr(ref, name)(pts[i : i + 50], ends[i : i + 50]) for i in range(0, len(pts), 50)])
         check(f"{name} (batches of 50)", new, few)
+        big = getattr(ref, name)(pts, ends)
+        agree = _same(big, few).all(axis=1)
+        check(f"{name} (batch of {len(pts)}, where the old paths agree)", new[agree], big[agree])
+        stats[f"{name}: old batch != old single"] = int((~agree).sum())
         check(f"{name} (one by one)", np.array([getattr(nm, name)(pts[i], ends[i]) for i in range(20)]), few[:20])
     for dz in (0.5, 0.1):
         check(f"segments_navigable(max_y_delta={dz})", nm.segments_navigable(pts, ends, dz),
@@ -240,6 +256,7 @@ def compare(nm, ref, pts: np.ndarray, ends: np.ndarray, goals=(), walk_n: int = 
         # point's distance; the answer after it may then differ by rounding (the previous
         # answer bounds each query), until the two agree again
         diverged = False
+        key = f"distance_to: differs after a nearer snap (of {len(seq)} calls)"
         for p in seq:
             a, b = f(p), g(p)
             if a == b:
@@ -251,6 +268,7 @@ def compare(nm, ref, pts: np.ndarray, ends: np.ndarray, goals=(), walk_n: int = 
                     fail.append(f"distance_to({np.asarray(goal).tolist()})({p.tolist()}) = {a}, geodesic_distance "
                                 f"{nm.geodesic_distance(p, goal)}")
                 diverged = True
+                stats[key] = stats.get(key, 0) + 1
             elif not (diverged and abs(a - b) <= 1e-9):
                 fail.append(f"distance_to({np.asarray(goal).tolist()})({p.tolist()}): {a!r} vs {b!r}")
     return fail
