@@ -1,8 +1,10 @@
-"""Navmesh benchmark: bake time, size and query throughput per scene (shipped and peer).
+"""Navmesh benchmark: bake time, size and query throughput per scene (shipped and peer),
+and the per-call cost of the point queries, old (pure numpy / Python, kept in
+``navmesh._reference``) against new (numba kernels), in one process.
 
-    python benchmarks/navmesh_bench.py [--out benchmarks/results] [--repeats 3]
+    python benchmarks/navmesh_bench.py [--out benchmarks/results] [--repeats 3] [--only bake|queries] [--no-images]
 
-Writes ``navmesh.md`` (the table) and one top-down PNG per scene (``navmesh_<scene>.png``)
+Writes ``navmesh.md`` (the tables) and one top-down PNG per scene (``navmesh_<scene>.png``)
 to the output folder.  Targets on the 2-core machine: bake two_story_house at 5 cm
 cells in <= 2 s; >= 200,000 try_step/s batched; find_path median <= 2 ms.
 """
@@ -10,19 +12,30 @@ cells in <= 2 s; >= 200,000 try_step/s batched; find_path median <= 2 ms.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-import navmesh
-from armp_nav import scenes
-from armp_nav.topdown import floors_of, plot_floors, plot_heights
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import navmesh  # noqa: E402
+from _machine import machine  # noqa: E402
+from armp_nav import scenes  # noqa: E402
+from armp_nav.topdown import floors_of, plot_floors, plot_heights  # noqa: E402
+from navmesh._reference import probe_walk, reference  # noqa: E402
+from navmesh._reference.raycast import SurfaceHeights as OldSurfaceHeights  # noqa: E402
+from navmesh.raycast import SurfaceHeights  # noqa: E402
+
 PEER = ROOT / "tests" / "data" / "peer"
 
 #: peer meshes and the settings they are baked with (their own agents, see tests/data/peer/README.md);
@@ -43,7 +56,7 @@ PEER_SCENES = {
 }
 
 
-def bench_scene(name, mesh, settings, up_axis, repeats, rng, out_dir, info=None):
+def bench_scene(name, mesh, settings, up_axis, repeats, rng, out_dir, info=None, images=True):
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -81,7 +94,9 @@ def bench_scene(name, mesh, settings, up_axis, repeats, rng, out_dir, info=None)
     path = nm.find_path(a, b)
     title = f"{name}: {nm.navigable_area:.0f} m^2, {nm.num_islands} islands, path {path.geodesic_distance:.2f}"
     marks = dict(paths=[(path.points, "#d62728", "find_path")], points=[(a, "go", "start"), (b, "*", "goal")], title=title)
-    if info:
+    if not images:
+        pass
+    elif info:
         plot_floors(nm, floors_of(nm, info), img, **marks)
     else:
         plot_heights(nm, img, **marks)
@@ -103,21 +118,210 @@ def bench_scene(name, mesh, settings, up_axis, repeats, rng, out_dir, info=None)
     }
 
 
+# ----------------------------------------------------------------------------- per-call cost of the queries
+
+QUERY_SIZES = (1, 24, 256)
+
+
+def _per_call_us(fn, args, budget: float = 0.04, repeats: int = 5) -> float:
+    """Best of ``repeats`` runs of about ``budget`` s each: microseconds per call."""
+    fn(*args)
+    t = time.perf_counter()
+    fn(*args)
+    one = max(time.perf_counter() - t, 1e-7)
+    k = max(1, int(budget / one))
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(k):
+            fn(*args)
+        best = min(best, (time.perf_counter() - t) / k)
+    return 1e6 * best
+
+
+def _off_mesh_near(nm, n, rng):
+    """Points off the navmesh within 0.05-0.5 m of its boundary (what snap_point is for)."""
+    from navmesh.heightfield import boundary_edges
+
+    es, ea, eb = boundary_edges(nm._spans, nm.grid)
+    out = np.zeros((0, 3))
+    for _ in range(100):
+        if len(out) >= n:
+            break
+        i = rng.integers(0, len(es), 4 * n)
+        d = eb[i] - ea[i]
+        nrm = np.column_stack([d[:, 1], -d[:, 0]]) / nm.grid.cell_size  # away from the edge's cell
+        p = ea[i] + rng.random(4 * n)[:, None] * d + rng.uniform(0.05, 0.5, 4 * n)[:, None] * nrm
+        p = np.column_stack([p, nm._spans.z[es[i]]])
+        out = np.vstack([out, p[~nm.is_navigable(p)]])
+    return np.ascontiguousarray(out[:n])
+
+
+def bench_queries(name: str, rng: np.random.Generator) -> list[dict]:
+    """Per-call microseconds of each query, old and new, for 1, 24 and 256 points."""
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / f"{name}.navmesh")
+    old = reference(nm)
+    surf, surf_old = SurfaceHeights(scenes.load(name)), OldSurfaceHeights(scenes.load(name))
+    rows = []
+    for n in QUERY_SIZES:
+        near = nm.sample_points(n, rng)
+        near[:, :2] += rng.normal(0, 0.1, (n, 2))  # around a robot: mostly on, some just off
+        ang = rng.uniform(0, 2 * np.pi, n)
+        start = nm.sample_points(n, rng)
+        end = start + np.column_stack([0.25 * np.cos(ang), 0.25 * np.sin(ang), np.zeros(n)])
+        off = _off_mesh_near(nm, n, rng)
+        rays = nm.sample_points(n, rng) + [0.0, 0.0, 0.3]
+        cases = [
+            ("height_at", "height_at", (near,)),
+            ("is_navigable", "is_navigable", (near,)),
+            ("snap_point (off the navmesh)", "snap_point", (off,)),
+            ("distance_to_closest_obstacle", "distance_to_closest_obstacle", (near,)),
+            ("try_step (0.25 m)", "try_step", (start, end)),
+            ("try_step_no_sliding (0.25 m)", "try_step_no_sliding", (start, end)),
+            ("segments_navigable (0.25 m)", "segments_navigable", (start, end)),
+        ]
+        for label, meth, args in cases:
+            rows.append(dict(scene=name, query=label, n=n, old=_per_call_us(getattr(old, meth), args),
+                             new=_per_call_us(getattr(nm, meth), args)))
+        rows.append(dict(scene=name, query="SurfaceHeights.below (embree -> numba)", n=n,
+                         old=_per_call_us(surf_old.below, (rays,)), new=_per_call_us(surf.below, (rays,))))
+    # the distance callable: one robot walking toward the goal, 5 cm a call
+    info = scenes.load_info(name)
+    goal = np.asarray(next(iter(info["goals"].values())), float)
+    walk = probe_walk(nm, goal, rng, 400)
+    warm = np.asarray(info["start"]["position"], float)  # the navmesh-wide indices (corner graph, walk index) once
+    nm.distance_to(warm)
+    old.distance_to(warm)
+    t = time.perf_counter()
+    f_new = nm.distance_to(goal)
+    build_new = time.perf_counter() - t
+    t = time.perf_counter()
+    f_old = old.distance_to(goal)
+    build_old = time.perf_counter() - t
+    for f in (f_new, f_old):
+        f(walk[0])
+    per = {}
+    for key, f in (("old", f_old), ("new", f_new)):
+        best = np.inf
+        for _ in range(3):
+            t = time.perf_counter()
+            for p in walk:
+                f(p)
+            best = min(best, (time.perf_counter() - t) / len(walk))
+        per[key] = 1e6 * best
+    rows.append(dict(scene=name, query="distance_to(goal) callable, per step", n=1, **per))
+    rows.append(dict(scene=name, query="distance_to(goal): building the callable for a new goal (ms)", n=1,
+                     old=1e3 * build_old, new=1e3 * build_new, unit="ms"))
+    return rows
+
+
+_COLD = """
+import json, time, numpy as np
+t0 = time.perf_counter()
+import navmesh
+from navmesh.raycast import SurfaceHeights
+from armp_nav import scenes
+nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "obstacle_corridor.navmesh")
+surf = SurfaceHeights(scenes.load("obstacle_corridor"))
+p = nm.sample_points(4, np.random.default_rng(0))
+t = {}
+for name, fn in [("height_at / is_navigable", lambda: (nm.height_at(p), nm.is_navigable(p))),
+                 ("snap_point", lambda: nm.snap_point(p + 1.0)),
+                 ("distance_to_closest_obstacle", lambda: nm.distance_to_closest_obstacle(p)),
+                 ("try_step / try_step_no_sliding", lambda: (nm.try_step(p, p + 0.3), nm.try_step_no_sliding(p, p + 0.3))),
+                 ("segments_navigable", lambda: nm.segments_navigable(p, p + 0.3)),
+                 ("distance_to callable (and the corridor's corner graph)", lambda: nm.distance_to(p[0])(p[1])),
+                 ("SurfaceHeights.below", lambda: surf.below(p))]:
+    s = time.perf_counter(); fn(); t[name] = time.perf_counter() - s
+print(json.dumps(t))
+"""
+
+
+def cold_compile() -> tuple[dict, dict]:
+    """First-call seconds of each query in a fresh process: with an empty numba cache
+    (compiling), then again (loading the cache)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+        runs = [json.loads(subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True,
+                                          check=True).stdout.strip().splitlines()[-1]) for _ in range(2)]
+    return runs[0], runs[1]
+
+
+def query_table(rows: list[dict], cold: tuple[dict, dict]) -> list[str]:
+    lines = [
+        "## Per-call cost of the point queries",
+        "",
+        "Command: `OMP_NUM_THREADS=1 python benchmarks/navmesh_bench.py --only queries` (or the full run).  "
+        "Microseconds per call, best of 5 runs, old and new timed alternately in one process: **old** is the "
+        "pure numpy / plain-Python code before the numba kernels (kept verbatim as `navmesh._reference`; "
+        "`SurfaceHeights.below` old is trimesh + embree), **new** the numba kernels (`navmesh._kernels`).  "
+        "Points: around a robot (on the navmesh with 10 cm noise, some just off it); snap_point: off the "
+        "navmesh 5-50 cm beyond its edge; steps: 0.25 m in random directions from navigable starts; below: "
+        "0.3 m above the surface.  The distance callable: one robot walking toward a goal in 5 cm steps "
+        "(400 calls).",
+        f"Machine: {machine()}.",
+        "",
+    ]
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        lines += [f"### {scene}", "", "| query | " + " | ".join(f"n={n} old | n={n} new | x" for n in QUERY_SIZES) + " |",
+                  "|---|" + "---:|---:|---:|" * len(QUERY_SIZES)]
+        sub = [r for r in rows if r["scene"] == scene]
+        for q in dict.fromkeys(r["query"] for r in sub):
+            cells = []
+            for n in QUERY_SIZES:
+                r = next((r for r in sub if r["query"] == q and r["n"] == n), None)
+                if r is None:
+                    cells += ["", "", ""]
+                else:
+                    cells += [f"{r['old']:,.1f}", f"{r['new']:,.1f}", f"{r['old'] / r['new']:,.0f}x"]
+            lines.append(f"| {q} | " + " | ".join(cells) + " |")
+        lines.append("")
+    compiled, loaded = cold
+    lines += ["### First call (numba compile)", "",
+              "Seconds of the first call of each query in a fresh process (`_COLD` in this script, on "
+              "obstacle_corridor, in this order: the first also loads numba's compiler), with an empty numba "
+              "cache (compiling the kernels), then with the cache the first run wrote (`cache=True`: "
+              "`navmesh/__pycache__`).  `import navmesh` takes about 0.15 s longer than before (numba).", "",
+              "| query | compile s | from cache s |", "|---|---:|---:|"]
+    for k in compiled:
+        lines.append(f"| {k} | {compiled[k]:.2f} | {loaded[k]:.3f} |")
+    lines.append(f"| **all** | **{sum(compiled.values()):.2f}** | **{sum(loaded.values()):.3f}** |")
+    return lines + [""]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--only", choices=("bake", "queries"), default=None,
+                    help="run one part; the other part of navmesh.md is kept as it was")
+    ap.add_argument("--no-images", action="store_true", help="keep the top-down PNGs as they are")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    md = out / "navmesh.md"
+    previous = md.read_text() if md.exists() else ""
+    split = "## Per-call cost of the point queries"
+    old_bake, _, old_queries = previous.partition(split)
+    if args.only != "bake":
+        qrows = []
+        for name in scenes.SHIPPED_SCENES:
+            qrows += bench_queries(name, np.random.default_rng(1))
+        query_lines = query_table(qrows, cold_compile())
+        print("\n".join(query_lines))
+    else:
+        query_lines = [split + old_queries] if old_queries else []
+    if args.only == "queries":
+        md.write_text((old_bake.rstrip() + "\n\n" if old_bake else "") + "\n".join(query_lines))
+        return
     rng = np.random.default_rng(0)
     rows = []
     for name in scenes.SHIPPED_SCENES:
         rows.append(bench_scene(name, scenes.load(name), navmesh.NavMeshSettings(), None, args.repeats, rng, out,
-                                scenes.load_info(name)))
+                                scenes.load_info(name), images=not args.no_images))
         print(rows[-1])
     for name, (path, up, s) in PEER_SCENES.items():
-        rows.append(bench_scene(name, path, s, up, args.repeats, rng, out))
+        rows.append(bench_scene(name, path, s, up, args.repeats, rng, out, images=not args.no_images))
         print(rows[-1])
     lines = [
         "# navmesh benchmark",
@@ -139,7 +343,8 @@ def main() -> None:
     lines += ["", "try_step moves 0.25 m per query (scaled by cell size for the peer meshes) in random directions.",
               "Islands beyond the first are furniture tops and pockets (shipped scenes) or separate buildings (peer).", ""]
     lines += [f"![{r['scene']}]({r['png']})" for r in rows]
-    (out / "navmesh.md").write_text("\n".join(lines) + "\n")
+    lines += [""] + query_lines
+    md.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -95,13 +95,13 @@ def _ring_start(x, y, ox, oy, size, nbx, nby, cheb):
     """Where a ring search over a grid of nbx x nby cells of ``size`` m starts for (x, y).
 
     Returns (virtual cell vx, vy of the point, possibly off the grid; first ring that can
-    hold an item; last ring that touches the grid), or a first ring above the last when
-    the point is too far off the grid to convert.
+    hold an item; last ring that touches the grid), or a first ring above the last (no
+    search) when the point is more than 1e15 cells off the grid.
     """
     fx = math.floor((x - ox) / size)
     fy = math.floor((y - oy) / size)
     off = max(0.0, -fx, fx - (nbx - 1), -fy, fy - (nby - 1))  # Chebyshev distance to the grid, in cells
-    if off > 1e9:
+    if off > 1e15:
         return 0, 0, 1, 0
     vx, vy = int(fx), int(fy)
     cx = min(max(vx, 0), nbx - 1)

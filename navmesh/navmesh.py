@@ -4,12 +4,12 @@ Coordinates are z-up world metres.  Points are ``(3,)`` or ``(n, 3)``; vectorise
 queries return ``(n,)`` answers for ``(n, 3)`` input and scalars for ``(3,)``.
 The heavy lifting lives in topic modules: :mod:`navmesh.heightfield` (bake),
 :mod:`navmesh.stepping` (try_step), :mod:`navmesh.pathfind` (find_path),
-:mod:`navmesh.fileio` (save / load).
+:mod:`navmesh.fileio` (save / load).  The point queries run as compiled batch
+kernels (:mod:`navmesh._kernels`, numba), one call per query.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path

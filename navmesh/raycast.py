@@ -12,8 +12,6 @@ intersectors.
 
 from __future__ import annotations
 
-from functools import cached_property
-
 import numpy as np
 import trimesh
 
