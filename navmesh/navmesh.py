@@ -106,7 +106,6 @@ class NavMesh:
         self._island = np.asarray(island, dtype=np.int64)
         self.settings = settings
         self.source = source
-        self._max_per_col = int(np.diff(spans.col_start).max()) if len(spans.col) else 0
 
     # ------------------------------------------------------------------ basics
     def __repr__(self) -> str:
