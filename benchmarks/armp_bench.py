@@ -391,6 +391,17 @@ def bench_random(model, minutes: float, seed: int = 0) -> dict:
 
 
 # ----------------------------------------------------------------------------- speed
+def _best_rate(fn, count: int, blocks: int) -> float:
+    """Items per second of ``fn`` (``count`` items per call) over its fastest of ``blocks``
+    calls: the box's cores are shared, and the fastest block is the least disturbed one."""
+    best = np.inf
+    for _ in range(blocks):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return count / best
+
+
 def bench_speed(model, batch: int = 256) -> dict:
     import torch
 
@@ -401,34 +412,42 @@ def bench_speed(model, batch: int = 256) -> dict:
     cmd = armp_nav.VelocityCommand(0.3, 0.0, 0.2)
     for _ in range(30):
         planner.step(cmd)
-    n1 = 600
-    t0 = time.perf_counter()
-    for _ in range(n1):
-        planner.step(cmd)
-    single = n1 / (time.perf_counter() - t0)
-    # network alone, single sample (numpy), for scale
-    X = np.random.default_rng(0).normal(size=(1, planner.model.cfg.n_in)).astype(np.float32)
-    t0 = time.perf_counter()
-    for _ in range(n1):
-        planner._np_net(X)
-    net_single = n1 / (time.perf_counter() - t0)
+    n1 = 300
+
+    def single_block():
+        for _ in range(n1):
+            planner.step(cmd)
+
+    single = _best_rate(single_block, n1, 5)
+    # the network alone, single sample (the compiled float32 MANN the step uses), for scale
+    X = np.random.default_rng(0).normal(size=(1, planner.model.cfg.n_in))
+
+    def net_block():
+        for _ in range(n1):
+            planner._np_net(X)
+
+    net_single = _best_rate(net_block, n1, 5)
     rng = np.random.default_rng(1)
     starts = nm.sample_points(batch, rng)
     bp = ARMP.load(model)
     bp.reset(position=starts, yaw=rng.uniform(-np.pi, np.pi, batch), navmesh=nm)
     for _ in range(5):
         bp.step(cmd)
-    nb = 60
-    t0 = time.perf_counter()
-    for _ in range(nb):
-        bp.step(cmd)
-    batched = nb * batch / (time.perf_counter() - t0)
-    Xb = torch.randn(batch, planner.model.cfg.n_in)
-    with torch.inference_mode():
-        t0 = time.perf_counter()
+    nb = 20
+
+    def batch_block():
         for _ in range(nb):
-            planner.model(Xb)
-        net_batched = nb * batch / (time.perf_counter() - t0)
+            bp.step(cmd)
+
+    batched = _best_rate(batch_block, nb * batch, 4)
+    Xb = torch.randn(batch, planner.model.cfg.n_in)
+
+    def net_batch_block():
+        with torch.inference_mode():
+            for _ in range(nb):
+                planner.model(Xb)
+
+    net_batched = _best_rate(net_batch_block, nb * batch, 4)
     return dict(single_fps=single, batched_robot_fps=batched, batch=batch, net_single_fps=net_single,
                 net_batched_robot_fps=net_batched, torch_threads=torch.get_num_threads())
 
@@ -560,8 +579,10 @@ def report(r: dict, man: dict, a, total: float) -> str:
     if "speed" in r:
         L += ["## Speed of the whole planner step (apartment navmesh, CPU)", "",
               "Whole step = command target, navmesh constraint, blending, features, terrain queries, network, "
-              "guard, foot locking, leg IK. The single robot runs the float32 numpy network "
-              f"(BLAS threads {a.threads}); the batch runs torch with the thread count given.", "",
+              "guard, foot locking, leg IK (two compiled kernels around the network, `armp_nav/motion/_kernels.py`). "
+              "The single robot runs the compiled float32 network (one thread); the batch runs torch with the "
+              "thread count given. Each figure is the fastest of several blocks (5 x 300 frames single, "
+              "4 x 20 batched frames) on the shared 2-core box.", "",
               "| torch threads | 1 robot: whole step | 1 robot: network alone | 256 robots: whole step "
               "| 256 robots: network alone |", "|---|---|---|---|---|"]
         for s in r["speed"]:

@@ -681,3 +681,291 @@ def velocity_targets(xy0, yaw0, vx, vy, wz, z, pos, yaw, vel):
             cy, sy = np.cos(yw), np.sin(yw)
             vel[i, f, 0] = cy * vx[i] - sy * vy[i]
             vel[i, f, 1] = sy * vx[i] + cy * vy[i]
+
+
+# ---------------------------------------------------------------------------- fused step
+# The navmesh and scene-surface queries of the step, inside the kernels: ``nav`` is
+# ``NavMesh._kd + (NavMesh._snap_cheb,)`` and ``surf`` ``SurfaceHeights._buckets``
+# (dummies of the same types when absent, with ``has_nav`` / ``has_surf`` False).
+from navmesh import _kernels as _nk  # noqa: E402
+from navmesh.navmesh import DEFAULT_MAX_Y_DELTA as _MAX_DZ  # noqa: E402
+from navmesh.raycast import _LIFT  # noqa: E402
+
+_FEET_SNAP = 0.5  # m: ``_Ground.off_mesh``'s default search radius (feet)
+_SURF_DIST = 1.0  # m: ``_Ground.feet``'s ray length
+
+
+@njit(cache=True)
+def _nav_height(x, y, z, nav):
+    """``NavMesh.height_at((x, y, z))``: NaN off the navmesh."""
+    ox, oy, cs, nx, ny, col_start, zs, cheb = nav
+    s = _nk._locate1(x, y, z, _MAX_DZ, ox, oy, cs, nx, ny, col_start, zs)
+    return zs[s] if s >= 0 else np.nan
+
+
+@njit(cache=True)
+def _nav_snap(x, y, z, radius, nav, q, out, span):
+    """``NavMesh.snap_point((x, y, z), radius)`` into out[0] (NaN none); q, out (1, 3), span (1,) scratch."""
+    ox, oy, cs, nx, ny, col_start, zs, cheb = nav
+    q[0, 0], q[0, 1], q[0, 2] = x, y, z
+    _nk.snap(q, radius, _MAX_DZ, out, span, ox, oy, cs, nx, ny, col_start, zs, cheb)
+
+
+@njit(cache=True)
+def _off_mesh(h, x, y, zq, radius, fallback, nav, q, out, span):
+    """``_Ground.off_mesh`` for one point: h if finite, else the nearest navigable
+    height within radius, else fallback."""
+    if np.isfinite(h):
+        return h
+    _nav_snap(x, y, zq, radius, nav, q, out, span)
+    return out[0, 2] if np.isfinite(out[0, 2]) else fallback
+
+
+@njit(cache=True)
+def _surface(h, x, y, ray_z, surf, q, z1):
+    """``_Ground.feet`` for one point: the scene surface below (x, y, ray_z) within
+    ``_SURF_DIST`` where hit, else h."""
+    bx0, by0, bsize, bnx, bny, bstart, btri, tri, nrm = surf
+    q[0, 0], q[0, 1], q[0, 2] = x, y, ray_z
+    _nk.first_below(q, _LIFT, _SURF_DIST, z1, bx0, by0, bsize, bnx, bny, bstart, btri, tri, nrm)
+    return z1[0] if np.isfinite(z1[0]) else h
+
+
+@njit(cache=True)
+def _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
+             slots, sm, w, dz, lateral, snap_r, has_nav, nav,
+             base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, off, X, pos, dirs, vel, pts, h):
+    """Steps 2-3 of ``ARMP.step``: :func:`traj_inputs`, the terrain heights under the
+    samples (navmesh; samples in its eroded margin take the nearest navigable height
+    within ``snap_r``, else the frame's own; no navmesh: the frame's plane) and
+    :func:`pack_input` into X."""
+    traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
+                slots, sm, w, dz, lateral, pos, dirs, vel, pts)
+    q, out, span = np.empty((1, 3)), np.empty((1, 3)), np.empty(1, np.int64)
+    for i in range(pts.shape[0]):
+        zq = origin[i, 2]
+        for k in range(pts.shape[1]):
+            for j in range(pts.shape[2]):
+                if has_nav:
+                    x, y = pts[i, k, j, 0], pts[i, k, j, 1]
+                    h[i, k, j] = _off_mesh(_nav_height(x, y, zq, nav), x, y, zq, snap_r, zq, nav, q, out, span)
+                else:
+                    h[i, k, j] = zq
+    pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, origin, yaw,
+               pos, dirs, vel, h)
+
+
+@njit(cache=True)
+def _post(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock, lock_release,
+              prev_feet, prev_contacts, ground_samples, centre, snap_r, ray_above, h_lo, h_hi, cos_tilt,
+              has_nav, nav, has_surf, surf, hip, l1, l2, l3, side, lo, hi, nominal,
+              lift, foot_radius, restep_lift, min_clear, lift_rate, folded,
+              pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, slot, anchor,
+              big, new_xy, new_yaw, new_ground, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
+              contacts, lock, restep, shown, out_h, tilt, ok, hit, feet, dbase, joints, dok, quat):
+    """Steps 4-6 of ``ARMP.step`` after the network: :func:`next_frame`, the new frame's
+    ground (navmesh heights under the ground samples and the displayed feet, the same
+    off-navmesh rules as ``_Ground.off_mesh``: ground samples within ``snap_r`` else
+    unknown, feet within 0.5 m else the frame's ground; the anchor snapped when the base
+    itself is off), the scene surface under the feet, :func:`guard_state`, the terrain
+    of feet the reach guard moved, :func:`display` and :func:`advance`."""
+    n = Y.shape[0]
+    ng = ground_samples.shape[0]
+    disp_xy = np.empty((n, 4, 2))
+    qxy, qz, qplane = np.empty((n, ng + 4, 2)), np.empty((n, ng + 4)), np.empty((n, ng + 4))
+    next_frame(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock, lock_release,
+               prev_feet, prev_contacts, ground_samples, big, new_xy, new_yaw, base_pos, base_rot, base_vel,
+               base_angvel, feet_pos, feet_vel, contacts, lock, restep, shown, disp_xy, qxy, qz, qplane)
+    q, out, span, z1 = np.empty((1, 3)), np.empty((1, 3)), np.empty(1, np.int64), np.empty(1)
+    hg = np.empty((1, ng))
+    g1 = np.empty(1)
+    fb = np.empty(1)
+    fg = np.empty((n, 4))
+    anchor_new = np.empty((n, 3))
+    centre_ok = np.empty(n, np.bool_)
+    snapped = np.zeros(n, np.bool_)
+    for i in range(n):
+        oz = origin[i, 2]
+        for g in range(ng):
+            if has_nav:
+                x, y = qxy[i, g, 0], qxy[i, g, 1]
+                hg[0, g] = _nav_height(x, y, qz[i, g], nav)
+            else:
+                hg[0, g] = qplane[i, g]
+        centre_ok[i] = np.isfinite(hg[0, centre])
+        anchor_new[i, 0], anchor_new[i, 1], anchor_new[i, 2] = new_xy[i, 0], new_xy[i, 1], 0.0
+        if has_nav:
+            for g in range(ng):
+                hg[0, g] = _off_mesh(hg[0, g], qxy[i, g, 0], qxy[i, g, 1], oz, snap_r, np.nan, nav, q, out, span)
+            if not centre_ok[i]:
+                _nav_snap(new_xy[i, 0], new_xy[i, 1], oz, snap_r, nav, q, out, span)
+                if np.isfinite(out[0, 0]) and np.isfinite(out[0, 1]) and np.isfinite(out[0, 2]):
+                    anchor_new[i, 0], anchor_new[i, 1], anchor_new[i, 2] = out[0, 0], out[0, 1], out[0, 2]
+                    snapped[i] = True
+        fb[0] = oz
+        mean_ground(hg, fb, g1)
+        ng_i = g1[0]
+        new_ground[i] = ng_i
+        for leg in range(4):
+            x, y = qxy[i, ng + leg, 0], qxy[i, ng + leg, 1]
+            if has_nav:
+                fg[i, leg] = _off_mesh(_nav_height(x, y, qz[i, ng + leg], nav), x, y, qz[i, ng + leg], _FEET_SNAP,
+                                       ng_i, nav, q, out, span)
+            else:
+                fg[i, leg] = qplane[i, ng + leg]
+            if has_surf:
+                fg[i, leg] = _surface(fg[i, leg], x, y, base_pos[i, 2] + ng_i + ray_above, surf, q, z1)
+    moved = np.empty((n, 4), np.bool_)
+    guard_state(new_ground, new_yaw, h_lo, h_hi, cos_tilt, base_pos, base_rot, base_vel, base_angvel, feet_pos,
+                lock, prev_feet, disp_xy, hip, l1, l2, l3, side, lo, hi, nominal, out_h, tilt, ok, hit, feet, moved)
+    for i in range(n):
+        for leg in range(4):
+            if not moved[i, leg]:
+                continue
+            x, y, z = feet[i, leg, 0], feet[i, leg, 1], feet[i, leg, 2]
+            if has_nav:
+                v = _off_mesh(_nav_height(x, y, z, nav), x, y, z, _FEET_SNAP, z, nav, q, out, span)
+            else:
+                v = new_ground[i]
+            if has_surf:
+                v = _surface(v, x, y, base_pos[i, 2] + ray_above, surf, q, z1)
+            fg[i, leg] = v
+    anyp = display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, restep_lift, min_clear,
+                   lift_rate, folded, hip, l1, l2, l3, side, lo, hi, nominal, dbase, joints, dok, quat)
+    advance(Y, off, new_xy, new_yaw, new_ground, base_vel, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw,
+            hist_vel, slot, anchor, anchor_new, centre_ok, snapped)
+    return anyp
+
+
+@njit(cache=True)
+def constrain(anchor, b_xy, slide, margin, agent_height, max_r, has_boundary, obst, kd, links, clear, clear_at, out):
+    """``_Ground.constrain`` (see its docstring): targets ``b_xy (n, k, 2)`` held on the
+    navmesh from ``anchor (n, 3)`` into ``out``; ``clear`` / ``clear_at`` (n,), (n, 2) the
+    cached anchor clearances, updated. ``obst`` is ``NavMesh._obstacle_index``, ``kd`` /
+    ``links`` ``NavMesh._kd`` / ``_kd_links``."""
+    n, k = b_xy.shape[0], b_xy.shape[1]
+    ox, oy, cs, nx, ny, col_start, zs = kd
+    col, lk = links
+    obx, oby, bsize, nbx, nby, bstart, ea, eb, ez, cheb = obst
+    p = np.empty((1, 3))
+    r = np.empty(1)
+    pa, pb, res = np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3))
+    for i in range(n):
+        ax, ay, az = anchor[i, 0], anchor[i, 1], anchor[i, 2]
+        reach = 0.0
+        for j in range(k):
+            out[i, j, 0], out[i, j, 1] = b_xy[i, j, 0], b_xy[i, j, 1]
+            dx, dy = b_xy[i, j, 0] - ax, b_xy[i, j, 1] - ay
+            reach = max(reach, np.sqrt(dx * dx + dy * dy))
+        reach += margin
+        dx, dy = ax - clear_at[i, 0], ay - clear_at[i, 1]
+        if reach < clear[i] - np.sqrt(dx * dx + dy * dy):
+            continue
+        if has_boundary:
+            p[0, 0], p[0, 1], p[0, 2] = ax, ay, az
+            _nk.obstacle_distance(p, max_r, agent_height, r, obx, oby, bsize, nbx, nby, bstart, ea, eb, ez, cheb)
+            clear[i] = r[0]
+        else:
+            clear[i] = max_r
+        clear_at[i, 0], clear_at[i, 1] = ax, ay
+        if reach < clear[i]:
+            continue
+        for j in range(k):
+            bx, by = b_xy[i, j, 0], b_xy[i, j, 1]
+            if has_boundary:
+                p[0, 0], p[0, 1], p[0, 2] = bx, by, az
+                _nk.obstacle_distance(p, max_r, agent_height, r, obx, oby, bsize, nbx, nby, bstart, ea, eb, ez,
+                                      cheb)
+                cb = r[0]
+            else:
+                cb = max_r
+            nav = _nk._locate1(bx, by, az, _MAX_DZ, ox, oy, cs, nx, ny, col_start, zs) >= 0
+            dx, dy = bx - ax, by - ay
+            if nav and np.sqrt(dx * dx + dy * dy) + margin < clear[i] + cb:
+                continue
+            pa[0, 0], pa[0, 1], pa[0, 2] = ax, ay, az
+            pb[0, 0], pb[0, 1], pb[0, 2] = bx, by, az
+            _nk.move(pa, pb, slide, _MAX_DZ, res, ox, oy, cs, nx, ny, col_start, zs, col, lk)
+            out[i, j, 0], out[i, j, 1] = res[0, 0], res[0, 1]
+
+
+_G_NAN, _G_STEP, _G_HEIGHT, _G_TILT, _G_REACH, _G_RECOVER, _G_RESTEP = range(7)  # planner.GUARD_KINDS order
+
+
+@njit(cache=True)
+def pre_step(st, sc, t_pos, t_yaw, t_vel, slots, sm, w, dz, lateral, snap_r, has_nav, kd, nav, off,
+             slide, margin, agent_height, max_r, has_boundary, obst, links):
+    """Steps 1-3 of ``ARMP.step`` on the planner's state ``st`` (see ``ARMP._state``) into
+    its scratch ``sc``: the target held on the navmesh (:func:`constrain`), then
+    :func:`_pre` (blend, features, terrain heights, the input vector ``sc[9]``)."""
+    (origin, yaw, anchor, clear, clear_at, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
+     contacts, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, disp_feet, disp_contacts, disp_base,
+     quat, joints, lift, reach_guarded, locked, guard, events, streak, recover) = st
+    c_pos, pos, dirs, vel, pts, h, X = sc
+    if has_nav:
+        constrain(anchor, t_pos, slide, margin, agent_height, max_r, has_boundary, obst, kd, links, clear, clear_at,
+                  c_pos)
+    else:
+        c_pos[:] = t_pos
+    _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
+         slots, sm, w, dz, lateral, snap_r, has_nav, nav, base_pos, base_rot, base_vel, base_angvel, feet_pos,
+         feet_vel, contacts, off, X, pos, dirs, vel, pts, h)
+
+
+@njit(cache=True)
+def post_step(Y, bad, st, off, max_step, max_dyaw, contact_threshold, foot_lock, lock_release, ground_samples,
+              centre, snap_r, ray_above, h_lo, h_hi, cos_tilt, has_nav, nav, has_surf, surf,
+              hip, l1, l2, l3, side, lo, hi, nominal, foot_radius, restep_lift, min_clear, lift_rate, folded,
+              slot, recover_after):
+    """Steps 4-6 of ``ARMP.step`` (:func:`_post`) on the planner's state ``st``, then its
+    bookkeeping: guard counts and this frame's events per robot (``bad``: rows whose
+    network output was not finite and was replaced), the streak of severe corrections,
+    the reach-guarded / locked feet, and the new frame committed into the state.
+    Returns how many robots reached ``recover_after`` severe frames in a row (marked in
+    ``st``'s ``recover``; 0 disables)."""
+    (origin, yaw, anchor, clear, clear_at, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
+     contacts, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, disp_feet, disp_contacts, disp_base,
+     quat, joints, lift, reach_guarded, locked, guard, events, streak, recover) = st
+    n = Y.shape[0]
+    big, out_h, tilt, hit = np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.bool_)
+    lock, restep, shown = np.empty((n, 4), np.bool_), np.empty((n, 4), np.bool_), np.empty((n, 4), np.bool_)
+    ok, dok = np.empty((n, 4), np.bool_), np.empty((n, 4), np.bool_)
+    new_xy, new_yaw, new_ground = np.empty((n, 2)), np.empty(n), np.empty(n)
+    feet = np.empty((n, 4, 3))
+    _post(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock, lock_release,
+          disp_feet, disp_contacts, ground_samples, centre, snap_r, ray_above, h_lo, h_hi, cos_tilt,
+          has_nav, nav, has_surf, surf, hip, l1, l2, l3, side, lo, hi, nominal,
+          lift, foot_radius, restep_lift, min_clear, lift_rate, folded,
+          pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, slot, anchor,
+          big, new_xy, new_yaw, new_ground, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
+          contacts, lock, restep, shown, out_h, tilt, ok, hit, feet, disp_base, joints, dok, quat)
+    nrec = 0
+    for i in range(n):
+        ev = 0
+        reach = hit[i]
+        rs = False
+        for leg in range(4):
+            reach = reach or not dok[i, leg]
+            rs = rs or restep[i, leg]
+            rg = not (ok[i, leg] and dok[i, leg])
+            reach_guarded[i, leg] = rg
+            locked[i, leg] = lock[i, leg] and not rg
+            disp_contacts[i, leg] = shown[i, leg]
+            for q in range(3):
+                disp_feet[i, leg, q] = feet[i, leg, q]
+        for kind, flag in ((_G_NAN, bad[i]), (_G_STEP, big[i]), (_G_HEIGHT, out_h[i]), (_G_TILT, tilt[i]),
+                           (_G_REACH, reach), (_G_RESTEP, rs)):
+            if flag:
+                guard[kind, i] += 1
+                ev += 1
+        events[i] = ev
+        if bad[i] or big[i] or out_h[i] or tilt[i]:
+            streak[i] += 1
+        else:
+            streak[i] = 0
+        recover[i] = recover_after > 0 and streak[i] >= recover_after
+        if recover[i]:
+            nrec += 1
+        origin[i, 0], origin[i, 1], origin[i, 2] = new_xy[i, 0], new_xy[i, 1], new_ground[i]
+        yaw[i] = new_yaw[i]
+    return nrec

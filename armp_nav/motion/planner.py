@@ -26,6 +26,12 @@ arrays gain a leading n. One step:
 
 Without a navmesh (``navmesh=None``) the ground is the flat plane under the start
 and nothing constrains the target.
+
+Steps 1-3 and 4-6 each run as one compiled kernel (:mod:`._kernels`, numba) over the
+planner's state arrays, the navmesh and scene-surface queries included (the
+navmesh's own kernels); the network between them is the compiled float32 MANN for
+one robot and torch for a batch. ``tests/test_motion_kernels.py`` replays fixed
+scenarios against frames the numpy implementation of this step recorded.
 """
 
 from __future__ import annotations
@@ -62,6 +68,15 @@ _SNAP_GROUND = 0.3  # m: terrain samples off the navmesh take the height of its 
 _FOLDED = 0.45  # of thigh + calf: the closest a stance foot may come to its hip when the trunk is lowered
 _SLOT_OFFSETS = SAMPLE_OFFSETS[:N_PAST]  # history slots of the past samples (+ frame count, mod _HIST)
 _SMOOTH_OFFSETS = SAMPLE_OFFSETS[:N_PAST, None] + np.arange(-(SMOOTH_FRAMES // 2), SMOOTH_FRAMES // 2 + 1)
+_NO_NAV = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1, dtype=np.int32))
+_NO_SURF = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((1, 3, 3)),
+            np.zeros((1, 3)))
+_DZ = float(FUTURE_Z[1] - FUTURE_Z[0])  # s between future samples (finite-difference velocities)
+_NO_KD = _NO_NAV[:7]
+_NO_OBST = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1),
+            np.zeros(1, dtype=np.int32))
+_NO_LINKS = (np.zeros(1, dtype=np.int64), np.zeros((1, 4), dtype=np.int64))
+_CLEARANCE_SEARCH = 2.0  # m: NavMesh.distance_to_closest_obstacle's default max_search_radius
 _FUTURE_T = FUTURE_OFFSETS * DT  # s: the future samples' times in the command's target (its frames 1..F)
 _IN_OFF = _k.input_offsets()
 _OUT_OFF = _k.output_offsets()
@@ -195,6 +210,17 @@ class _Ground:
         self.nm = navmesh
         self.z0 = z0
         self.surface = surface
+        # the same queries as the compiled step takes them (see _kernels.post_step)
+        self.kd = (navmesh._kd + (navmesh._snap_cheb,)) if navmesh is not None else _NO_NAV
+        self.agent_height = float(navmesh.settings.agent_height) if navmesh is not None else 1.0
+        self.has_boundary = navmesh is not None and len(navmesh._boundary[0]) > 0
+        if surface is None:
+            self.buckets = _NO_SURF
+        else:
+            from navmesh.raycast import _bucket_triangles
+
+            self.buckets = surface._buckets if getattr(surface, "backend", None) == "numba" \
+                else _bucket_triangles(surface._tri)
         n = len(z0)
         self._clear = np.full(n, -np.inf)  # clearance at _clear_at
         self._clear_at = np.zeros((n, 2))
@@ -236,33 +262,11 @@ class _Ground:
         """Hold targets on the navmesh. anchor (n, 3) start points; b_xy (n, k, 2) world -> (n, k, 2)."""
         if self.nm is None:
             return b_xy
-        n, k = b_xy.shape[:2]
-        reach = np.linalg.norm(b_xy - anchor[:, None, :2], axis=-1).max(1) + self.CLEARANCE_MARGIN
-        lb = self._clear - np.linalg.norm(anchor[:, :2] - self._clear_at, axis=1)
-        need = reach >= lb
-        if need.any():
-            idx = np.nonzero(need)[0]
-            self._clear[idx] = self.nm.distance_to_closest_obstacle(anchor[idx])
-            self._clear_at[idx] = anchor[idx, :2]
-            need[idx] = reach[idx] >= self._clear[idx]
-        out = b_xy.copy()
-        if need.any():
-            # second chance per target: the segment a -> b lies in the union of the
-            # boundary-free discs around a and b when |a - b| <= c_a + c_b (b on the navmesh);
-            # each target is stepped on its own from the anchor, so only the others need try_step
-            idx = np.nonzero(need)[0]
-            b3 = np.column_stack([b_xy[idx].reshape(-1, 2), np.repeat(anchor[idx, 2], k)])
-            cb = self.nm.distance_to_closest_obstacle(b3)
-            nav = self.nm.is_navigable(b3)
-            a3 = np.repeat(anchor[idx], k, 0)
-            dist = np.linalg.norm(b3[:, :2] - a3[:, :2], axis=1)
-            todo = ~(nav & (dist + self.CLEARANCE_MARGIN < np.repeat(self._clear[idx], k) + cb))
-            if todo.any():
-                a, b = a3[todo], b3[todo]
-                res = self.nm.try_step(a, b) if mode == "slide" else self.nm.try_step_no_sliding(a, b)
-                flat = out[idx].reshape(-1, 2)
-                flat[todo] = res[:, :2]
-                out[idx] = flat.reshape(len(idx), k, 2)
+        nm = self.nm
+        out = np.empty_like(b_xy)
+        _k.constrain(anchor, b_xy, mode == "slide", self.CLEARANCE_MARGIN, float(nm.settings.agent_height),
+                     _CLEARANCE_SEARCH, len(nm._boundary[0]) > 0, nm._obstacle_index, nm._kd, nm._kd_links,
+                     self._clear, self._clear_at, out)
         return out
 
 
@@ -352,11 +356,9 @@ class ARMP:
             for k in GUARD_KINDS:
                 self._guard[k][idx] = 0
             self._streak[idx] = 0
-            joints = self._last_joints.copy()
-            joints[idx] = self._stand(idx, p, y)
-            events = np.zeros(self._n, dtype=np.int64)
-            self._last_joints = joints
-            return self._frame(joints, events, self._last_traj, self._last_target)
+            self._joints[idx] = self._stand(idx, p, y)
+            return self._frame(self._joints.copy(), np.zeros(self._n, dtype=np.int64), self._last_traj,
+                               self._last_target)
         self._single = single
         self._n = n
         self._ground = _Ground(navmesh, p[:, 2].copy(), self._surface(scene))
@@ -374,8 +376,11 @@ class ARMP:
         self._count = 0  # frames since reset; slot of frame k is k % _HIST
         self._path_cmd: list = [None] * n
         self._path_s = np.zeros(n)
-        self._guard = {k: np.zeros(n, dtype=np.int64) for k in GUARD_KINDS}
+        self._guard_counts = np.zeros((len(GUARD_KINDS), n), dtype=np.int64)
+        self._guard = {k: self._guard_counts[j] for j, k in enumerate(GUARD_KINDS)}  # views
+        self._events = np.zeros(n, dtype=np.int64)
         self._streak = np.zeros(n, dtype=np.int64)  # consecutive frames with a severe guard event
+        self._recover = np.zeros(n, dtype=bool)
         self._reach_guarded = np.zeros((n, 4), dtype=bool)
         self._display_feet = np.zeros((n, 4, 3))
         self._display_contacts = np.ones((n, 4), dtype=bool)
@@ -383,8 +388,21 @@ class ARMP:
         self._display_base = np.zeros((n, 3))
         self._quat = np.zeros((n, 4))
         self._lift = np.zeros(n)
+        self._joints = np.zeros((n, 12))
+        # every array the compiled step reads and updates in place (order: _kernels.pre_step)
+        w, pr, gr = self._world, self._pred, self._ground
+        self._st = (self._origin, self._yaw, self._anchor, gr._clear, gr._clear_at, w["base_pos"], w["base_rot"],
+                    w["base_vel"], w["base_angvel"], w["feet_pos"], w["feet_vel"], w["contacts"], pr["pos"],
+                    pr["dir"], pr["vel"], self._hist_xy, self._hist_yaw, self._hist_vel, self._display_feet,
+                    self._display_contacts, self._display_base, self._quat, self._joints, self._lift,
+                    self._reach_guarded, self._locked, self._guard_counts, self._events, self._streak, self._recover)
+        K, L = len(SAMPLE_OFFSETS), len(TERRAIN_LATERAL)
+        self._sc = (np.empty((n, _NF, 2)), np.empty((n, K, 2)), np.empty((n, K, 2)), np.empty((n, K, 2)),
+                    np.empty((n, K, L, 2)), np.empty((n, K, L)), np.empty((n, INPUT.size)))
+        self._tgt = (np.empty((n, _NF, 2)), np.empty((n, _NF)), np.empty((n, _NF, 2)))
+        self._no_bad = np.zeros(n, dtype=bool)
         joints = self._stand(np.arange(n), p, y)
-        self._last_joints = joints
+        self._joints[:] = joints
         tgt = self._pred["pos"].copy()
         self._last_traj, self._last_target = tgt, tgt
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
@@ -440,13 +458,17 @@ class ARMP:
 
     # ------------------------------------------------------------------ helpers
     def _surface(self, scene):
-        """A ``below(points)`` height source for ``scene`` (cached per scene object)."""
-        if scene is None or hasattr(scene, "below"):
+        """The scene surface (:class:`navmesh.raycast.SurfaceHeights`) for ``scene``: a path,
+        trimesh or SurfaceHeights (cached per scene object)."""
+        from navmesh.raycast import SurfaceHeights
+
+        if scene is None or isinstance(scene, SurfaceHeights):
             return scene
+        if hasattr(scene, "below"):
+            raise InvalidStartError(f"scene must be a mesh path, a trimesh or a navmesh.raycast.SurfaceHeights, "
+                                    f"got {type(scene).__name__}")
         cache = self.__dict__.setdefault("_surfaces", {})
         if id(scene) not in cache:
-            from navmesh.raycast import SurfaceHeights
-
             cache.clear()
             cache[id(scene)] = (scene, SurfaceHeights(scene))
         return cache[id(scene)][1]
@@ -528,162 +550,55 @@ class ARMP:
         if self._n == 0:
             raise InvalidStartError("call reset(position=..., yaw=..., navmesh=...) before step()")
         cmds = as_commands(command, self._n)
-        cfg, n = self.config, self._n
-        origin, yaw = self._origin, self._yaw
-
-        # 1. target on the navmesh
-        t_pos, t_yaw, t_vel = self._targets(cmds)
-        c_pos = self._ground.constrain(self._anchor, t_pos, cfg.constraint)
-
-        # 2. blend with the previous prediction; 3. features (past samples from the
-        # history, future from the blend, terrain from the ground) -- compiled kernels
+        cfg = self.config
+        gr, nm = self._ground, self._ground.nm
         c = self._count
-        K = len(SAMPLE_OFFSETS)
-        pos, dirs, vel = np.empty((n, K, 2)), np.empty((n, K, 2)), np.empty((n, K, 2))
-        pts = np.empty((n, K, len(TERRAIN_LATERAL), 2))
-        pred = self._pred
-        _k.traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred["pos"], pred["dir"], pred["vel"], self._hist_xy,
-                       self._hist_yaw, self._hist_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
-                       self._blend_w, FUTURE_Z[1] - FUTURE_Z[0], TERRAIN_LATERAL, pos, dirs, vel, pts)
-        zq = np.repeat(origin[:, 2], pts.shape[1] * pts.shape[2])
-        h = self._ground.heights(pts.reshape(-1, 2), zq)
-        if not np.isfinite(h).all():  # samples beside the navmesh (its eroded margin): the nearest navigable height
-            h = self._ground.off_mesh(pts.reshape(-1, 2), zq, h, radius=_SNAP_GROUND)
-        h = h.reshape(pts.shape[:-1])
-        w = self._world
-        X = np.empty((n, INPUT.size))
-        _k.pack_input(X, _IN_OFF, w["base_pos"], w["base_rot"], w["base_vel"], w["base_angvel"], w["feet_pos"],
-                      w["feet_vel"], w["contacts"], origin, yaw, pos, dirs, vel, h)
 
-        # 4. network (+ the NaN guard)
+        # 1. the command's target at the future samples; held on the navmesh (slide or stop
+        # at its boundary), 2. blended with the previous prediction, 3. the features (past
+        # samples from the history, terrain heights from the navmesh): one kernel
+        t_pos, t_yaw, t_vel = self._targets(cmds)
+        sc = self._sc
+        if nm is None:
+            _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
+                        self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, False, _NO_KD, _NO_NAV, _IN_OFF,
+                        True, _Ground.CLEARANCE_MARGIN, 1.0, _CLEARANCE_SEARCH, False, _NO_OBST, _NO_LINKS)
+        else:
+            _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
+                        self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, True, nm._kd, gr.kd, _IN_OFF,
+                        cfg.constraint == "slide", _Ground.CLEARANCE_MARGIN, gr.agent_height, _CLEARANCE_SEARCH,
+                        gr.has_boundary, nm._obstacle_index, nm._kd_links)
+        X = sc[6]
+
+        # 4. network (+ the NaN guard: a standing-still output, counted)
         Y = self._network(X)
-        events = np.zeros(n, dtype=np.int64)
-        bad = ~np.isfinite(Y).all(1)
-        severe = bad.copy()
-        if bad.any():
+        bad = self._no_bad
+        if not np.isfinite(Y).all():
+            bad = ~np.isfinite(Y).all(1)
             Y[bad] = self._still_output(X[bad, :STATE.size])
-            self._guard["nan"] += bad
-            events += bad
 
-        # 5. guard: the frame may not jump; the next frame and the world state in it
-        # (heights relative to the new frame's ground, added once one navmesh query has
-        # given that ground and the feet's terrain); foot locking and re-steps
-        ng = len(GROUND_SAMPLES)
-        big = np.empty(n, dtype=bool)
-        new_xy, new_yaw = np.empty((n, 2)), np.empty(n)
-        world = dict(base_pos=np.empty((n, 3)), base_rot=np.empty((n, 3, 3)), base_vel=np.empty((n, 3)),
-                     base_angvel=np.empty((n, 3)), feet_pos=np.empty((n, 4, 3)), feet_vel=np.empty((n, 4, 3)),
-                     contacts=np.empty((n, 4)))
-        lock, restep, shown = (np.empty((n, 4), dtype=bool) for _ in range(3))
-        disp_xy = np.empty((n, 4, 2))
-        qxy, qz, qplane = np.empty((n, ng + 4, 2)), np.empty((n, ng + 4)), np.empty((n, ng + 4))
-        prev = self._display_feet
-        _k.next_frame(Y, _OUT_OFF, origin, yaw, cfg.max_speed * DT, cfg.max_yaw_rate * DT, cfg.contact_threshold,
-                      cfg.foot_lock, cfg.lock_release, prev, self._display_contacts, GROUND_SAMPLES,
-                      big, new_xy, new_yaw, world["base_pos"], world["base_rot"], world["base_vel"],
-                      world["base_angvel"], world["feet_pos"], world["feet_vel"], world["contacts"],
-                      lock, restep, shown, disp_xy, qxy, qz, qplane)
-        if big.any():
-            self._guard["step"] += big
-            events += big
-            severe |= big
-        # feet are looked up near their own height (locked: where they stand; else the
-        # network's foot height over the last ground), so stairs pick the right tread
-        hq = self._ground.heights(qxy.reshape(-1, 2), qz.reshape(-1), qplane.reshape(-1)).reshape(n, ng + 4)
-        hg = hq[:, :ng]
-        centre_ok = np.isfinite(hg[:, _CENTRE])
-        anchor_new = np.column_stack([new_xy, np.zeros(n)])
-        snapped = np.zeros(n, dtype=bool)  # anchors put on the navmesh point nearest the centre
-        if not np.isfinite(hg).all():
-            # a robot following a shortest path walks along the navmesh's (eroded) edge, so
-            # ground samples fall a hair off it: take the nearest navigable height, or the
-            # trunk's ground would stop following stairs
-            gz = np.repeat(origin[:, 2], ng)
-            hg = self._ground.off_mesh(qxy[:, :ng].reshape(-1, 2), gz, hg.reshape(-1), radius=_SNAP_GROUND,
-                                       fallback=np.full(n * ng, np.nan)).reshape(n, ng)
-            off = ~centre_ok
-            if self._ground.nm is not None and off.any():
-                snap = self._ground.nm.snap_point(np.column_stack([new_xy[off], origin[off, 2]]),
-                                                  max_search_radius=_SNAP_GROUND)
-                good = np.isfinite(snap).all(1)
-                idx = np.nonzero(off)[0][good]
-                anchor_new[idx] = snap[good]
-                snapped[idx] = True
-        new_ground = np.empty(n)
-        _k.mean_ground(np.ascontiguousarray(hg), origin[:, 2], new_ground)
-        fg = hq[:, ng:]
-        if not np.isfinite(fg).all():
-            fg = self._ground.off_mesh(disp_xy.reshape(-1, 2), qz[:, ng:].reshape(-1), fg.reshape(-1),
-                                       fallback=np.repeat(new_ground, 4)).reshape(n, 4)
-        new_origin = np.column_stack([new_xy, new_ground])
-        if self._ground.surface is not None:
-            fg = self._ground.feet(disp_xy.reshape(-1, 2), np.repeat(world["base_pos"][:, 2] + new_ground + _RAY_ABOVE, 4),
-                                   fg.reshape(-1)).reshape(n, 4)
-        fg = np.ascontiguousarray(fg, dtype=float)
-
-        # guard: base height and tilt; the network's own feet within the legs' reach. The
-        # network's state (guarded) is what it sees next, as PFNN / MANN feed back their
-        # prediction; foot locking and terrain contact shape the displayed frame only.
-        lo, hi = cfg.height_range
-        out_h, tilt, hit = (np.empty(n, dtype=bool) for _ in range(3))
-        ok, moved = np.empty((n, 4), dtype=bool), np.empty((n, 4), dtype=bool)
-        feet = np.empty((n, 4, 3))
-        _k.guard_state(new_ground, new_yaw, lo, hi, self._cos_tilt, world["base_pos"], world["base_rot"],
-                       world["base_vel"], world["base_angvel"], world["feet_pos"], lock, prev, disp_xy,
-                       *self._leg, out_h, tilt, ok, hit, feet, moved)
-        for kind, flag in (("height", out_h), ("tilt", tilt)):
-            if flag.any():
-                self._guard[kind] += flag
-                events += flag
-                severe |= flag
-        base, R = world["base_pos"], world["base_rot"]
-        if moved.any():  # the reach guard moved them: their terrain again
-            fg[moved] = self._ground.feet(feet[moved][:, :2], np.repeat(base[:, 2] + _RAY_ABOVE, 4).reshape(n, 4)[moved],
-                                          self._foot_ground(feet[moved][:, :2], feet[moved][:, 2],
-                                                            np.broadcast_to(new_ground[:, None], (n, 4))[moved]))
-
-        # 6. displayed feet: stance feet locked in place and on the terrain (the height
-        # difference on stairs is taken up by the leg IK and a rate-limited trunk lift
-        # within the stance legs' reach), swing feet above it; the leg IK
-        dbase, joints, quat = np.empty((n, 3)), np.empty((n, 12)), np.empty((n, 4))
-        dok = np.empty((n, 4), dtype=bool)
-        _k.display(fg, shown, restep, ok, feet, base, R, self._lift, self.robot.foot_radius, cfg.restep_lift,
-                   cfg.min_stance_clearance, cfg.max_lift_rate * DT, _FOLDED, *self._leg, dbase, joints, dok, quat)
-        hit |= ~dok.all(1)
-        self._display_base = dbase
-        self._quat = quat
-        self._reach_guarded = ~(ok & dok)
-        if hit.any():
-            self._guard["reach"] += hit
-            events += hit
-        self._display_feet, self._display_contacts = feet, shown
-        rs = restep.any(1)
-        if rs.any():
-            self._guard["restep"] += rs
-            events += rs
-        self._locked = lock & ~self._reach_guarded
-
-        # predicted future (next frame) to world, history, anchor
-        self._count = c = c + 1
-        self._pred = {"pos": np.empty((n, _NF, 2)), "dir": np.empty((n, _NF, 2)), "vel": np.empty((n, _NF, 2))}
-        _k.advance(Y, _OUT_OFF, new_xy, new_yaw, new_ground, world["base_vel"], self._pred["pos"], self._pred["dir"],
-                   self._pred["vel"], self._hist_xy, self._hist_yaw, self._hist_vel, c % _HIST, self._anchor,
-                   anchor_new, centre_ok, snapped)
-        self._origin, self._yaw, self._world = new_origin, new_yaw, world
+        # 5. the frame-jump guard, the next frame and its world state on the new ground
+        # (navmesh and scene surface), the height / tilt / reach guards; 6. the displayed
+        # frame (stance feet locked and on the terrain, the stairs' trunk lift, leg IK);
+        # the prediction to the world, history, anchor, guard counts: one kernel
+        self._count = c + 1
+        nrec = _k.post_step(Y, bad, self._st, _OUT_OFF, cfg.max_speed * DT, cfg.max_yaw_rate * DT,
+                            cfg.contact_threshold, cfg.foot_lock, cfg.lock_release, GROUND_SAMPLES, _CENTRE,
+                            _SNAP_GROUND, _RAY_ABOVE, cfg.height_range[0], cfg.height_range[1], self._cos_tilt,
+                            nm is not None, gr.kd, gr.surface is not None, gr.buckets, *self._leg,
+                            self.robot.foot_radius, cfg.restep_lift, cfg.min_stance_clearance,
+                            cfg.max_lift_rate * DT, _FOLDED, self._count % _HIST, cfg.recover_after)
         self.t += DT
 
         # recovery: a streak of severe corrections re-stands the robot where it last stood
-        self._streak = np.where(severe, self._streak + 1, 0)
-        if cfg.recover_after:
-            rec = np.nonzero(self._streak >= cfg.recover_after)[0]
-            if rec.size:
-                joints = joints.copy()
-                joints[rec] = self._stand(rec, self._anchor[rec].copy(), self._yaw[rec].copy())
-                self._guard["recover"][rec] += 1
-                events[rec] += 1
-                self._streak[rec] = 0
-        self._last_joints, self._last_traj, self._last_target = joints, pos[:, N_PAST:], c_pos
-        return self._frame(joints, events, pos[:, N_PAST:], c_pos)
+        if nrec:
+            rec = np.nonzero(self._recover)[0]
+            self._joints[rec] = self._stand(rec, self._anchor[rec].copy(), self._yaw[rec].copy())
+            self._guard["recover"][rec] += 1
+            self._events[rec] += 1
+            self._streak[rec] = 0
+        self._last_traj, self._last_target = sc[1][:, N_PAST:].copy(), sc[0].copy()
+        return self._frame(self._joints.copy(), self._events.copy(), self._last_traj, self._last_target)
 
     # ------------------------------------------------------------------ guard helpers
     def _pull_feet_back(self, body: np.ndarray, ok: np.ndarray) -> np.ndarray:
@@ -724,7 +639,7 @@ class ARMP:
         return Frame(t=self.t, base_pos=s(self._display_base.copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
                      base_angvel=s(w["base_angvel"].copy()), feet_pos=s(feet.copy()),
                      contacts=s(self._display_contacts.copy()), joint_angles=s(joints),
-                     trajectory=s(np.asarray(traj)), target=s(np.asarray(target)),
+                     trajectory=s(traj), target=s(target),
                      guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
                      guard_events=int(events[0]) if self._single else events,
                      reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()))
