@@ -41,6 +41,9 @@ class CollisionChecker:
                 self._joints.append(j)
             self._links[j] = info[12].decode()
         self._checked_links = [-1] + [j for j, name in self._links.items() if not name.endswith("toe") and name != "imu_link"]
+        # pybullet places a base by its inertial frame, which the URDF puts off the trunk link frame
+        dyn = pb.getDynamicsInfo(self._robot, -1, physicsClientId=self._cid)
+        self._inertial = (list(dyn[3]), list(dyn[4]))
 
     def close(self) -> None:
         if self._cid is not None:
@@ -57,8 +60,10 @@ class CollisionChecker:
         return "trunk" if link == -1 else self._links[link]
 
     def pose(self, base_pos: np.ndarray, base_quat: np.ndarray, joints: np.ndarray) -> None:
+        """Put the trunk link frame at ``base_pos`` / ``base_quat`` (x, y, z, w) and the legs at ``joints``."""
         pb = self._pb
-        pb.resetBasePositionAndOrientation(self._robot, list(base_pos), list(base_quat), physicsClientId=self._cid)
+        com, orn = pb.multiplyTransforms(list(map(float, base_pos)), list(map(float, base_quat)), *self._inertial)
+        pb.resetBasePositionAndOrientation(self._robot, com, orn, physicsClientId=self._cid)
         for j, q in zip(self._joints, joints):
             pb.resetJointState(self._robot, j, float(q), physicsClientId=self._cid)
 

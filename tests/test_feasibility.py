@@ -176,3 +176,24 @@ def test_collision_checker_clearance_over_a_block():
     d, link = c.clearance()
     assert d == pytest.approx(-0.03, abs=3e-3) and link == "trunk"
     c.close()
+
+
+def test_collision_checker_poses_the_trunk_link_frame():
+    """pybullet places a base by its inertial frame: the posed toes must sit where our FK
+    (trunk link frame) puts them, for a rotated, displaced trunk."""
+    import pybullet as pb
+    import trimesh
+
+    from armp_nav.collision import CollisionChecker
+    from armp_nav.motion.frames import matrix_to_quat, quat_to_matrix
+    from armp_nav.robot import aliengo, leg_fk
+
+    c = CollisionChecker(trimesh.creation.box(extents=[1.0, 1.0, 0.1]))
+    q = aliengo().nominal_joints + np.random.default_rng(0).normal(0, 0.1, 12)
+    quat = matrix_to_quat(quat_to_matrix(np.array([0.1, -0.05, 0.3, 0.9])))
+    base = np.array([0.3, -0.2, 0.5])
+    c.pose(base, quat, q)
+    want = base + leg_fk(q) @ quat_to_matrix(quat).T
+    toes = [j for j, n in c._links.items() if n.endswith("toe")]
+    got = np.array([pb.getLinkState(c._robot, j, physicsClientId=c._cid)[4] for j in toes])
+    np.testing.assert_allclose(got, want, atol=1e-6)
