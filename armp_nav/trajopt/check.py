@@ -12,7 +12,11 @@ itself and evaluates, per frame:
   zero force in swing;
 * kinematic box around the nominal body-frame foot, and leg IK reachability;
 * stance slip (motion of a foot during one contact run);
-* terrain contact: stance toes at ``height + foot_radius``, swing toes not below.
+* terrain contact: stance toes at ``height + foot_radius``, swing toes not below;
+* on a box terrain (the jump box), the whole robot's clearance to the box: thighs, calves
+  (capsules around the URDF's boxes), hips (spheres around their cylinders), the trunk (its
+  collision box, surface sampled at 2.5 cm at most) and swing toes, by the exact signed distance
+  of :mod:`armp_nav.trajopt.legs` (not the NLP's smooth under-estimate).
 
 A :class:`CheckReport` lists each measure's worst value and which limits failed.
 """
@@ -38,6 +42,8 @@ class CheckLimits:
     box: float = 2e-3  # m beyond the box
     slip: float = 1e-3  # m
     contact: float = 3e-3  # m
+    leg_clearance: float | None = None  # m, least clearance of legs and trunk to a box obstacle; None: unchecked
+    toe_clearance: float | None = None  # m, least clearance of swing toes to it
 
 
 @dataclass
@@ -128,4 +134,34 @@ def check_motion(frames: dict[str, np.ndarray], terrain: Terrain, *, fps: float,
     gap = feet[..., 2] - (terrain.height(feet[..., :2]) + rob.foot_radius)
     contact_err = np.where(con, np.abs(gap), np.maximum(-gap, 0.0))
     record("contact", contact_err.max(), lim.contact)
+    if lim.leg_clearance is not None or lim.toe_clearance is not None:
+        _check_legs(worst, bad, base, R, feet, con, terrain, lim)
     return CheckReport(ok=not bad, worst=worst, violations=bad)
+
+
+def _trunk_surface(spacing: float = 0.025) -> np.ndarray:
+    """(n, 3) points on the trunk collision box's surface, body frame, at most ``spacing`` apart."""
+    size = np.asarray(aliengo().trunk_size, dtype=float)
+    axes = [np.linspace(-0.5, 0.5, int(np.ceil(s / spacing)) + 1) * s for s in size]
+    g = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    return g[np.any(np.isclose(np.abs(g), 0.5 * size), axis=1)]
+
+
+def _check_legs(worst, bad, base, R, feet, con, terrain: Terrain, lim: CheckLimits) -> None:
+    from armp_nav.trajopt.legs import box_sdf, leg_clearances, obstacle_box
+
+    box = obstacle_box(terrain)
+    if box is None:
+        return
+    lo, hi = box
+    cl = leg_clearances(base, R, feet, lo, hi)
+    trunk = base[:, None] + np.einsum("tij,kj->tki", R, _trunk_surface())
+    legs = min(float(cl["thigh"].min()), float(cl["calf"].min()), float(cl["hip"].min()),
+               float(box_sdf(trunk, lo, hi).min()))
+    toes = float(np.where(con, np.inf, cl["toe"]).min(initial=np.inf))
+    for name, value, limit in (("leg_clearance", legs, lim.leg_clearance), ("toe_clearance", toes, lim.toe_clearance)):
+        if limit is None:
+            continue
+        worst[name] = value
+        if not value >= limit:
+            bad.append(f"{name} {value:.4g} < {limit:.4g}")

@@ -63,7 +63,9 @@ from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
 from armp_nav.trajopt.mirror import mirror_frames
-from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window
+from armp_nav.trajopt.srbd import (
+    SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window, uses_leg_clearance,
+)
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
@@ -280,11 +282,20 @@ def _cache_key(*parts) -> str:
     return h.hexdigest()[:24]
 
 
+LEG_CHECK_TOLERANCE = 2e-3  # m: the check accepts legs this much closer than the NLP's margin
+
+
 def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):
+    """:func:`check_motion` with the limits ``tcfg`` implies (on a box terrain with
+    ``leg_margin`` > 0: legs, trunk and swing toes clear of the box by the margins, less
+    ``LEG_CHECK_TOLERANCE``)."""
     rob = aliengo()
+    legs = tcfg.leg_margin > 0
+    limits = CheckLimits(leg_clearance=tcfg.leg_margin - LEG_CHECK_TOLERANCE if legs else None,
+                         toe_clearance=tcfg.toe_margin - LEG_CHECK_TOLERANCE if legs else None)
     return check_motion(frames, terrain, fps=1.0 / tcfg.dt, mu=tcfg.mu,
                         max_force=tcfg.max_force_factor * rob.mass * 9.81,
-                        foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=CheckLimits())
+                        foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=limits)
 
 
 def _retry_command(spec: TrajectorySpec, k: int) -> tuple[float, float, float]:
@@ -309,6 +320,17 @@ def _as_guess(frames: dict) -> SolveResult:
                        com=frames["_com"], vel=frames["_vel"], euler=frames["_euler"], omega=frames["_omega"],
                        feet=frames["feet_pos"], forces=frames["feet_force"], contacts=frames["contacts"],
                        info={"ref": frames["_ref"]})
+
+
+def _tcfg_key(tcfg: TrajOptConfig, terrain: Terrain, start: StartState, target: np.ndarray) -> dict:
+    """The settings that determine a window, for its cache key: a window without the leg-clearance
+    constraint (:func:`armp_nav.trajopt.srbd.uses_leg_clearance`) is blind to the leg settings,
+    so they are left out and its key stays what it was before they existed."""
+    d = asdict(tcfg)
+    if not uses_leg_clearance(terrain, float(start.com[0]), float(target[0]), tcfg):
+        for name in tcfg.leg_fields():
+            d.pop(name)
+    return d
 
 
 def _guess_digest(guess: SolveResult | None) -> str:
@@ -341,7 +363,8 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
             target = window_target(start, ws, spec, k, heading)
             guess = guesses.get(contacts.tobytes()) if attempt == 0 else None
             end_vel = _jump_end_velocity(spec, k, target) if ws.gait == "jump" else None
-            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, asdict(tcfg), spec.terrain, ws, phase0, contacts,
+            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, _tcfg_key(tcfg, spec.terrain, start, target),
+                             spec.terrain, ws, phase0, contacts,
                              target, start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel,
                              start.forces, _guess_digest(guess), end_vel)
             path = os.path.join(cache_dir, key + ".npz") if cache_dir else None

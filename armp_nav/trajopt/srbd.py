@@ -97,6 +97,14 @@ class TrajOptConfig:
     w_swing_acc: float = 200.0
     w_terminal: float = 50.0
     w_foot: float = 20.0  # stance foot xy off its nominal body-frame place, per stance phase
+    # whole-leg clearance to the jump box (box terrains, windows passing within leg_reach of it)
+    leg_margin: float = 0.02  # m, thighs, calves, hips and trunk beyond their shapes' radii; 0: off
+    toe_margin: float = 0.01  # m, swing toes beyond the toe sphere (stance toes: edge_margin)
+    leg_samples: int = 9  # points per thigh and per calf
+    leg_beta: float = 300.0  # 1/m, sharpness of the smooth max over the box faces
+    leg_reach: float = 0.8  # m, windows whose base path comes this close to the box get the constraint
+    leg_max_iter: int = 500  # IPOPT cap of those windows (a jump with the constraint takes 100-200)
+    leg_max_wall_time: float = 60.0  # s, their safety net
 
     def __post_init__(self) -> None:
         def need(cond: bool, name: str, what: str) -> None:
@@ -124,6 +132,19 @@ class TrajOptConfig:
         for name in ("w_height", "w_track", "w_rp", "w_omega", "w_acc", "w_force_rate", "w_swing_acc",
                      "w_terminal", "w_foot"):
             need(getattr(self, name) >= 0, name, ">= 0")
+        need(0 <= self.leg_margin <= 0.1, "leg_margin", "in [0, 0.1] m")
+        need(0 <= self.toe_margin <= 0.1, "toe_margin", "in [0, 0.1] m")
+        need(isinstance(self.leg_samples, int) and 2 <= self.leg_samples <= 50, "leg_samples",
+             "an int in [2, 50]")
+        need(self.leg_beta >= 50, "leg_beta", ">= 50 1/m")
+        need(self.leg_reach >= 0.5, "leg_reach", ">= 0.5 m")
+        need(isinstance(self.leg_max_iter, int) and self.leg_max_iter >= 1, "leg_max_iter", "an int >= 1")
+        need(self.leg_max_wall_time > 0, "leg_max_wall_time", "> 0 s")
+
+    def leg_fields(self) -> tuple[str, ...]:
+        """Names of the leg-clearance settings (a window without the constraint ignores them)."""
+        return ("leg_margin", "toe_margin", "leg_samples", "leg_beta", "leg_reach", "leg_max_iter",
+                "leg_max_wall_time")
 
 
 @dataclass(frozen=True)
@@ -237,7 +258,7 @@ class _Layout:
 _SOLVERS: dict[tuple, tuple] = {}
 
 
-def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
+def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig, legs: bool = False):
     import casadi as ca
 
     rob = aliengo()
@@ -245,7 +266,7 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     K, dt, M = lay.K, cfg.dt, rob.mass
     FS = _force_scale()
     x = ca.SX.sym("x", lay.n)
-    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 5 * K + 12 + 13 + 3
+    n_par = 9 + 2 + 2 * n_edges + len(lay.stance_phases) + 5 * K + 12 + 13 + 3 + (3 if legs else 0)
     P = ca.SX.sym("p", n_par)
     nt1t2 = ca.reshape(P[0:9], 3, 3).T  # rows n, t1, t2
     a_s, b_s = P[9], P[10]
@@ -261,6 +282,7 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     o += 12
     f_prev, w_prev = P[o:o + 12], P[o + 12]  # previous window's last forces (body weights), on/off
     v_end = P[o + 13:o + 16]  # wanted final COM velocity, world
+    obstacle = P[o + 16:o + 19] if legs else None  # box x0, x1, top height (world)
 
     def V(sl):
         return x[sl]
@@ -393,14 +415,17 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
             if not (lay.contacts[k - 1:k + 2, j].all()):
                 acc = V(lay.p(k + 1, j)) - 2 * V(lay.p(k, j)) + V(lay.p(k - 1, j))
                 J += cfg.w_swing_acc * ca.sumsqr(acc)
+    if legs:
+        _add_leg_clearance(ca, add, V, lay, Rs, c_off, obstacle, cfg)
     # terminal: the window must hand over a state the next window can continue from
     vN, omN, cN = V(lay.s(K - 1, "vel")), V(lay.s(K - 1, "omega")), V(lay.s(K - 1, "com"))
     J += cfg.w_terminal * (ca.sumsqr(vN - v_end) + ca.sumsqr(omN) + 10 * (cN[2] - zref[K - 1]) ** 2)
     eN = V(lay.s(K - 1, "euler"))
     J += cfg.w_terminal * (eN[0] ** 2 + (eN[1] - pref[K - 1]) ** 2)
     nlp = {"x": x, "p": P, "f": J, "g": ca.vertcat(*g)}
-    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": cfg.max_iter,
-            "ipopt.max_wall_time": cfg.max_wall_time, "ipopt.tol": 1e-6,
+    opts = {"ipopt.print_level": 0, "print_time": False,
+            "ipopt.max_iter": cfg.leg_max_iter if legs else cfg.max_iter,
+            "ipopt.max_wall_time": cfg.leg_max_wall_time if legs else cfg.max_wall_time, "ipopt.tol": 1e-6,
             "ipopt.constr_viol_tol": 1e-6, "ipopt.acceptable_iter": 0,
             "ipopt.mu_strategy": "adaptive", "ipopt.sb": "yes",
             # a window that needs huge Hessian regularisation is lost anyway; without this cap
@@ -414,12 +439,62 @@ def _build(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
     return solver, lay, np.array(lbg), np.array(ubg), n_par
 
 
-def get_solver(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig):
+def _add_leg_clearance(ca, add, V, lay, Rs, c_off, obstacle, cfg: TrajOptConfig) -> None:
+    """Whole-leg clearance to the box ``obstacle`` = (x0, x1, top), at every knot but the
+    (fixed) first: per leg, ``leg_samples`` points on the thigh (thigh joint -> knee, the first
+    carrying the hip's sphere) and on the calf (knee -> toe), the knee from the closed-form IK
+    (:func:`armp_nav.trajopt.legs.ca_leg_points`), each ``radius + leg_margin`` outside the box
+    by the smooth conservative face distance (:func:`armp_nav.trajopt.legs.ca_box_clearance`);
+    the toe of a swing leg ``toe radius + toe_margin``; points on the trunk's bottom edges
+    ``leg_margin``."""
+    from armp_nav.trajopt.legs import ca_box_clearance, ca_leg_points, leg_shapes
+
+    rob = aliengo()
+    shp = leg_shapes()
+    x0, x1, top = obstacle[0], obstacle[1], obstacle[2]
+    n = cfg.leg_samples
+    s_all = np.linspace(0.0, 1.0, n)
+    hx, hy, hz = 0.5 * np.asarray(rob.trunk_size)
+    trunk_pts = [ca.DM([x, y, -hz]) for x in np.linspace(-hx, hx, 5) for y in (-hy, hy)]
+    m = cfg.leg_margin
+
+    def clear(p, need, label):
+        add(ca.vertcat(ca_box_clearance(ca, p, x0, x1, top, cfg.leg_beta) - need), 0, np.inf, label)
+
+    for k in range(1, lay.K):
+        R = Rs[k]
+        base = V(lay.s(k, "com")) - R @ c_off
+        for j in range(4):
+            F = V(lay.p(k, j))
+            T, Kn = ca_leg_points(ca, R.T @ (F - base) - ca.DM(rob.hip_offsets[j]), j)
+            Tw, Kw = base + R @ T, base + R @ Kn
+            for i, s in enumerate(s_all):
+                clear(Tw + s * (Kw - Tw), (shp.hip_radius if i == 0 else shp.thigh_radius) + m,
+                      f"leg thigh{i} k{k} leg{j}")
+            for i, s in enumerate(s_all[1:], start=1):
+                need = shp.calf_radius + m
+                if i == n - 1 and not lay.contacts[k, j]:
+                    need = max(need, shp.toe_radius + cfg.toe_margin)
+                clear(Kw + s * (F - Kw), need, f"leg calf{i} k{k} leg{j}")
+        for i, p in enumerate(trunk_pts):
+            clear(base + R @ p, m, f"leg trunk{i} k{k}")
+
+
+def uses_leg_clearance(terrain: Terrain, start_x: float, target_x: float, cfg: TrajOptConfig) -> bool:
+    """Whether a window from base x ``start_x`` to ``target_x`` gets the leg-clearance
+    constraint: a box terrain, ``leg_margin`` > 0, and the base path within ``leg_reach`` of the box."""
+    if cfg.leg_margin <= 0 or terrain.kind != "box":
+        return False
+    lo, hi = min(start_x, target_x) - cfg.leg_reach, max(start_x, target_x) + cfg.leg_reach
+    return bool(lo < terrain.edges[1] and hi > terrain.edges[0])
+
+
+def get_solver(contacts: np.ndarray, n_edges: int, cfg: TrajOptConfig, legs: bool = False):
     """(solver, layout, lbg, ubg, n_par, build_time) from the per-process cache."""
-    key = (contacts.shape, contacts.tobytes(), n_edges, tuple(sorted(asdict(cfg).items())))
+    key = (contacts.shape, contacts.tobytes(), n_edges, tuple(sorted(asdict(cfg).items())), legs)
     if key not in _SOLVERS:
         t0 = time.perf_counter()
-        built = _build(contacts, n_edges, cfg)
+        built = _build(contacts, n_edges, cfg, legs)
         _SOLVERS[key] = (*built, time.perf_counter() - t0)
         return _SOLVERS[key]
     return (*_SOLVERS[key][:5], 0.0)
@@ -482,7 +557,8 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     reference's (a jump window asks for the next window's speed instead of its own average).
     """
     rob = aliengo()
-    solver, lay, lbg, ubg, n_par, build_time = get_solver(contacts, terrain.n_edges, cfg)
+    legs = uses_leg_clearance(terrain, float(start.com[0]), float(target[0]), cfg)
+    solver, lay, lbg, ubg, n_par, build_time = get_solver(contacts, terrain.n_edges, cfg, legs)
     K = lay.K
     com_h = rob.standing_height + rob.foot_radius + rob.com_offset[2]
     ref = reference_path(start, target, K, terrain, com_h, cfg.dt, end_vel)
@@ -576,11 +652,20 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         np.asarray(start.feet_vel, dtype=float).T.reshape(-1),
         np.zeros(12) if start.forces is None else np.asarray(start.forces, dtype=float).reshape(-1) / _force_scale(),
         [0.0 if start.forces is None else 1.0],
-        (ref[-1, :3] - ref[-2, :3]) / cfg.dt if end_vel is None else np.asarray(end_vel, dtype=float)])
+        (ref[-1, :3] - ref[-2, :3]) / cfg.dt if end_vel is None else np.asarray(end_vel, dtype=float),
+        _obstacle_params(terrain) if legs else np.zeros(0)])
     if params.shape != (n_par,):  # internal invariant
         raise RuntimeError(f"SRBD parameter vector has {params.shape[0]} entries, expected {n_par}")
     x0 = np.clip(x0, lbx, ubx)
     return solver, lay, x0, lbx, ubx, lbg, ubg, params, ref, build_time
+
+
+def _obstacle_params(terrain: Terrain) -> np.ndarray:
+    """(3,) box x0, x1 and top height of a box terrain (the constraint's obstacle)."""
+    from armp_nav.trajopt.legs import obstacle_box
+
+    lo, hi = obstacle_box(terrain)
+    return np.array([lo[0], hi[0], hi[2]])
 
 
 def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, terrain: Terrain,
@@ -604,7 +689,8 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
     ok = bool(stats.get("success", False))
     res = SolveResult(success=ok, status=status, iterations=int(stats.get("iter_count", -1)),
                       solve_time=solve_time, build_time=build_time, contacts=contacts,
-                      info={"ref": ref, "warm": _usable_guess(guess, contacts)})
+                      info={"ref": ref, "warm": _usable_guess(guess, contacts),
+                            "legs": uses_leg_clearance(terrain, float(start.com[0]), float(target[0]), cfg)})
     xs = np.asarray(sol["x"]).reshape(-1)
     if not np.all(np.isfinite(xs)):
         res.success = False
