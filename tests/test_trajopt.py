@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
 import numpy as np
@@ -72,11 +73,17 @@ def test_check_catches_a_tampered_trajectory(tiny_library):
     assert not rep.ok and any("force_residual" in v for v in rep.violations)
 
 
-def test_jump_has_flight_and_clears_the_box():
+@pytest.fixture(scope="module")
+def standing_jump():
+    """A jump from standing over the box 0.45 m ahead (one 1.5 s window, leg clearance on)."""
     terrain = make_terrain("box", x0=0.45)
     spec = TrajectorySpec(0, "jump", 0, terrain, (WindowSpec("jump", 2.0, (0.0, 0.0, 0.0), 1.5),),
                           jump_window=0)
-    r = build_trajectory(spec, TCFG)
+    return build_trajectory(spec, TCFG), terrain
+
+
+def test_jump_has_flight_and_clears_the_box(standing_jump):
+    r, terrain = standing_jump
     assert r["stats"]["failed"] == 0, r["stats"]["statuses"]
     fr = r["frames"]
     flight = ~fr["contacts"].any(1)
@@ -87,6 +94,137 @@ def test_jump_has_flight_and_clears_the_box():
     assert np.all(fr["feet_pos"][..., 2][on_box] > BOX_HEIGHT)  # feet pass above, never on it
     assert np.all(fr["feet_pos"][-1, :, 0] > 0.45 + BOX_DEPTH)  # landed beyond
     assert check_frames(fr, terrain, TCFG).ok
+
+
+def _pose_trunk_frame(checker, base_pos, base_quat, joints) -> None:
+    """Pose the checker's URDF with its trunk *link* frame at ``base_pos``: pybullet's
+    ``resetBasePositionAndOrientation`` places the trunk's inertial frame (8.5 mm ahead of the
+    link frame in the Aliengo URDF), so shift by whatever offset the posed robot shows."""
+    from armp_nav.trajopt.check import quat_to_matrix
+
+    pb, rid, cid = checker._pb, checker._robot, checker._cid
+    checker.pose(base_pos, base_quat, joints)
+    pos = np.array(pb.getBasePositionAndOrientation(rid, physicsClientId=cid)[0])
+    local = np.array(pb.getDynamicsInfo(rid, -1, physicsClientId=cid)[3])
+    link = pos - quat_to_matrix(np.asarray(base_quat))[:3, :3] @ local
+    if np.linalg.norm(link - base_pos) > 1e-9:
+        checker.pose(2 * np.asarray(base_pos) - link, base_quat, joints)
+
+
+def test_jump_legs_clear_the_box_in_pybullet(standing_jump):
+    """Every frame of the jump, the URDF posed by IK in pybullet: trunk, hips, thighs and calves
+    at least ``leg_margin`` (2 cm) from the box, toes at least ``toe_margin`` (1 cm). Without the
+    constraint the front thighs and calves sink about 8 cm into the box's far top edge while the
+    robot straddles it."""
+    import trimesh
+
+    from armp_nav.collision import CollisionChecker
+    from armp_nav.robot import leg_ik
+    from armp_nav.trajopt.check import quat_to_matrix
+
+    r, terrain = standing_jump
+    fr = r["frames"]
+    x0, x1 = terrain.edges
+    checker = CollisionChecker(trimesh.creation.box(bounds=np.array([[x0, -1.0, 0.0], [x1, 1.0, BOX_HEIGHT]])))
+    R = quat_to_matrix(fr["base_quat"])
+    body = np.einsum("tji,tkj->tki", R, fr["feet_pos"] - fr["base_pos"][:, None])
+    legs, toes = np.inf, np.inf
+    for t in range(len(body)):
+        _pose_trunk_frame(checker, fr["base_pos"][t], fr["base_quat"][t], leg_ik(body[t]))
+        legs = min(legs, checker.clearance(max_distance=0.3, toes=False)[0])
+        toes = min(toes, checker.clearance(max_distance=0.3, body=False)[0])
+    checker.close()
+    assert legs >= TCFG.leg_margin, legs
+    assert toes >= TCFG.toe_margin, toes
+
+
+def test_check_rejects_legs_in_the_box():
+    """The same jump solved without the leg constraint: the feet clear the box, the legs do not,
+    and the independent check says so."""
+    terrain = make_terrain("box", x0=0.45)
+    off = TrajOptConfig(leg_margin=0.0)
+    spec = TrajectorySpec(0, "jump", 0, terrain, (WindowSpec("jump", 2.0, (0.0, 0.0, 0.0), 1.5),),
+                          jump_window=0)
+    r = build_trajectory(spec, off)
+    assert r["stats"]["failed"] == 0, r["stats"]["statuses"]
+    assert check_frames(r["frames"], terrain, off).ok
+    rep = check_frames(r["frames"], terrain, TCFG)
+    assert not rep.ok and any(v.startswith("leg_clearance") for v in rep.violations), rep.violations
+    assert rep.worst["leg_clearance"] < -0.05
+
+
+def test_leg_points_match_the_robot_ik_and_casadi():
+    import casadi as ca
+
+    from armp_nav.robot import aliengo, leg_fk, leg_ik, leg_ik_reachable
+    from armp_nav.trajopt.legs import ca_leg_points, leg_points
+
+    rob = aliengo()
+    rng = np.random.default_rng(0)
+    feet = rob.nominal_feet + rng.uniform(-1, 1, (300, 4, 3)) * [0.15, 0.08, 0.11]
+    feet = feet[leg_ik_reachable(feet).all(1)]
+    q = leg_ik(feet).reshape(-1, 4, 3)
+    T, K, F = leg_points(feet)
+    # knee and thigh joint by forward kinematics of the IK's angles (calf and thigh of zero length)
+    np.testing.assert_allclose(F, leg_fk(q), atol=1e-12)
+    short = dataclasses.replace(rob, calf_length=0.0)
+    np.testing.assert_allclose(K, leg_fk(q, short), atol=1e-12)
+    np.testing.assert_allclose(T, leg_fk(q, dataclasses.replace(rob, calf_length=0.0, thigh_length=0.0)), atol=1e-12)
+    d = ca.SX.sym("d", 3)
+    for j in range(4):
+        f = ca.Function("f", [d], list(ca_leg_points(ca, d, j)))
+        for i in range(0, len(feet), 37):
+            t, k = f(feet[i, j] - rob.hip_offsets[j])
+            np.testing.assert_allclose(np.asarray(t).ravel(), T[i, j], atol=1e-12)
+            np.testing.assert_allclose(np.asarray(k).ravel(), K[i, j], atol=1e-12)
+
+
+def test_smooth_box_clearance_never_overestimates():
+    import casadi as ca
+
+    from armp_nav.trajopt.legs import box_sdf, ca_box_clearance
+
+    p = ca.SX.sym("p", 3)
+    f = ca.Function("f", [p], [ca_box_clearance(ca, p, 1.0, 1.4, 0.2, TCFG.leg_beta)])
+    rng = np.random.default_rng(1)
+    pts = np.c_[rng.uniform(0.7, 1.7, 4000), rng.uniform(-0.2, 0.2, 4000), rng.uniform(0.0, 0.5, 4000)]
+    smooth = np.array([float(f(x)) for x in pts])
+    exact = box_sdf(pts, [1.0, -50.0, -1.0], [1.4, 50.0, 0.2])
+    assert np.all(smooth <= exact + 1e-12)
+    far = np.abs(smooth - exact)[(pts[:, 0] < 0.9) & (pts[:, 2] < 0.15)]  # beside the near face, below the top
+    assert far.max() < np.log(3.0) / TCFG.leg_beta + 1e-9
+
+
+def test_windows_without_the_leg_constraint_keep_their_cache_keys():
+    """Their key leaves the leg settings out, so a library cache built before them stays valid
+    for every window the constraint does not touch."""
+    from dataclasses import asdict
+
+    from armp_nav.trajopt.library import _tcfg_key
+    from armp_nav.trajopt.srbd import uses_leg_clearance
+
+    start = initial_state()
+    flat = _tcfg_key(TCFG, make_terrain("flat"), start, np.array([0.8, 0.0, 0.0]))
+    assert flat == {k: v for k, v in asdict(TCFG).items() if k not in TCFG.leg_fields()}
+    assert not any(k.startswith("leg_") or k == "toe_margin" for k in flat)
+    box = make_terrain("box", x0=0.45)
+    assert uses_leg_clearance(box, 0.0, 1.5, TCFG) and _tcfg_key(TCFG, box, start, np.array([1.5, 0, 0])) == asdict(TCFG)
+    assert not uses_leg_clearance(make_terrain("box", x0=3.0), 0.0, 0.8, TCFG)
+    assert not uses_leg_clearance(box, 0.0, 1.5, TrajOptConfig(leg_margin=0.0))
+
+
+def test_retry_of_a_leg_window_is_a_different_problem():
+    """A jump window's retry command changes nothing, so its retry samples the legs one point
+    denser (same margins, so the same check); windows without the constraint keep their key."""
+    from armp_nav.trajopt.library import _retry_config, _tcfg_key
+
+    retry = _retry_config(TCFG)
+    assert retry.leg_samples == TCFG.leg_samples + 1 and retry.leg_margin == TCFG.leg_margin
+    start = initial_state()
+    box, flat = make_terrain("box", x0=0.45), make_terrain("flat")
+    target = np.array([1.5, 0.0, 0.0])
+    assert _tcfg_key(retry, box, start, target) != _tcfg_key(TCFG, box, start, target)
+    assert _tcfg_key(retry, flat, start, target) == _tcfg_key(TCFG, flat, start, target)
 
 
 def test_jump_from_a_moving_trot_lands_into_the_next_speed():
@@ -144,7 +282,8 @@ def test_infeasible_task_is_a_reported_failure_not_an_exception():
 
 @pytest.mark.parametrize("kwargs, field", [
     (dict(dt=0.05), "dt"), (dict(mu=0.0), "mu"), (dict(foot_box=(0.1, 0.1)), "foot_box"),
-    (dict(max_iter=0), "max_iter"), (dict(w_height=-1.0), "w_height"),
+    (dict(max_iter=0), "max_iter"), (dict(w_height=-1.0), "w_height"), (dict(leg_margin=-0.01), "leg_margin"),
+    (dict(leg_samples=1), "leg_samples"), (dict(leg_beta=1.0), "leg_beta"),
 ])
 def test_invalid_trajopt_config(kwargs, field):
     with pytest.raises(InvalidConfigError, match=f"TrajOptConfig.{field}"):

@@ -35,7 +35,8 @@ window's last); the shared knot is kept once. Each window is warm-started from t
 solved window of the trajectory with the same contact schedule. A jump lands into the
 next window's commanded speed. A window whose solve fails or whose
 frames fail :func:`armp_nav.trajopt.check.check_motion` is retried once, cold, with
-its command halfway from the previous window's (the speed it starts with) and
+its command halfway from the previous window's (the speed it starts with; a window with the
+leg-clearance constraint also samples its legs one point denser, see :func:`_retry_config`) and
 otherwise ends its trajectory there (its prefix is kept if at
 least ``min_traj_s`` long). Solved windows are cached under ``<out>.cache/`` keyed
 by a hash of everything that determines them, so an interrupted build resumes.
@@ -305,6 +306,14 @@ def _retry_command(spec: TrajectorySpec, k: int) -> tuple[float, float, float]:
     return tuple(0.5 * (a + b) for a, b in zip(prev, spec.windows[k].command))
 
 
+def _retry_config(tcfg: TrajOptConfig) -> TrajOptConfig:
+    """The settings of a window's second attempt: for a window with the leg-clearance constraint
+    one more sample point per leg segment, a different discretisation of the same constraint
+    (the check measures the exact clearance either way), so that a jump window, whose retry
+    command changes nothing, does not repeat the same failing solve; the same for any other."""
+    return dataclasses.replace(tcfg, leg_samples=tcfg.leg_samples + 1 if tcfg.leg_samples < 50 else 49)
+
+
 def _jump_end_velocity(spec: TrajectorySpec, k: int, target: np.ndarray) -> np.ndarray:
     """(3,) world: a jump lands into the next window's commanded speed (standing if none)."""
     if k + 1 >= len(spec.windows):
@@ -359,11 +368,12 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
         done = False
         for attempt in range(2):
             ws = w if attempt == 0 else dataclasses.replace(w, command=_retry_command(spec, k))
+            wcfg = tcfg if attempt == 0 else _retry_config(tcfg)
             contacts, phase = window_schedule(ws, phase0, tcfg.dt)
             target = window_target(start, ws, spec, k, heading)
             guess = guesses.get(contacts.tobytes()) if attempt == 0 else None
             end_vel = _jump_end_velocity(spec, k, target) if ws.gait == "jump" else None
-            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, _tcfg_key(tcfg, spec.terrain, start, target),
+            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, _tcfg_key(wcfg, spec.terrain, start, target),
                              spec.terrain, ws, phase0, contacts,
                              target, start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel,
                              start.forces, _guess_digest(guess), end_vel)
@@ -380,7 +390,7 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
                 stats["cached"] += 1
                 rec["cached"] = True
             else:
-                res = solve_window(contacts, start, target, spec.terrain, tcfg, guess=guess, end_vel=end_vel)
+                res = solve_window(contacts, start, target, spec.terrain, wcfg, guess=guess, end_vel=end_vel)
                 stats["solves"] += 1
                 stats["solve_time"] += res.solve_time
                 stats["build_time"] += res.build_time

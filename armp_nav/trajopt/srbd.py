@@ -33,6 +33,14 @@ below ``max_force``; the window's first knot equal to the given state; final bas
 xy / yaw within ``goal_tol`` of the target. Forces are variables in body weights
 (``M g``), which keeps the KKT systems well scaled.
 
+Leg clearance (box terrains, windows whose base path passes within ``leg_reach`` of the box):
+at every knot but the first, points along each thigh (thigh joint -> knee) and calf (knee ->
+toe) -- the knee from the closed-form IK, :mod:`armp_nav.trajopt.legs` -- and on the trunk's
+bottom edges stay ``radius + leg_margin`` outside the box (radii of capsules around the URDF's
+collision boxes; the first thigh point carries the hip's sphere), swing toes ``toe_radius +
+toe_margin``, by a smooth (log-sum-exp) under-estimate of the distance beyond the box's faces.
+These windows get ``leg_max_iter`` iterations (a jump takes 100-250).
+
 Costs: base-height tracking, a weak reference-path pull, roll and pitch (pitch
 against the terrain's pitch under the hips), angular rate, base acceleration, force
 rate (also from the previous window's last force into this window's first, so
@@ -100,7 +108,10 @@ class TrajOptConfig:
     # whole-leg clearance to the jump box (box terrains, windows passing within leg_reach of it)
     leg_margin: float = 0.02  # m, thighs, calves, hips and trunk beyond their shapes' radii; 0: off
     toe_margin: float = 0.01  # m, swing toes beyond the toe sphere (stance toes: edge_margin)
-    leg_samples: int = 9  # points per thigh and per calf
+    # points per thigh and per calf (4.2 cm apart): where a segment sweeps past a box edge between
+    # two of them it may come up to 2 mm closer than the margin (the check's tolerance); 9 points
+    # would keep the full margin but converge less often (13 of 16 library jumps against 16 of 16)
+    leg_samples: int = 7
     leg_beta: float = 300.0  # 1/m, sharpness of the smooth max over the box faces
     leg_reach: float = 0.8  # m, windows whose base path comes this close to the box get the constraint
     leg_max_iter: int = 500  # IPOPT cap of those windows (a jump with the constraint takes 100-200)
