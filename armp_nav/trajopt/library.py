@@ -283,7 +283,10 @@ def _cache_key(*parts) -> str:
     return h.hexdigest()[:24]
 
 
-LEG_CHECK_TOLERANCE = 2e-3  # m: the check accepts legs this much closer than the NLP's margin
+# m: the check accepts legs this much closer than the NLP's margin: up to 1.9 mm where a segment
+# sweeps past a box edge between two of the NLP's points (7 per segment), and the mirror image's
+# trunk origin, rebuilt from the reflected COM (1.8 mm off the mid-plane), moves the legs ~0.5 mm
+LEG_CHECK_TOLERANCE = 3e-3
 
 
 def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):

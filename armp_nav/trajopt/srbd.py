@@ -109,7 +109,7 @@ class TrajOptConfig:
     leg_margin: float = 0.02  # m, thighs, calves, hips and trunk beyond their shapes' radii; 0: off
     toe_margin: float = 0.01  # m, swing toes beyond the toe sphere (stance toes: edge_margin)
     # points per thigh and per calf (4.2 cm apart): where a segment sweeps past a box edge between
-    # two of them it may come up to 2 mm closer than the margin (the check's tolerance); 9 points
+    # two of them it may come up to 2 mm closer than the margin (within the check's tolerance); 9 points
     # would keep the full margin but converge less often (13 of 16 library jumps against 16 of 16)
     leg_samples: int = 7
     leg_beta: float = 300.0  # 1/m, sharpness of the smooth max over the box faces
