@@ -208,7 +208,8 @@ def test_windows_without_the_leg_constraint_keep_their_cache_keys():
     assert flat == {k: v for k, v in asdict(TCFG).items() if k not in TCFG.leg_fields()}
     assert not any(k.startswith("leg_") or k == "toe_margin" for k in flat)
     box = make_terrain("box", x0=0.45)
-    assert uses_leg_clearance(box, 0.0, 1.5, TCFG) and _tcfg_key(TCFG, box, start, np.array([1.5, 0, 0])) == asdict(TCFG)
+    assert uses_leg_clearance(box, 0.0, 1.5, TCFG)
+    assert _tcfg_key(TCFG, box, start, np.array([1.5, 0, 0])) == asdict(TCFG)
     assert not uses_leg_clearance(make_terrain("box", x0=3.0), 0.0, 0.8, TCFG)
     assert not uses_leg_clearance(box, 0.0, 1.5, TrajOptConfig(leg_margin=0.0))
 

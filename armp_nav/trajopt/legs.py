@@ -191,12 +191,30 @@ def jump_phase_labels(contacts: np.ndarray, is_jump: np.ndarray) -> np.ndarray:
     return lab
 
 
+def pose_trunk_frame(checker, base_pos, base_quat, joints) -> None:
+    """Pose a :class:`armp_nav.collision.CollisionChecker`'s URDF with the trunk *link* frame at
+    ``base_pos`` (the library's base). ``CollisionChecker.pose`` hands ``base_pos`` to pybullet's
+    ``resetBasePositionAndOrientation``, which places the trunk's *inertial* frame there (8.5 mm
+    ahead, 4 mm left of the link frame in the Aliengo URDF); shift by the offset the posed
+    robot shows, so this stays right if ``pose`` is fixed."""
+    from armp_nav.trajopt.check import quat_to_matrix
+
+    pb, rid, cid = checker._pb, checker._robot, checker._cid
+    checker.pose(base_pos, base_quat, joints)
+    pos = np.array(pb.getBasePositionAndOrientation(rid, physicsClientId=cid)[0])
+    local = np.array(pb.getDynamicsInfo(rid, -1, physicsClientId=cid)[3])
+    link = pos - quat_to_matrix(np.asarray(base_quat, dtype=float)) @ local
+    if np.linalg.norm(link - np.asarray(base_pos)) > 1e-9:
+        checker.pose(2 * np.asarray(base_pos, dtype=float) - link, base_quat, joints)
+
+
 def library_leg_report(path: str, kinds: tuple[str, ...] = ("jump",), pybullet_check: bool = True) -> dict:
     """Per box trajectory of the library at ``path``: the worst clearance of each shape (thigh,
     calf, hip, toe; analytic capsules, see the module docstring) to the box and where (frame,
     phase, leg); with ``pybullet_check`` also the URDF posed by IK in pybullet at that frame
     (:class:`armp_nav.collision.CollisionChecker`, the box as a mesh), its smallest clearance
-    over trunk/hips/thighs/calves and over the toes."""
+    over trunk/hips/thighs/calves and over the toes, minimised over the frames whose base is
+    within 1.2 m of the box's centre (posed by :func:`pose_trunk_frame`)."""
     from armp_nav.robot import LEG_NAMES, leg_ik
     from armp_nav.trajopt.check import quat_to_matrix
     from armp_nav.trajopt.gaits import GAIT_NAMES
@@ -232,14 +250,21 @@ def library_leg_report(path: str, kinds: tuple[str, ...] = ("jump",), pybullet_c
 
             checker = CollisionChecker(trimesh.creation.box(bounds=np.array([[lo[0], -2.0, 0.0],
                                                                              [hi[0], 2.0, hi[2]]])))
-            body = np.einsum("ji,kj->ki", R[t], fr["feet_pos"][t] - fr["base_pos"][t])
-            checker.pose(fr["base_pos"][t], fr["base_quat"][t], leg_ik(body))
-            b_cl, b_link = checker.clearance(max_distance=0.5, toes=False)
-            t_cl, _ = checker.clearance(max_distance=0.5, body=False)
+            near = np.flatnonzero(np.abs(fr["base_pos"][:, 0] - 0.5 * (lo[0] + hi[0])) < 1.2)
+            body = np.einsum("tji,tkj->tki", R, fr["feet_pos"] - fr["base_pos"][:, None])
+            best = dict(body_cm=np.inf, body_link="", body_frame=-1, toe_cm=np.inf, swing_toe_cm=np.inf)
+            for t in near:
+                pose_trunk_frame(checker, fr["base_pos"][t], fr["base_quat"][t], leg_ik(body[t]))
+                b_cl, b_link = checker.clearance(max_distance=0.5, toes=False)
+                t_cl, _ = checker.clearance(max_distance=0.5, body=False)
+                if 100 * b_cl < best["body_cm"]:
+                    best.update(body_cm=100 * b_cl, body_link=b_link, body_frame=int(t), body_phase=str(phase[t]))
+                best["toe_cm"] = min(best["toe_cm"], 100 * t_cl)
+                if not fr["contacts"][t].all():
+                    best["swing_toe_cm"] = min(best["swing_toe_cm"], 100 * t_cl)
             checker.close()
-            row["pybullet_at_worst_leg_frame"] = dict(
-                body_cm=100 * b_cl, body_link=b_link, toe_cm=100 * t_cl,
-                analytic_legs_cm=float(100 * legs[t].min()))
+            best["frames"] = int(near.size)
+            row["pybullet"] = best
         rows.append(row)
     return dict(library=path, trajectories=rows)
 
@@ -259,13 +284,14 @@ def main(argv=None) -> int:
         with open(a.json, "w") as f:
             json.dump(rep, f, indent=1)
     print("| traj | mirrored | thigh cm (phase, leg) | calf cm (phase, leg) | hip cm | swing toe cm (phase, leg) "
-          "| pybullet body / toe cm at the worst leg frame |")
-    print("|---|---|---|---|---|---|---|")
+          "| pybullet: trunk/hips/thighs/calves cm (link, phase) | pybullet: toes cm (swing) |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rep["trajectories"]:
         def f(s):
             return f"{r[s]['clearance_cm']:.1f} ({r[s]['phase']}, {r[s]['leg']})"
-        pb = r.get("pybullet_at_worst_leg_frame")
-        pbs = f"{pb['body_cm']:.1f} ({pb['body_link']}) / {pb['toe_cm']:.1f}" if pb else "-"
+        pb = r.get("pybullet")
+        pbs = (f"{pb['body_cm']:.1f} ({pb['body_link']}, {pb.get('body_phase', '')}) | {pb['toe_cm']:.1f} "
+               f"({pb['swing_toe_cm']:.1f})") if pb else "- | -"
         print(f"| {r['traj_id']} | {r['mirrored']} | {f('thigh')} | {f('calf')} | {r['hip']['clearance_cm']:.1f} "
               f"| {f('toe')} | {pbs} |")
     return 0
