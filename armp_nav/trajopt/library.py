@@ -35,7 +35,8 @@ window's last); the shared knot is kept once. Each window is warm-started from t
 solved window of the trajectory with the same contact schedule. A jump lands into the
 next window's commanded speed. A window whose solve fails or whose
 frames fail :func:`armp_nav.trajopt.check.check_motion` is retried once, cold, with
-its command halfway from the previous window's (the speed it starts with) and
+its command halfway from the previous window's (the speed it starts with; a window with the
+leg-clearance constraint also samples its legs one point denser, see :func:`_retry_config`) and
 otherwise ends its trajectory there (its prefix is kept if at
 least ``min_traj_s`` long). Solved windows are cached under ``<out>.cache/`` keyed
 by a hash of everything that determines them, so an interrupted build resumes.
@@ -63,7 +64,9 @@ from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
 from armp_nav.trajopt.mirror import mirror_frames
-from armp_nav.trajopt.srbd import SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window
+from armp_nav.trajopt.srbd import (
+    SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window, uses_leg_clearance,
+)
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
 FORMAT_VERSION = 1
@@ -280,11 +283,23 @@ def _cache_key(*parts) -> str:
     return h.hexdigest()[:24]
 
 
+# m: the check accepts legs this much closer than the NLP's margin: up to 1.9 mm where a segment
+# sweeps past a box edge between two of the NLP's points (7 per segment), and the mirror image's
+# trunk origin, rebuilt from the reflected COM (1.8 mm off the mid-plane), moves the legs ~0.5 mm
+LEG_CHECK_TOLERANCE = 3e-3
+
+
 def check_frames(frames, terrain: Terrain, tcfg: TrajOptConfig):
+    """:func:`check_motion` with the limits ``tcfg`` implies (on a box terrain with
+    ``leg_margin`` > 0: legs, trunk and swing toes clear of the box by the margins, less
+    ``LEG_CHECK_TOLERANCE``)."""
     rob = aliengo()
+    legs = tcfg.leg_margin > 0
+    limits = CheckLimits(leg_clearance=tcfg.leg_margin - LEG_CHECK_TOLERANCE if legs else None,
+                         toe_clearance=tcfg.toe_margin - LEG_CHECK_TOLERANCE if legs else None)
     return check_motion(frames, terrain, fps=1.0 / tcfg.dt, mu=tcfg.mu,
                         max_force=tcfg.max_force_factor * rob.mass * 9.81,
-                        foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=CheckLimits())
+                        foot_box=np.asarray(tcfg.foot_box) + 1e-4, limits=limits)
 
 
 def _retry_command(spec: TrajectorySpec, k: int) -> tuple[float, float, float]:
@@ -292,6 +307,14 @@ def _retry_command(spec: TrajectorySpec, k: int) -> tuple[float, float, float]:
     (the speed the robot starts with) to its own, or half its own for a first window."""
     prev = spec.windows[k - 1].command if k > 0 and spec.windows[k - 1].gait != "jump" else (0.0, 0.0, 0.0)
     return tuple(0.5 * (a + b) for a, b in zip(prev, spec.windows[k].command))
+
+
+def _retry_config(tcfg: TrajOptConfig) -> TrajOptConfig:
+    """The settings of a window's second attempt: for a window with the leg-clearance constraint
+    one more sample point per leg segment, a different discretisation of the same constraint
+    (the check measures the exact clearance either way), so that a jump window, whose retry
+    command changes nothing, does not repeat the same failing solve; the same for any other."""
+    return dataclasses.replace(tcfg, leg_samples=tcfg.leg_samples + 1 if tcfg.leg_samples < 50 else 49)
 
 
 def _jump_end_velocity(spec: TrajectorySpec, k: int, target: np.ndarray) -> np.ndarray:
@@ -309,6 +332,17 @@ def _as_guess(frames: dict) -> SolveResult:
                        com=frames["_com"], vel=frames["_vel"], euler=frames["_euler"], omega=frames["_omega"],
                        feet=frames["feet_pos"], forces=frames["feet_force"], contacts=frames["contacts"],
                        info={"ref": frames["_ref"]})
+
+
+def _tcfg_key(tcfg: TrajOptConfig, terrain: Terrain, start: StartState, target: np.ndarray) -> dict:
+    """The settings that determine a window, for its cache key: a window without the leg-clearance
+    constraint (:func:`armp_nav.trajopt.srbd.uses_leg_clearance`) is blind to the leg settings,
+    so they are left out and its key stays what it was before they existed."""
+    d = asdict(tcfg)
+    if not uses_leg_clearance(terrain, float(start.com[0]), float(target[0]), tcfg):
+        for name in tcfg.leg_fields():
+            d.pop(name)
+    return d
 
 
 def _guess_digest(guess: SolveResult | None) -> str:
@@ -337,11 +371,13 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
         done = False
         for attempt in range(2):
             ws = w if attempt == 0 else dataclasses.replace(w, command=_retry_command(spec, k))
+            wcfg = tcfg if attempt == 0 else _retry_config(tcfg)
             contacts, phase = window_schedule(ws, phase0, tcfg.dt)
             target = window_target(start, ws, spec, k, heading)
             guess = guesses.get(contacts.tobytes()) if attempt == 0 else None
             end_vel = _jump_end_velocity(spec, k, target) if ws.gait == "jump" else None
-            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, asdict(tcfg), spec.terrain, ws, phase0, contacts,
+            key = _cache_key(FORMAT_VERSION, SOLVER_VERSION, _tcfg_key(wcfg, spec.terrain, start, target),
+                             spec.terrain, ws, phase0, contacts,
                              target, start.com, start.vel, start.euler, start.omega, start.feet, start.feet_vel,
                              start.forces, _guess_digest(guess), end_vel)
             path = os.path.join(cache_dir, key + ".npz") if cache_dir else None
@@ -357,7 +393,7 @@ def build_trajectory(spec: TrajectorySpec, tcfg: TrajOptConfig, cache_dir: str |
                 stats["cached"] += 1
                 rec["cached"] = True
             else:
-                res = solve_window(contacts, start, target, spec.terrain, tcfg, guess=guess, end_vel=end_vel)
+                res = solve_window(contacts, start, target, spec.terrain, wcfg, guess=guess, end_vel=end_vel)
                 stats["solves"] += 1
                 stats["solve_time"] += res.solve_time
                 stats["build_time"] += res.build_time
