@@ -96,21 +96,6 @@ def test_jump_has_flight_and_clears_the_box(standing_jump):
     assert check_frames(fr, terrain, TCFG).ok
 
 
-def _pose_trunk_frame(checker, base_pos, base_quat, joints) -> None:
-    """Pose the checker's URDF with its trunk *link* frame at ``base_pos``: pybullet's
-    ``resetBasePositionAndOrientation`` places the trunk's inertial frame (8.5 mm ahead of the
-    link frame in the Aliengo URDF), so shift by whatever offset the posed robot shows."""
-    from armp_nav.trajopt.check import quat_to_matrix
-
-    pb, rid, cid = checker._pb, checker._robot, checker._cid
-    checker.pose(base_pos, base_quat, joints)
-    pos = np.array(pb.getBasePositionAndOrientation(rid, physicsClientId=cid)[0])
-    local = np.array(pb.getDynamicsInfo(rid, -1, physicsClientId=cid)[3])
-    link = pos - quat_to_matrix(np.asarray(base_quat))[:3, :3] @ local
-    if np.linalg.norm(link - base_pos) > 1e-9:
-        checker.pose(2 * np.asarray(base_pos) - link, base_quat, joints)
-
-
 def test_jump_legs_clear_the_box_in_pybullet(standing_jump):
     """Every frame of the jump, the URDF posed by IK in pybullet: trunk, hips, thighs and calves
     at least ``leg_margin`` (2 cm) from the box, toes at least ``toe_margin`` (1 cm). Without the
@@ -130,7 +115,7 @@ def test_jump_legs_clear_the_box_in_pybullet(standing_jump):
     body = np.einsum("tji,tkj->tki", R, fr["feet_pos"] - fr["base_pos"][:, None])
     legs, toes = np.inf, np.inf
     for t in range(len(body)):
-        _pose_trunk_frame(checker, fr["base_pos"][t], fr["base_quat"][t], leg_ik(body[t]))
+        checker.pose(fr["base_pos"][t], fr["base_quat"][t], leg_ik(body[t]))
         legs = min(legs, checker.clearance(max_distance=0.3, toes=False)[0])
         toes = min(toes, checker.clearance(max_distance=0.3, body=False)[0])
     checker.close()

@@ -191,30 +191,13 @@ def jump_phase_labels(contacts: np.ndarray, is_jump: np.ndarray) -> np.ndarray:
     return lab
 
 
-def pose_trunk_frame(checker, base_pos, base_quat, joints) -> None:
-    """Pose a :class:`armp_nav.collision.CollisionChecker`'s URDF with the trunk *link* frame at
-    ``base_pos`` (the library's base). ``CollisionChecker.pose`` hands ``base_pos`` to pybullet's
-    ``resetBasePositionAndOrientation``, which places the trunk's *inertial* frame there (8.5 mm
-    ahead, 4 mm left of the link frame in the Aliengo URDF); shift by the offset the posed
-    robot shows, so this stays right if ``pose`` is fixed."""
-    from armp_nav.trajopt.check import quat_to_matrix
-
-    pb, rid, cid = checker._pb, checker._robot, checker._cid
-    checker.pose(base_pos, base_quat, joints)
-    pos = np.array(pb.getBasePositionAndOrientation(rid, physicsClientId=cid)[0])
-    local = np.array(pb.getDynamicsInfo(rid, -1, physicsClientId=cid)[3])
-    link = pos - quat_to_matrix(np.asarray(base_quat, dtype=float)) @ local
-    if np.linalg.norm(link - np.asarray(base_pos)) > 1e-9:
-        checker.pose(2 * np.asarray(base_pos, dtype=float) - link, base_quat, joints)
-
-
 def library_leg_report(path: str, kinds: tuple[str, ...] = ("jump",), pybullet_check: bool = True) -> dict:
     """Per box trajectory of the library at ``path``: the worst clearance of each shape (thigh,
     calf, hip, toe; analytic capsules, see the module docstring) to the box and where (frame,
     phase, leg); with ``pybullet_check`` also the URDF posed by IK in pybullet at that frame
     (:class:`armp_nav.collision.CollisionChecker`, the box as a mesh), its smallest clearance
     over trunk/hips/thighs/calves and over the toes, minimised over the frames whose base is
-    within 1.2 m of the box's centre (posed by :func:`pose_trunk_frame`)."""
+    within 1.2 m of the box's centre (posed by ``CollisionChecker.pose``, trunk link frame at the base)."""
     from armp_nav.robot import LEG_NAMES, leg_ik
     from armp_nav.trajopt.check import quat_to_matrix
     from armp_nav.trajopt.gaits import GAIT_NAMES
@@ -254,7 +237,7 @@ def library_leg_report(path: str, kinds: tuple[str, ...] = ("jump",), pybullet_c
             body = np.einsum("tji,tkj->tki", R, fr["feet_pos"] - fr["base_pos"][:, None])
             best = dict(body_cm=np.inf, body_link="", body_frame=-1, toe_cm=np.inf, swing_toe_cm=np.inf)
             for t in near:
-                pose_trunk_frame(checker, fr["base_pos"][t], fr["base_quat"][t], leg_ik(body[t]))
+                checker.pose(fr["base_pos"][t], fr["base_quat"][t], leg_ik(body[t]))
                 b_cl, b_link = checker.clearance(max_distance=0.5, toes=False)
                 t_cl, _ = checker.clearance(max_distance=0.5, body=False)
                 if 100 * b_cl < best["body_cm"]:
