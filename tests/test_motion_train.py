@@ -126,3 +126,23 @@ def test_bad_model_files(tmp_path):
     torch.save({"format": "something-else"}, tmp_path / "other.pt")
     with pytest.raises(ModelFileError, match="not an ARMP model"):
         load_model(str(tmp_path / "other.pt"))
+
+
+def test_oversample_repeats_the_training_pairs_of_a_kind(lib_path, tmp_path):
+    from armp_nav.commands.train import _oversample
+    from armp_nav.errors import InvalidConfigError
+
+    base = train(lib_path, str(tmp_path / "a.pt"), TrainConfig(epochs=1, seed=0, **SMALL), progress=False)
+    more = train(lib_path, str(tmp_path / "b.pt"),
+                 TrainConfig(epochs=1, seed=0, oversample=(("locomotion", 3),), **SMALL), progress=False)
+    assert more["dataset"]["train_pairs"] == 3 * base["dataset"]["train_pairs"]  # every trajectory is locomotion
+    assert more["dataset"]["val_pairs"] == base["dataset"]["val_pairs"]  # validation as the library is
+    with pytest.raises(InvalidConfigError, match="holds \\['locomotion'\\]"):
+        train(lib_path, str(tmp_path / "c.pt"), TrainConfig(epochs=1, oversample=(("jump", 2),), **SMALL),
+              progress=False)
+    with pytest.raises(InvalidConfigError, match="oversample"):
+        TrainConfig(oversample=(("jump", 0),))
+    assert _oversample(["jump=10", "stairs_up=2"]) == (("jump", 10), ("stairs_up", 2))
+    for bad in ("jump", "jump=", "=3", "jump=x", "jump=0"):
+        with pytest.raises(InvalidConfigError, match="KIND=N"):
+            _oversample([bad])

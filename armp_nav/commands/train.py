@@ -20,10 +20,24 @@ def register(subparsers) -> None:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--dropout", type=float, default=0.1)
     p.add_argument("--no-mirror", action="store_true", help="do not add left/right mirrored pairs")
+    p.add_argument("--oversample", action="append", default=[], metavar="KIND=N",
+                   help="repeat the training pairs of trajectories of this kind N times (e.g. jump=10); repeatable")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: a shared box)")
     p.add_argument("--resume", action="store_true", help="continue from <out>.ckpt if it exists")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)
+
+
+def _oversample(items: list[str]) -> tuple[tuple[str, int], ...]:
+    from armp_nav.errors import InvalidConfigError
+
+    out = []
+    for it in items:
+        kind, sep, n = it.partition("=")
+        if not sep or not kind or not n.isdigit() or int(n) < 1:
+            raise InvalidConfigError(f"--oversample takes KIND=N with N an int >= 1 (e.g. jump=10), got {it!r}")
+        out.append((kind, int(n)))
+    return tuple(out)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -33,7 +47,8 @@ def _train(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(max(1, args.threads))
     cfg = TrainConfig(epochs=args.epochs, seed=args.seed, device=args.device, batch_size=args.batch_size,
-                      lr=args.lr, dropout=args.dropout, mirror=not args.no_mirror)
+                      lr=args.lr, dropout=args.dropout, mirror=not args.no_mirror,
+                      oversample=_oversample(args.oversample))
     command = "armp-nav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     m = train(args.library, args.out, cfg, resume=args.resume, progress=not args.no_progress, command=command)
     f = m["figures"]

@@ -45,6 +45,8 @@ class TrainConfig:
     device: str = "cpu"
     hidden: tuple[int, ...] = (512, 512)
     n_experts: int = 4
+    oversample: tuple[tuple[str, int], ...] = ()  # ((kind, factor), ...): training pairs of that kind repeated
+
 
     def __post_init__(self) -> None:
         def need(ok: bool, name: str, what: str) -> None:
@@ -60,6 +62,9 @@ class TrainConfig:
         need(0 < self.val_fraction < 1, "val_fraction", "in (0, 1)")
         need(isinstance(self.seed, int) and self.seed >= 0, "seed", "an int >= 0")
         need(self.device in ("cpu", "cuda"), "device", "'cpu' or 'cuda'")
+        need(all(isinstance(k, str) and isinstance(f, int) and f >= 1 for k, f in self.oversample)
+             and len({k for k, _ in self.oversample}) == len(self.oversample),
+             "oversample", "distinct (kind, int factor >= 1) pairs")
 
 
 def file_sha256(path: str) -> str:
@@ -123,6 +128,15 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     rng = np.random.default_rng(cfg.seed)
     val_mask = split_by_trajectory(ds.traj, ds.frame, cfg.val_fraction, rng)
     tr, va = ds.subset(~val_mask), ds.subset(val_mask)
+    if cfg.oversample:  # rare motions (jumps) seen more often; validation stays as the library is
+        kinds = np.array([m["kind"] for m in lib.meta])
+        known = sorted(set(kinds.tolist()))
+        rep = np.ones(len(tr), dtype=np.int64)
+        for kind, factor in cfg.oversample:
+            if kind not in known:
+                raise InvalidConfigError(f"TrainConfig.oversample names kind {kind!r}; the library holds {known}")
+            rep[kinds[tr.traj] == kind] = factor
+        tr = tr.subset(np.repeat(np.arange(len(tr)), rep))
     x_mean, x_std = block_normalization(tr.X, INPUT)
     y_mean, y_std = block_normalization(tr.Y, OUTPUT)
 
