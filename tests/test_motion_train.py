@@ -146,3 +146,20 @@ def test_oversample_repeats_the_training_pairs_of_a_kind(lib_path, tmp_path):
     for bad in ("jump", "jump=", "=3", "jump=x", "jump=0"):
         with pytest.raises(InvalidConfigError, match="KIND=N"):
             _oversample([bad])
+
+
+def test_near_flight_marks_a_second_either_side_within_the_trajectory():
+    from armp_nav.motion.train import _near_flight
+
+    contacts = np.ones((200, 4))
+    contacts[50:56] = 0.0  # a flight in trajectory 0
+    contacts[98] = 0.0  # one at its very end
+    contacts[150, :2] = 0.0  # two feet down: not a flight
+    tid = np.repeat([0, 1], 100)
+    near = _near_flight(contacts, tid, 30)
+    want = np.zeros(200, dtype=bool)
+    want[20:86] = True
+    want[68:100] = True  # ... not spilling into trajectory 1
+    np.testing.assert_array_equal(near, want)
+    with pytest.raises(Exception, match="oversample_flight"):
+        TrainConfig(oversample_flight=0)

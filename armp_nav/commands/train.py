@@ -20,6 +20,8 @@ def register(subparsers) -> None:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--dropout", type=float, default=0.1)
     p.add_argument("--no-mirror", action="store_true", help="do not add left/right mirrored pairs")
+    p.add_argument("--oversample-flight", type=int, default=1, metavar="N",
+                   help="repeat the training pairs within 1 s of a flight phase (jumps) N times")
     p.add_argument("--oversample", action="append", default=[], metavar="KIND=N",
                    help="repeat the training pairs of trajectories of this kind N times (e.g. jump=10); repeatable")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: a shared box)")
@@ -48,7 +50,7 @@ def _train(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
     cfg = TrainConfig(epochs=args.epochs, seed=args.seed, device=args.device, batch_size=args.batch_size,
                       lr=args.lr, dropout=args.dropout, mirror=not args.no_mirror,
-                      oversample=_oversample(args.oversample))
+                      oversample=_oversample(args.oversample), oversample_flight=args.oversample_flight)
     command = "armp-nav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     m = train(args.library, args.out, cfg, resume=args.resume, progress=not args.no_progress, command=command)
     f = m["figures"]

@@ -46,6 +46,7 @@ class TrainConfig:
     hidden: tuple[int, ...] = (512, 512)
     n_experts: int = 4
     oversample: tuple[tuple[str, int], ...] = ()  # ((kind, factor), ...): training pairs of that kind repeated
+    oversample_flight: int = 1  # training pairs within 1 s of a flight phase (no foot in contact) repeated
 
 
     def __post_init__(self) -> None:
@@ -65,6 +66,21 @@ class TrainConfig:
         need(all(isinstance(k, str) and isinstance(f, int) and f >= 1 for k, f in self.oversample)
              and len({k for k, _ in self.oversample}) == len(self.oversample),
              "oversample", "distinct (kind, int factor >= 1) pairs")
+        need(isinstance(self.oversample_flight, int) and self.oversample_flight >= 1, "oversample_flight", "an int >= 1")
+
+
+FLIGHT_WINDOW = 30  # frames (1 s) either side of a flight frame that ``oversample_flight`` repeats
+
+
+def _near_flight(contacts: np.ndarray, traj_id: np.ndarray, window: int) -> np.ndarray:
+    """(N,) bool: library rows within ``window`` frames of a row with no foot in contact,
+    in the same trajectory."""
+    flight = ~(np.asarray(contacts) > 0.5).any(1)
+    near = np.zeros(len(flight), dtype=bool)
+    for r in np.nonzero(flight)[0]:
+        lo, hi = max(r - window, 0), min(r + window + 1, len(flight))
+        near[lo:hi] |= traj_id[lo:hi] == traj_id[r]
+    return near
 
 
 def file_sha256(path: str) -> str:
@@ -128,7 +144,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     rng = np.random.default_rng(cfg.seed)
     val_mask = split_by_trajectory(ds.traj, ds.frame, cfg.val_fraction, rng)
     tr, va = ds.subset(~val_mask), ds.subset(val_mask)
-    if cfg.oversample:  # rare motions (jumps) seen more often; validation stays as the library is
+    if cfg.oversample or cfg.oversample_flight > 1:  # rare motions seen more often; validation as the library is
         kinds = np.array([m["kind"] for m in lib.meta])
         known = sorted(set(kinds.tolist()))
         rep = np.ones(len(tr), dtype=np.int64)
@@ -136,6 +152,9 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
             if kind not in known:
                 raise InvalidConfigError(f"TrainConfig.oversample names kind {kind!r}; the library holds {known}")
             rep[kinds[tr.traj] == kind] = factor
+        if cfg.oversample_flight > 1:
+            near = _near_flight(np.asarray(lib.arrays["contacts"]), np.asarray(lib.arrays["traj_id"]), FLIGHT_WINDOW)
+            rep = np.where(near[tr.frame], np.maximum(rep, cfg.oversample_flight), rep)
         tr = tr.subset(np.repeat(np.arange(len(tr)), rep))
     x_mean, x_std = block_normalization(tr.X, INPUT)
     y_mean, y_std = block_normalization(tr.Y, OUTPUT)
