@@ -337,3 +337,12 @@ def test_feet_stand_on_the_scene_surface_when_a_scene_is_given(model_path, room)
         f = planner.step(armp_nav.VelocityCommand(0.2, 0.0, 0.0))
         down = f.contacts & ~f.reach_guarded
         np.testing.assert_allclose(f.feet_pos[down, 2], 0.05 + aliengo().foot_radius, atol=1e-6)
+
+
+def test_a_scene_of_another_kind_is_refused(planner, room):
+    class Heights:
+        def below(self, points, max_distance=1.0):
+            return np.zeros(len(points))
+
+    with pytest.raises(InvalidStartError, match="SurfaceHeights, got Heights"):
+        planner.reset(position=(1.5, 1.5, 0.0), yaw=0.0, navmesh=room, scene=Heights())

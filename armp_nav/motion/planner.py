@@ -305,8 +305,8 @@ class ARMP:
         ``yaw`` ((,) or (n,) rad). Raises :class:`InvalidStartError` for non-finite or
         misshapen input or a start off ``navmesh``. Returns the standing frame.
 
-        scene : optional scene geometry (path, trimesh, or anything with
-        ``below(points (n, 3)) -> (n,)`` like :class:`navmesh.raycast.SurfaceHeights`):
+        scene : optional scene geometry (a mesh path, a trimesh, or a
+        :class:`navmesh.raycast.SurfaceHeights`; anything else raises InvalidStartError):
         feet are then put on the real surface under them (a vertical ray from 0.3 m
         above the trunk) instead of the navmesh's, which is eroded by the agent radius
         next to walls and stair sides. The network's terrain view stays the navmesh's.
