@@ -176,7 +176,6 @@ def test_surface_heights_match_embree_and_the_numpy_test(shipped):
     """SurfaceHeights.below (numba, bucketed) gives embree's heights on random points and,
     on triangle edges (box scenes: round coordinates), where embree's float32 test may
     fall through a closed face's edge, the exact numpy test's."""
-    from navmesh._reference.raycast import SurfaceHeights as OldSurfaceHeights
     from navmesh.raycast import SurfaceHeights
 
     name, nm, _ = shipped
@@ -194,7 +193,7 @@ def test_surface_heights_match_embree_and_the_numpy_test(shipped):
     edges[: n // 2, 0] = p[: n // 2, 0]  # on one edge line, or on a corner
     z = new.below(p)
     try:
-        embree = OldSurfaceHeights(sc, backend="embree").below(p)
+        embree = SurfaceHeights(sc, backend="embree").below(p)  # the pre-numba default
     except ImportError:
         embree = None
     for ref in ([embree] if embree is not None else []) + [exact.below(p)]:

@@ -1,102 +1,16 @@
-"""Vertical ray queries against a scene's triangles: the height of the first surface
-below (or above) points.
-
-Embree (through ``embreex``, via trimesh) answers when it is installed; otherwise a
-vectorised numpy Moller-Trumbore test over the triangles does (fine for the few
-thousand triangles of an indoor scene).  Both are picked at construction and sit
-behind one interface, as trimesh does with its intersectors.
-"""
+"""The pre-numba vertical ray query: :class:`navmesh.raycast.SurfaceHeights` as its
+``"auto"`` backend was then — embree (through ``embreex``) when importable, else the
+numpy Moller-Trumbore test. Both backends are still the live class's own."""
 
 from __future__ import annotations
 
-import numpy as np
-import trimesh
-
-from navmesh.errors import InvalidPointError
-from navmesh.meshio import SceneLike, to_triangles
+from navmesh.meshio import SceneLike
+from navmesh.raycast import SurfaceHeights as _Live
 
 
-class SurfaceHeights:
-    """Heights of a scene's surfaces straight below points.
-
-    scene : path, trimesh.Trimesh or trimesh.Scene (z-up; see :mod:`navmesh.meshio`).
-    backend : "auto" (embree when importable), "embree" or "numpy".
-    """
-
-    def __init__(self, scene: SceneLike, up_axis: str | None = None, backend: str = "auto"):
-        if backend not in ("auto", "embree", "numpy"):
-            raise InvalidPointError(f"backend must be 'auto', 'embree' or 'numpy', got {backend!r}")
-        v, f = to_triangles(scene, up_axis)
-        self._tri = v[f]
-        self._mesh = trimesh.Trimesh(vertices=v, faces=f, process=False)
-        self._embree = None
-        if backend in ("auto", "embree"):
-            try:
-                from trimesh.ray.ray_pyembree import RayMeshIntersector
-
-                self._embree = RayMeshIntersector(self._mesh)
-            except ImportError as exc:
-                if backend == "embree":
-                    raise ImportError("embree ray queries need embreex: pip install embreex") from exc
-        self.backend = "embree" if self._embree is not None else "numpy"
-
-    def below(self, points, max_distance: float = np.inf) -> np.ndarray:
-        """(n,) height of the first surface at or below each point (n, 3) world, NaN
-        when none lies within ``max_distance``."""
-        p = np.asarray(points, dtype=np.float64)
-        if p.ndim != 2 or p.shape[1] != 3 or not np.isfinite(p).all():
-            raise InvalidPointError(f"points must be finite with shape (n, 3), got shape {p.shape}")
-        origins = p + np.array([0.0, 0.0, 1e-6])
-        if self._embree is not None:
-            z = self._first_hit_embree(origins)
-        else:
-            z = self._first_hit_numpy(origins)
-        z[(p[:, 2] - z) > max_distance] = np.nan
-        return z
-
-    def _first_hit_embree(self, origins: np.ndarray) -> np.ndarray:
-        n = len(origins)
-        z = np.full(n, np.nan)
-        if n == 0:
-            return z
-        dirs = np.tile([0.0, 0.0, -1.0], (n, 1))
-        tri_idx = self._embree.intersects_first(origins, dirs)
-        hit = tri_idx >= 0
-        if hit.any():
-            t = self._tri[tri_idx[hit]]
-            z[hit] = _plane_z(t, origins[hit, :2])
-        return z
-
-    def _first_hit_numpy(self, origins: np.ndarray, chunk: int = 2048) -> np.ndarray:
-        n = len(origins)
-        z = np.full(n, np.nan)
-        tri = self._tri
-        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-        for s in range(0, n, chunk):
-            o = origins[s : s + chunk]
-            # 2D point-in-triangle (barycentric) in xy, then the plane's z
-            v0 = (c - a)[None, :, :2]
-            v1 = (b - a)[None, :, :2]
-            v2 = o[:, None, :2] - a[None, :, :2]
-            d00 = (v0 * v0).sum(-1)
-            d01 = (v0 * v1).sum(-1)
-            d11 = (v1 * v1).sum(-1)
-            d20 = (v2 * v0).sum(-1)
-            d21 = (v2 * v1).sum(-1)
-            den = d00 * d11 - d01 * d01
-            ok = np.abs(den) > 1e-18
-            den = np.where(ok, den, 1.0)
-            u = (d11 * d20 - d01 * d21) / den
-            v = (d00 * d21 - d01 * d20) / den
-            inside = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12)
-            zz = a[None, :, 2] + u * (c - a)[None, :, 2] + v * (b - a)[None, :, 2]
-            zz = np.where(inside & (zz <= o[:, None, 2]), zz, -np.inf)
-            best = zz.max(axis=1)
-            z[s : s + chunk] = np.where(np.isfinite(best), best, np.nan)
-        return z
-
-
-def _plane_z(tri: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    nz = np.where(np.abs(n[:, 2]) > 1e-12, n[:, 2], 1e-12)
-    return tri[:, 0, 2] - (n[:, 0] * (xy[:, 0] - tri[:, 0, 0]) + n[:, 1] * (xy[:, 1] - tri[:, 0, 1])) / nz
+def SurfaceHeights(scene: SceneLike, up_axis: str | None = None) -> _Live:  # noqa: N802 (the old class's name)
+    """The old default ray query over ``scene``."""
+    try:
+        return _Live(scene, up_axis, backend="embree")
+    except ImportError:
+        return _Live(scene, up_axis, backend="numpy")
