@@ -838,13 +838,13 @@ def _post(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock,
 
 
 @njit(cache=True)
-def constrain(anchor, b_xy, slide, margin, agent_height, max_r, has_boundary, obst, kd, links, clear, clear_at, out):
+def constrain(anchor, b_xy, slide, margin, agent_height, max_r, has_boundary, obst, nav, links, clear, clear_at, out):
     """``_Ground.constrain`` (see its docstring): targets ``b_xy (n, k, 2)`` held on the
     navmesh from ``anchor (n, 3)`` into ``out``; ``clear`` / ``clear_at`` (n,), (n, 2) the
-    cached anchor clearances, updated. ``obst`` is ``NavMesh._obstacle_index``, ``kd`` /
-    ``links`` ``NavMesh._kd`` / ``_kd_links``."""
+    cached anchor clearances, updated. ``obst`` is ``NavMesh._obstacle_index``, ``nav`` as for
+    :func:`_nav_height`, ``links`` ``NavMesh._kd_links``."""
     n, k = b_xy.shape[0], b_xy.shape[1]
-    ox, oy, cs, nx, ny, col_start, zs = kd
+    ox, oy, cs, nx, ny, col_start, zs, _ = nav
     col, lk = links
     obx, oby, bsize, nbx, nby, bstart, ea, eb, ez, cheb = obst
     p = np.empty((1, 3))
@@ -893,7 +893,7 @@ _G_NAN, _G_STEP, _G_HEIGHT, _G_TILT, _G_REACH, _G_RECOVER, _G_RESTEP = range(7) 
 
 
 @njit(cache=True)
-def pre_step(st, sc, t_pos, t_yaw, t_vel, slots, sm, w, dz, lateral, snap_r, has_nav, kd, nav, off,
+def pre_step(st, sc, t_pos, t_yaw, t_vel, slots, sm, w, dz, lateral, snap_r, has_nav, nav, off,
              slide, margin, agent_height, max_r, has_boundary, obst, links):
     """Steps 1-3 of ``ARMP.step`` on the planner's state ``st`` (see ``ARMP._state``) into
     its scratch ``sc``: the target held on the navmesh (:func:`constrain`), then
@@ -903,7 +903,7 @@ def pre_step(st, sc, t_pos, t_yaw, t_vel, slots, sm, w, dz, lateral, snap_r, has
      quat, joints, lift, reach_guarded, locked, guard, events, streak, recover) = st
     c_pos, pos, dirs, vel, pts, h, X = sc
     if has_nav:
-        constrain(anchor, t_pos, slide, margin, agent_height, max_r, has_boundary, obst, kd, links, clear, clear_at,
+        constrain(anchor, t_pos, slide, margin, agent_height, max_r, has_boundary, obst, nav, links, clear, clear_at,
                   c_pos)
     else:
         c_pos[:] = t_pos

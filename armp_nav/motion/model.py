@@ -9,7 +9,8 @@ exact and never forms the ``(B, in, out)`` per-sample weight tensor.
 
 Input / output normalisation lives in the model (buffers), so ``forward`` maps raw
 features to raw outputs; training uses :meth:`MANN.forward_normalized`.
-:class:`NumpyMANN` is the same network in float32 numpy for fast single-robot steps.
+:class:`NumpyMANN` is the same network in float32 numpy (the reference the compiled
+:class:`armp_nav.motion._kernels.NumbaMANN` is checked against).
 """
 
 from __future__ import annotations

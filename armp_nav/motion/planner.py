@@ -72,7 +72,6 @@ _NO_NAV = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(1), np.zer
 _NO_SURF = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((1, 3, 3)),
             np.zeros((1, 3)))
 _DZ = float(FUTURE_Z[1] - FUTURE_Z[0])  # s between future samples (finite-difference velocities)
-_NO_KD = _NO_NAV[:7]
 _NO_OBST = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1),
             np.zeros(1, dtype=np.int32))
 _NO_LINKS = (np.zeros(1, dtype=np.int64), np.zeros((1, 4), dtype=np.int64))
@@ -264,8 +263,8 @@ class _Ground:
             return b_xy
         nm = self.nm
         out = np.empty_like(b_xy)
-        _k.constrain(anchor, b_xy, mode == "slide", self.CLEARANCE_MARGIN, float(nm.settings.agent_height),
-                     _CLEARANCE_SEARCH, len(nm._boundary[0]) > 0, nm._obstacle_index, nm._kd, nm._kd_links,
+        _k.constrain(anchor, b_xy, mode == "slide", self.CLEARANCE_MARGIN, self.agent_height,
+                     _CLEARANCE_SEARCH, self.has_boundary, nm._obstacle_index, self.kd, nm._kd_links,
                      self._clear, self._clear_at, out)
         return out
 
@@ -559,15 +558,11 @@ class ARMP:
         # samples from the history, terrain heights from the navmesh): one kernel
         t_pos, t_yaw, t_vel = self._targets(cmds)
         sc = self._sc
-        if nm is None:
-            _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
-                        self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, False, _NO_KD, _NO_NAV, _IN_OFF,
-                        True, _Ground.CLEARANCE_MARGIN, 1.0, _CLEARANCE_SEARCH, False, _NO_OBST, _NO_LINKS)
-        else:
-            _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
-                        self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, True, nm._kd, gr.kd, _IN_OFF,
-                        cfg.constraint == "slide", _Ground.CLEARANCE_MARGIN, gr.agent_height, _CLEARANCE_SEARCH,
-                        gr.has_boundary, nm._obstacle_index, nm._kd_links)
+        _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
+                    self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, nm is not None, gr.kd, _IN_OFF,
+                    cfg.constraint == "slide", _Ground.CLEARANCE_MARGIN, gr.agent_height, _CLEARANCE_SEARCH,
+                    gr.has_boundary, _NO_OBST if nm is None else nm._obstacle_index,
+                    _NO_LINKS if nm is None else nm._kd_links)
         X = sc[6]
 
         # 4. network (+ the NaN guard: a standing-still output, counted)
