@@ -461,6 +461,29 @@ def _pull_back(body, i, ok, nominal, hip, l1, l2, l3, side, lo, hi):
 
 
 @njit(cache=True)
+def _reach_or_pull(feet, base, R, i, body, okr, hip, l1, l2, l3, side, lo, hi, nominal):
+    """Robot i's feet (world) into ``body[0]`` (R^T (feet - base)), which legs reach them
+    (``okr``); if any does not, :func:`_pull_back` and the world feet updated. Returns
+    whether all reached."""
+    allok = True
+    for leg in range(4):
+        ex = feet[i, leg, 0] - base[i, 0]
+        ey = feet[i, leg, 1] - base[i, 1]
+        ez = feet[i, leg, 2] - base[i, 2]
+        for q in range(3):
+            body[0, leg, q] = R[i, 0, q] * ex + R[i, 1, q] * ey + R[i, 2, q] * ez
+        okr[leg] = _reach(body, 0, leg, hip, l1, l2, l3, side, lo, hi)
+        allok = allok and okr[leg]
+    if not allok:
+        _pull_back(body, 0, okr, nominal, hip, l1, l2, l3, side, lo, hi)
+        for leg in range(4):
+            for r in range(3):
+                feet[i, leg, r] = base[i, r] + (R[i, r, 0] * body[0, leg, 0] + R[i, r, 1] * body[0, leg, 1]
+                                                + R[i, r, 2] * body[0, leg, 2])
+    return allok
+
+
+@njit(cache=True)
 def guard_state(new_ground, new_yaw, h_lo, h_hi, cos_tilt, base_pos, base_rot, base_vel, base_angvel, feet_pos,
                 lock, prev_feet, disp_xy, hip, l1, l2, l3, side, lo, hi, nominal,
                 out_h, tilt, ok, hit, feet, moved):
@@ -490,25 +513,10 @@ def guard_state(new_ground, new_yaw, h_lo, h_hi, cos_tilt, base_pos, base_rot, b
                 base_angvel[i, r] = 0.0
             base_rot[i, 0, 0], base_rot[i, 0, 1], base_rot[i, 1, 0], base_rot[i, 1, 1] = c, -s, s, c
             base_rot[i, 2, 2] = 1.0
-        # R^T (feet - base)
-        allok = True
+        allok = _reach_or_pull(feet_pos, base_pos, base_rot, i, body, okr, hip, l1, l2, l3, side, lo, hi, nominal)
         for leg in range(4):
-            ex = feet_pos[i, leg, 0] - base_pos[i, 0]
-            ey = feet_pos[i, leg, 1] - base_pos[i, 1]
-            ez = feet_pos[i, leg, 2] - base_pos[i, 2]
-            for q in range(3):
-                body[0, leg, q] = base_rot[i, 0, q] * ex + base_rot[i, 1, q] * ey + base_rot[i, 2, q] * ez
-            okr[leg] = _reach(body, 0, leg, hip, l1, l2, l3, side, lo, hi)
             ok[i, leg] = okr[leg]
-            allok = allok and okr[leg]
         hit[i] = not allok
-        if not allok:
-            _pull_back(body, 0, okr, nominal, hip, l1, l2, l3, side, lo, hi)
-            for leg in range(4):
-                for r in range(3):
-                    feet_pos[i, leg, r] = base_pos[i, r] + (base_rot[i, r, 0] * body[0, leg, 0]
-                                                            + base_rot[i, r, 1] * body[0, leg, 1]
-                                                            + base_rot[i, r, 2] * body[0, leg, 2])
         for leg in range(4):
             feet[i, leg, 2] = feet_pos[i, leg, 2]
             if lock[i, leg]:
@@ -597,24 +605,12 @@ def display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, 
             want = 0.5 * (max(lo_l, -1e9) + min(hi_l, 1e9))
         lift[i] = min(max(want, lift[i] - lift_rate), lift[i] + lift_rate)
         dbase[i, 0], dbase[i, 1], dbase[i, 2] = base_pos[i, 0], base_pos[i, 1], base_pos[i, 2] + lift[i]
-        allok = True
+        allok = _reach_or_pull(feet, dbase, base_rot, i, body, okr, hip, l1, l2, l3, side, lo, hi, nominal)
         for leg in range(4):
-            ex = feet[i, leg, 0] - dbase[i, 0]
-            ey = feet[i, leg, 1] - dbase[i, 1]
-            ez = feet[i, leg, 2] - dbase[i, 2]
-            for q in range(3):
-                body[0, leg, q] = base_rot[i, 0, q] * ex + base_rot[i, 1, q] * ey + base_rot[i, 2, q] * ez
-            okr[leg] = _reach(body, 0, leg, hip, l1, l2, l3, side, lo, hi)
             dok[i, leg] = okr[leg]
-            allok = allok and okr[leg]
         if not allok:
             anyp = True
-            _pull_back(body, 0, okr, nominal, hip, l1, l2, l3, side, lo, hi)
             for leg in range(4):
-                for r in range(3):
-                    feet[i, leg, r] = dbase[i, r] + (base_rot[i, r, 0] * body[0, leg, 0]
-                                                     + base_rot[i, r, 1] * body[0, leg, 1]
-                                                     + base_rot[i, r, 2] * body[0, leg, 2])
                 if not okr[leg] and shown[i, leg]:
                     shown[i, leg] = False
                     restep[i, leg] = True
