@@ -347,7 +347,9 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
             box.pose(f.base_pos, f.base_quat, f.joint_angles)
             clear["toe"] = min(clear["toe"], box.clearance(max_distance=0.3, body=False)[0])
             clear["body"] = min(clear["body"], box.clearance(max_distance=0.3, toes=False)[0])
+        flight = np.array([not np.any(f.contacts) for f in fs])
         out.append(dict(distance_m=d, crossed=crossed, foot_frames_inside=int(feet_in.any(1).sum()),
+                        flight_frames=int(flight.sum()), jumping_frames=int(sum(bool(f.jumping) for f in fs)),
                         trunk_frames_inside=int(trunk_in.any(1).sum()), max_base_z=float(base[:, 2].max()),
                         min_toe_clearance_cm=float(100 * clear["toe"]), min_body_clearance_cm=float(100 * clear["body"]),
                         final_x=float(base[-1, 0]), guard=fs[-1].guard))
@@ -356,8 +358,9 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
         for j in range(4):
             ax.plot(feet[:, j, 0], feet[:, j, 2], lw=0.7)
         ax.set_ylabel("z [m]")
-        ax.set_title(f"start {d} m before: crossed {crossed}, frames with a foot inside "
-                     f"{out[-1]['foot_frames_inside']}, trunk inside {out[-1]['trunk_frames_inside']}", fontsize=9)
+        ax.set_title(f"start {d} m before: crossed {crossed}, min clearance toes {100 * clear['toe']:.1f} cm, "
+                     f"legs/trunk {100 * clear['body']:.1f} cm, {out[-1]['flight_frames']} frames in the air",
+                     fontsize=9)
     np.atleast_1d(axs)[-1].set_xlabel("x [m]")
     fig.tight_layout()
     fig.savefig(out_dir / "armp_jump.png", dpi=110)
@@ -563,14 +566,19 @@ def report(r: dict, man: dict, a, total: float) -> str:
     if "jump" in r:
         L += ["## The 0.2 x 0.4 m obstacle (obstacle_corridor, VelocityCommand(0.3, 0, 0))", "",
               "| start before the obstacle | crossed | frames with a toe inside | frames with the trunk inside "
-              "| min toe clearance | min leg/trunk clearance | max base z | guard |", "|---|---|---|---|---|---|---|---|"]
+              "| min toe clearance | min leg/trunk clearance | frames in the air | frames on the jump target "
+              "| max base z | guard |", "|---|---|---|---|---|---|---|---|---|---|"]
         for q in r["jump"]["runs"]:
             L.append(f"| {q['distance_m']} m | {q['crossed']} | {q['foot_frames_inside']} | "
                      f"{q['trunk_frames_inside']} | {q.get('min_toe_clearance_cm', float('nan')):.1f} cm | "
-                     f"{q.get('min_body_clearance_cm', float('nan')):.1f} cm | {q['max_base_z']:.2f} m | {_g(q['guard'])} |")
+                     f"{q.get('min_body_clearance_cm', float('nan')):.1f} cm | {q.get('flight_frames', '-')} | "
+                     f"{q.get('jumping_frames', '-')} | "
+                     f"{q['max_base_z']:.2f} m | {_g(q['guard'])} |")
         L += ["", "Clearances: the smallest signed distance between the posed URDF collision shapes (toe spheres; "
               "trunk, hips, thighs, calves) and the box over the run, pybullet closest points; negative = penetration depth. "
-              "A toe resting on the box top while it steps over is at about 0.", "", "![jump](armp_jump.png)", ""]
+              "A toe resting on the box top is at about 0. Frames in the air: no foot in contact; on the jump target: "
+              "the planner's target follows the library's mean jump (`ARMPConfig.jump`, `armp_nav/motion/jump.py`).",
+              "", "![jump](armp_jump.png)", ""]
     if "random" in r:
         q = r["random"]
         L += [f"## Random velocity commands ({q['minutes']} min in apartment, a new command every 2 s)", "",

@@ -43,12 +43,15 @@ def rows(r: dict, nav: dict) -> list[tuple[str, str, str, str]]:
                 f"{_get(p, 'speed'):.2f} m/s)", "within 60 s"))
     runs = _get(r, "jump", "runs", default=[])
     if runs:
-        # clean: crossed, and neither a toe nor a leg or the trunk (URDF collision shapes) 1 cm or more inside the box
+        # clean: crossed, and no toe, leg or trunk (URDF collision shapes) inside the box; resting on it
+        # (within 0.1 mm, pybullet's contact tolerance) is contact, not intersection
         def clean(j):
-            return bool(j.get("crossed")) and min(j.get("min_toe_clearance_cm", -99), j.get("min_body_clearance_cm", -99)) > -1.0
+            return bool(j.get("crossed")) and min(j.get("min_toe_clearance_cm", -99),
+                                                  j.get("min_body_clearance_cm", -99)) > -0.01
 
         ok = sum(1 for j in runs if clean(j))
-        detail = ", ".join(f"{j['distance_m']} m: " + ("clean" if clean(j) else
+        detail = ", ".join(f"{j['distance_m']} m: " + (f"clean, {j.get('flight_frames', '?')} frames in the air"
+                                                        if clean(j) else
                            f"toe {j.get('min_toe_clearance_cm', float('nan')):.1f} cm, legs {j.get('min_body_clearance_cm', float('nan')):.1f} cm")
                            for j in runs)
         out.append(("Obstacle 0.2 x 0.4 m jumped with no collision", "yes (retargeted dog jump)",

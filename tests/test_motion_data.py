@@ -287,3 +287,35 @@ def test_a_mirrored_library_is_not_mirrored_again_and_stays_grouped(tmp_path):
     assert sorted(np.unique(ds.traj)) == [0, 2] and ds.mirrored.sum() == 60
     val = split_by_trajectory(ds.traj, ds.frame, 0.3, np.random.default_rng(0))
     assert val[ds.traj == 0].all() or not val[ds.traj == 0].any()
+
+
+def test_forward_probes_see_a_box_but_a_stair_keeps_rising(tmp_path):
+    """The probes are the terrain 0..1 m ahead on the heading line: in front of the
+    0.4 m box they read 0 / 0.2 / 0 (analytic edges), in front of stairs they keep rising."""
+    from armp_nav.motion.features import PROBE_AHEAD, INPUT_V1
+
+    path = synthetic_library(tmp_path / "t.npz", [
+        dict(vx=0.3, vy=0.0, wz=0.0, seconds=4.0, terrain={"kind": "box", "x0": 0.6}),
+        dict(vx=0.3, vy=0.0, wz=0.0, seconds=4.0, terrain={"kind": "stairs_up", "x0": 0.45, "n_steps": 4})])
+    lib = load_library(path)
+    ds = build_dataset(lib, mirror=False)
+    i = 30
+    base = lib.arrays["base_pos"]
+    for t, (want_top, rises) in enumerate([(0.2, False), (None, True)]):
+        row = np.nonzero((ds.traj == t) & (ds.frame == np.nonzero(lib.arrays["traj_id"] == t)[0][i]))[0][0]
+        probe = INPUT.get(ds.X[row], "probe_terrain")
+        b = base[np.nonzero(lib.arrays["traj_id"] == t)[0][i]]
+        x = b[0] + PROBE_AHEAD
+        ground = ground_ref(lib.terrain(t).height, b[None, :2], np.zeros(1))[0]
+        assert x[0] < 0.45 and x[-1] > 1.05
+        if not rises:
+            want = np.where((x > 0.6) & (x < 1.0), 0.2, 0.0)
+            on_edge = np.isclose(x, 0.6) | np.isclose(x, 1.0)
+            assert want.sum() > 1.0 and want[-1] == 0.0  # up onto the box and down again in view
+            np.testing.assert_allclose(probe[~on_edge], want[~on_edge] - ground, atol=1e-9)
+        else:
+            assert np.all(np.diff(probe) >= -1e-12) and (np.diff(probe) > 0.2).sum() == 3  # up, up, up
+    assert INPUT.blocks[:len(INPUT_V1.blocks)] == INPUT_V1.blocks  # the v1 columns keep their place
+    assert INPUT.slices["probe_terrain"].stop == INPUT.size
+    np.testing.assert_array_equal(INPUT_V1.indices(["root_vel", "feet_vel", "contacts", "traj_vel", "traj_speed"]),
+                                  GATING_INDEX)

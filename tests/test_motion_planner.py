@@ -346,3 +346,41 @@ def test_a_scene_of_another_kind_is_refused(planner, room):
 
     with pytest.raises(InvalidStartError, match="SurfaceHeights, got Heights"):
         planner.reset(position=(1.5, 1.5, 0.0), yaw=0.0, navmesh=room, scene=Heights())
+
+
+@pytest.mark.parametrize("scene", ["obstacle_corridor", "two_story_house"])
+def test_forward_probes_read_the_navmesh_ahead(scene):
+    """The run-time probes are the navmesh's heights 0..1 m ahead of the base (analytic
+    box / tread heights from the scene's own description), up a flight of stairs too,
+    where the last probes lie more than the navmesh's layer tolerance (0.5 m) above
+    the base."""
+    from armp_nav import scenes
+    from armp_nav.motion.features import INPUT, OUTPUT, PROBE_AHEAD, GATING_INDEX
+    from armp_nav.motion.model import MANN, ModelConfig
+
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / f"{scene}.navmesh")
+    feat = scenes.load_info(scene)["features"]
+    if scene == "obstacle_corridor":
+        ob = feat["obstacle"]
+        start = (ob["x"][0] - 0.5, 0.0, 0.0)
+        edges = np.array(ob["x"])
+        want_fn = lambda x: np.where((x > edges[0]) & (x < edges[1]), ob["height"], 0.0)  # noqa: E731
+    else:
+        st = feat["stairs"]
+        start = (st["x_range"][0] - 0.35, st["bottom_xy"][1], 0.0)
+        edges = np.array([r[0] for r in st["tread_x_ranges"]] + [st["tread_x_ranges"][-1][1]])
+        xr = np.array(st["tread_x_ranges"])
+
+        def want_fn(x):
+            i = np.searchsorted(xr[:, 0], x, side="right") - 1
+            return np.where(i >= 0, np.asarray(st["tread_heights"])[np.clip(i, 0, None)], 0.0)
+    cfg = ModelConfig(n_in=INPUT.size, n_out=OUTPUT.size, n_gating_in=len(GATING_INDEX), hidden=(8, 8))
+    p = ARMP(MANN(cfg, GATING_INDEX))
+    p.reset(position=start, yaw=0.0, navmesh=nm)
+    origin_z = p._origin[0, 2]
+    p.step(armp_nav.VelocityCommand(0.0, 0.0, 0.0))
+    probe = INPUT.get(p._sc[6][0], "probe_terrain")
+    x = start[0] + PROBE_AHEAD
+    far = np.min(np.abs(x[:, None] - edges[None, :]), 1) > 0.08  # navmesh cells blur the edges
+    np.testing.assert_allclose(probe[far], want_fn(x[far]) - origin_z, atol=0.02)
+    assert (probe.max() - probe.min() > 0.55) if scene == "two_story_house" else probe[-1] < 0.05

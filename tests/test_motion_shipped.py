@@ -21,6 +21,9 @@ def test_shipped_model_is_small_and_has_a_manifest():
     assert isinstance(manifest["train_config"]["seed"], int)
     assert manifest["figures"]["epochs"] >= 1 and np.isfinite(manifest["figures"]["best_val"])
     assert manifest["layout"]["input"] == INPUT.signature() and manifest["layout"]["output"] == OUTPUT.signature()
+    jump = manifest["jump"]  # the library's mean jump, the planner's jump target
+    assert jump["n"] >= 1 and jump["first"] < 0 and -0.5 < jump["takeoff_m"] < 0
+    assert max(jump["speed"]) > 1.0  # the take-off burst
 
 
 def test_shipped_model_was_trained_on_the_shipped_library_manifest():

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+import armp_nav
 from armp_nav import cli
 from armp_nav.errors import FeatureLayoutError, ModelFileError
 from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
@@ -112,8 +113,29 @@ def test_a_model_of_another_layout_names_both_layouts(tmp_path):
     payload["layout"]["input_name"] = "armp-input-v0"
     torch.save(payload, out)
     with pytest.raises(FeatureLayoutError, match=r"armp-input-v0: root_height\[1\] old_block\[7\].*"
-                                                 r"this code uses armp-input-v1: root_height\[1\]"):
+                                                 r"this code uses armp-input-v2: root_height\[1\]"):
         load_model(out)
+
+
+def test_a_model_of_the_layout_before_the_probes_loads_and_runs(tmp_path):
+    """An armp-input-v1 model (no forward probes) still loads; the planner packs its
+    inputs without the probe block (every other column in the same place)."""
+    from armp_nav.motion.features import INPUT_V1, input_layout
+    from armp_nav.motion.planner import ARMP
+
+    cfg = ModelConfig(n_in=INPUT_V1.size, n_out=OUTPUT.size, n_gating_in=len(GATING_INDEX), hidden=(8, 8))
+    out = str(tmp_path / "v1.pt")
+    save_model(out, MANN(cfg, GATING_INDEX))
+    assert torch.load(out, weights_only=False)["layout"]["input_name"] == "armp-input-v1"
+    model, _ = load_model(out)
+    assert input_layout(model.cfg.n_in) is INPUT_V1
+    p = ARMP(model)
+    p.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
+    f = p.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
+    assert p._sc[6].shape == (1, INPUT_V1.size) and np.isfinite(f.base_pos).all()
+    with pytest.raises(FeatureLayoutError, match="no input layout has 5 columns"):
+        ARMP(MANN(ModelConfig(n_in=5, n_out=OUTPUT.size, n_gating_in=3, hidden=(8, 8)),
+                  np.arange(3)))
 
 
 def test_bad_model_files(tmp_path):

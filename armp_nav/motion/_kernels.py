@@ -18,16 +18,20 @@ from numba import njit
 from armp_nav.motion.features import INPUT, OUTPUT
 
 _IN_NAMES = ("root_height", "root_vel", "root_rot6d", "root_angvel", "feet_pos", "feet_vel", "contacts",
-             "traj_pos", "traj_dir", "traj_vel", "traj_speed", "traj_terrain")
+             "traj_pos", "traj_dir", "traj_vel", "traj_speed", "traj_terrain", "probe_terrain")
+_IN_OPTIONAL = ("probe_terrain",)  # absent from INPUT_V1 (offset -1)
 _OUT_NAMES = ("root_height", "root_vel", "root_rot6d", "root_angvel", "feet_pos", "feet_vel", "contacts",
               "delta", "future_pos", "future_dir", "future_vel")
 
 
-def input_offsets() -> np.ndarray:
-    """Start column of each ``_IN_NAMES`` block in :data:`INPUT` (checked to be all of it)."""
-    if sorted(_IN_NAMES) != sorted(b.name for b in INPUT.blocks):  # pragma: no cover - layout guard
-        raise RuntimeError(f"planner kernels know blocks {_IN_NAMES}, the layout is {INPUT.describe()}")
-    return np.array([INPUT.slices[n].start for n in _IN_NAMES], dtype=np.int64)
+def input_offsets(layout=INPUT) -> np.ndarray:
+    """Start column of each ``_IN_NAMES`` block in ``layout`` (checked to be all of it;
+    -1 for an optional block it lacks)."""
+    names = [b.name for b in layout.blocks]
+    need = [n for n in _IN_NAMES if n not in _IN_OPTIONAL]
+    if any(n not in _IN_NAMES for n in names) or any(n not in names for n in need):  # pragma: no cover
+        raise RuntimeError(f"planner kernels know blocks {_IN_NAMES}, the layout is {layout.describe()}")
+    return np.array([layout.slices[n].start if n in layout else -1 for n in _IN_NAMES], dtype=np.int64)
 
 
 def output_offsets() -> np.ndarray:
@@ -97,8 +101,9 @@ def traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel
 
 @njit(cache=True)
 def pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, origin, yaw,
-               pos, dirs, vel, h):
-    """``encode_state`` + ``traj_blocks`` + ``INPUT.pack`` into ``X (n, INPUT.size)``."""
+               pos, dirs, vel, h, ph):
+    """``encode_state`` + ``traj_blocks`` + ``INPUT.pack`` into ``X (n, layout size)``;
+    ``ph (n, P)`` the forward probes' terrain heights (P = 0: a layout without them)."""
     n = X.shape[0]
     K = pos.shape[1]
     for i in range(n):
@@ -148,6 +153,8 @@ def pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet
             X[i, off[10] + k] = np.sqrt(vx * vx + vy * vy)
             for j in range(h.shape[2]):
                 X[i, off[11] + 3 * k + j] = h[i, k, j] - oz
+        for p in range(ph.shape[1]):
+            X[i, off[12] + p] = ph[i, p] - oz
 
 
 # ---------------------------------------------------------------------------- network
@@ -561,12 +568,14 @@ def _quat(R, i, q):
 
 @njit(cache=True)
 def display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, restep_lift, min_clear, lift_rate,
-            folded, hip, l1, l2, l3, side, lo, hi, nominal, dbase, joints, dok, quat):
+            folded, hip, l1, l2, l3, side, lo, hi, nominal, dbase, joints, dok, quat, toes, ray_above, surf):
     """Step 6 of ``ARMP.step``: displayed feet on the terrain ``fg`` (stance on it, swing
     above it, re-steps lifted), the trunk lift (stairs: at least ``min_clear`` above the
     highest stance foot's ground, within the stance legs' reach, rate-limited; updates
     ``lift``), the leg IK of the displayed frame (feet IK cannot reach pulled back, shown
-    as re-steps) and the trunk quaternion. Returns whether any display foot was pulled."""
+    as re-steps), swing toes lifted clear of edges they would reach into (``toes``:
+    a scene surface and ``ARMPConfig.toe_clearance``; :func:`_toe_reach`) and the trunk
+    quaternion. Returns whether any display foot was pulled."""
     n = fg.shape[0]
     far = (0.95 * (l2 + l3)) ** 2 + l1 * l1
     near = (folded * (l2 + l3)) ** 2 + l1 * l1
@@ -574,6 +583,7 @@ def display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, 
     okr = np.empty(4, np.bool_)
     hxyz = np.empty(3)
     anyp = False
+    q, z1, dirs = np.empty((1, 3)), np.empty(1), np.empty(_TOE_DIRS)
     for i in range(n):
         top = -np.inf
         for leg in range(4):
@@ -614,6 +624,18 @@ def display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, 
                 if not okr[leg] and shown[i, leg]:
                     shown[i, leg] = False
                     restep[i, leg] = True
+        if toes:
+            for leg in range(4):
+                if shown[i, leg]:
+                    continue
+                up = _toe_reach(feet[i, leg, 0], feet[i, leg, 1], feet[i, leg, 2], foot_radius,
+                                dbase[i, 2] + ray_above, surf, q, z1, dirs)
+                if up > feet[i, leg, 2]:
+                    feet[i, leg, 2] = up + 1e-3
+                    for r_ in range(3):  # the body-frame foot the IK below reads
+                        body[0, leg, r_] = (base_rot[i, 0, r_] * (feet[i, leg, 0] - dbase[i, 0])
+                                            + base_rot[i, 1, r_] * (feet[i, leg, 1] - dbase[i, 1])
+                                            + base_rot[i, 2, r_] * (feet[i, leg, 2] - dbase[i, 2]))
         for leg in range(4):
             q0, q1, q2, _ = _ik_leg(body[0, leg, 0], body[0, leg, 1], body[0, leg, 2], hip[leg, 0], hip[leg, 1],
                                     hip[leg, 2], l1, l2, l3, side[leg], lo[3 * leg], lo[3 * leg + 1],
@@ -730,11 +752,15 @@ def _surface(h, x, y, ray_z, surf, q, z1):
 @njit(cache=True)
 def _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
              slots, sm, w, dz, lateral, snap_r, has_nav, nav,
-             base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, off, X, pos, dirs, vel, pts, h):
+             base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, off, X, pos, dirs, vel, pts, h,
+             probe, ph):
     """Steps 2-3 of ``ARMP.step``: :func:`traj_inputs`, the terrain heights under the
     samples (navmesh; samples in its eroded margin take the nearest navigable height
-    within ``snap_r``, else the frame's own; no navmesh: the frame's plane) and
-    :func:`pack_input` into X."""
+    within ``snap_r``, else the frame's own; no navmesh: the frame's plane), the forward
+    probes ``ph`` at ``probe`` m ahead on the heading line (each looked up near the
+    previous probe's height, so that a flight of stairs is followed up or down beyond the
+    navmesh's layer tolerance; off the navmesh the nearest navigable height within
+    ``snap_r``, else the previous probe's) and :func:`pack_input` into X."""
     traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
                 slots, sm, w, dz, lateral, pos, dirs, vel, pts)
     q, out, span = np.empty((1, 3)), np.empty((1, 3)), np.empty(1, np.int64)
@@ -747,8 +773,78 @@ def _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, 
                     h[i, k, j] = _off_mesh(_nav_height(x, y, zq, nav), x, y, zq, snap_r, zq, nav, q, out, span)
                 else:
                     h[i, k, j] = zq
+        c, s = np.cos(yaw[i]), np.sin(yaw[i])
+        zp = zq
+        for p in range(probe.shape[0]):
+            if has_nav:
+                x, y = origin[i, 0] + probe[p] * c, origin[i, 1] + probe[p] * s
+                zp = _off_mesh(_nav_height(x, y, zp, nav), x, y, zp, snap_r, zp, nav, q, out, span)
+            ph[i, p] = zp
     pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, origin, yaw,
-               pos, dirs, vel, h)
+               pos, dirs, vel, h, ph)
+
+
+_TOE_RINGS = (1.0, 0.75, 0.5, 0.25)  # of the toe radius: where clear_toes samples the surface
+_TOE_DIRS = 8
+
+
+@njit(cache=True)
+def _toe_reach(x, y, z, r, ray_z, surf, q, z1, dirs):
+    """The surface around a toe sphere (centre x, y, z, radius r) on ``_TOE_RINGS`` x
+    ``_TOE_DIRS`` points: per direction the push (m) that takes its innermost sample the
+    sphere reaches into out of the sphere (``dirs (D,)``, 0: none); returns the height
+    the sphere's centre would need to clear every sample it reaches, as if the edge lay
+    at the ring inside it (-inf: none). Both err on the safe side by up to a ring (r / 4)."""
+    lift = -np.inf
+    for k in range(_TOE_DIRS):
+        a = 2.0 * np.pi * k / _TOE_DIRS
+        cx, cy = np.cos(a), np.sin(a)
+        dirs[k] = 0.0
+        for m in range(len(_TOE_RINGS)):
+            rho = _TOE_RINGS[len(_TOE_RINGS) - 1 - m] * r  # inner rings first
+            h = _surface(-np.inf, x + rho * cx, y + rho * cy, ray_z, surf, q, z1)
+            if not np.isfinite(h):
+                continue
+            dz = np.sqrt(max(r * r - rho * rho, 0.0))
+            if h > z - dz + 1e-4:
+                inner = max(rho - 0.25 * r, 0.0)  # the edge may lie as close as the ring inside
+                lift = max(lift, h + np.sqrt(r * r - inner * inner))
+                if dirs[k] == 0.0:
+                    dirs[k] = r - rho + 0.25 * r + 1e-3  # the edge lies within 0.25 r inside this sample
+    return lift
+
+
+@njit(cache=True)
+def clear_toes(feet, fg, shown, lock, ray_z, r, surf, q, z1):
+    """Landing toes clear of the scene's edges (step 6 of ``ARMP.step``, with a scene
+    surface and ``ARMPConfig.toe_clearance``): a stance foot that is not locked (it lands
+    in this frame) whose sphere, on ``fg``, reaches into the surface around it -- a
+    riser or a box face beside it, closer than its radius -- is moved horizontally away
+    from the samples it reaches (up to 3 times). Locked feet stay where they stood;
+    swing feet are lifted over edges by :func:`display` (after its reach pull-back)."""
+    n = feet.shape[0]
+    dirs = np.empty(_TOE_DIRS)
+    for i in range(n):
+        for leg in range(4):
+            if lock[i, leg] or not shown[i, leg]:
+                continue
+            for _ in range(3):
+                x, y = feet[i, leg, 0], feet[i, leg, 1]
+                lift = _toe_reach(x, y, fg[i, leg] + r, r, ray_z[i], surf, q, z1, dirs)
+                if lift == -np.inf:
+                    break
+                ux, uy, need = 0.0, 0.0, 0.0
+                for k in range(_TOE_DIRS):
+                    if dirs[k] > 0.0:
+                        a = 2.0 * np.pi * k / _TOE_DIRS
+                        ux -= dirs[k] * np.cos(a)
+                        uy -= dirs[k] * np.sin(a)
+                        need = max(need, dirs[k])
+                nrm = np.sqrt(ux * ux + uy * uy)
+                if nrm < 1e-9:
+                    break
+                feet[i, leg, 0] = x + need * ux / nrm
+                feet[i, leg, 1] = y + need * uy / nrm
 
 
 @njit(cache=True)
@@ -758,7 +854,7 @@ def _post(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock,
               lift, foot_radius, restep_lift, min_clear, lift_rate, folded,
               pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, slot, anchor,
               big, new_xy, new_yaw, new_ground, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
-              contacts, lock, restep, shown, out_h, tilt, ok, hit, feet, dbase, joints, dok, quat):
+              contacts, lock, restep, shown, out_h, tilt, ok, hit, feet, dbase, joints, dok, quat, toes):
     """Steps 4-6 of ``ARMP.step`` after the network: :func:`next_frame`, the new frame's
     ground (navmesh heights under the ground samples and the displayed feet, the same
     off-navmesh rules as ``_Ground.off_mesh``: ground samples within ``snap_r`` else
@@ -826,8 +922,14 @@ def _post(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock,
             if has_surf:
                 v = _surface(v, x, y, base_pos[i, 2] + ray_above, surf, q, z1)
             fg[i, leg] = v
+    if has_surf and toes:
+        ray_z = np.empty(n)
+        for i in range(n):
+            ray_z[i] = base_pos[i, 2] + ray_above
+        clear_toes(feet, fg, shown, lock, ray_z, foot_radius, surf, q, z1)
     anyp = display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, restep_lift, min_clear,
-                   lift_rate, folded, hip, l1, l2, l3, side, lo, hi, nominal, dbase, joints, dok, quat)
+                   lift_rate, folded, hip, l1, l2, l3, side, lo, hi, nominal, dbase, joints, dok, quat,
+                   has_surf and toes, ray_above, surf)
     advance(Y, off, new_xy, new_yaw, new_ground, base_vel, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw,
             hist_vel, slot, anchor, anchor_new, centre_ok, snapped)
     return anyp
@@ -890,14 +992,14 @@ _G_NAN, _G_STEP, _G_HEIGHT, _G_TILT, _G_REACH, _G_RECOVER, _G_RESTEP = range(7) 
 
 @njit(cache=True)
 def pre_step(st, sc, t_pos, t_yaw, t_vel, slots, sm, w, dz, lateral, snap_r, has_nav, nav, off,
-             slide, margin, agent_height, max_r, has_boundary, obst, links):
+             slide, margin, agent_height, max_r, has_boundary, obst, links, probe):
     """Steps 1-3 of ``ARMP.step`` on the planner's state ``st`` (see ``ARMP._state``) into
     its scratch ``sc``: the target held on the navmesh (:func:`constrain`), then
     :func:`_pre` (blend, features, terrain heights, the input vector ``sc[9]``)."""
     (origin, yaw, anchor, clear, clear_at, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
      contacts, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, disp_feet, disp_contacts, disp_base,
      quat, joints, lift, reach_guarded, locked, guard, events, streak, recover) = st
-    c_pos, pos, dirs, vel, pts, h, X = sc
+    c_pos, pos, dirs, vel, pts, h, X, ph = sc
     if has_nav:
         constrain(anchor, t_pos, slide, margin, agent_height, max_r, has_boundary, obst, nav, links, clear, clear_at,
                   c_pos)
@@ -905,14 +1007,14 @@ def pre_step(st, sc, t_pos, t_yaw, t_vel, slots, sm, w, dz, lateral, snap_r, has
         c_pos[:] = t_pos
     _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
          slots, sm, w, dz, lateral, snap_r, has_nav, nav, base_pos, base_rot, base_vel, base_angvel, feet_pos,
-         feet_vel, contacts, off, X, pos, dirs, vel, pts, h)
+         feet_vel, contacts, off, X, pos, dirs, vel, pts, h, probe, ph)
 
 
 @njit(cache=True)
 def post_step(Y, bad, st, off, max_step, max_dyaw, contact_threshold, foot_lock, lock_release, ground_samples,
               centre, snap_r, ray_above, h_lo, h_hi, cos_tilt, has_nav, nav, has_surf, surf,
               hip, l1, l2, l3, side, lo, hi, nominal, foot_radius, restep_lift, min_clear, lift_rate, folded,
-              slot, recover_after):
+              slot, recover_after, toes):
     """Steps 4-6 of ``ARMP.step`` (:func:`_post`) on the planner's state ``st``, then its
     bookkeeping: guard counts and this frame's events per robot (``bad``: rows whose
     network output was not finite and was replaced), the streak of severe corrections,
@@ -934,7 +1036,7 @@ def post_step(Y, bad, st, off, max_step, max_dyaw, contact_threshold, foot_lock,
           lift, foot_radius, restep_lift, min_clear, lift_rate, folded,
           pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel, slot, anchor,
           big, new_xy, new_yaw, new_ground, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel,
-          contacts, lock, restep, shown, out_h, tilt, ok, hit, feet, disp_base, joints, dok, quat)
+          contacts, lock, restep, shown, out_h, tilt, ok, hit, feet, disp_base, joints, dok, quat, toes)
     nrec = 0
     for i in range(n):
         ev = 0

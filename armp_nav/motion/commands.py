@@ -217,8 +217,12 @@ def _path_yaw(cmd: PathCommand, sk: np.ndarray, yaw0: float, lookahead: float) -
     return yaw0 + np.unwrap(np.r_[0.0, (yaw - yaw0 + np.pi) % (2 * np.pi) - np.pi])[1:]
 
 
-def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35, brake: float = 0.3):
+def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.35, brake: float = 0.3,
+                 speeds: np.ndarray | None = None):
     """One robot on ``cmd``'s path from progress ``s`` (arc length): pos, yaw, vel (1, F, ...).
+
+    speeds : optional (F,) speed at each frame of the horizon instead of ``cmd.speed``
+    (a jump's profile, :mod:`armp_nav.motion.jump`).
 
     Arc length advances at ``speed`` times a heading factor; within ``brake`` m of the
     end it eases in, ``ds = r - b exp(-(x - (r - b)) / b)`` past the knee ``x = r - b``
@@ -229,12 +233,14 @@ def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.3
     heading error ``e`` (``e0 = cmd.turn_in_place``), holds the robot in place while it
     turns round.
     """
-    nominal = _path_yaw(cmd, s + _ease(cmd, s, cmd.speed * _Z, brake), yaw0, lookahead)
+    speed = cmd.speed if speeds is None else np.asarray(speeds, dtype=float)
+    ahead = cmd.speed * _Z if speeds is None else np.cumsum(speed * DT)
+    nominal = _path_yaw(cmd, s + _ease(cmd, s, ahead, brake), yaw0, lookahead)
     lim = cmd.max_turn_rate * _Z
     yaw = yaw0 + np.clip(nominal - yaw0, -lim, lim)
     c0 = np.cos(cmd.turn_in_place)
     factor = np.clip((np.cos(nominal - yaw) - c0) / max(1.0 - c0, 1e-9), 0.0, 1.0)
-    x = np.cumsum(cmd.speed * factor * DT)
+    x = np.cumsum(speed * factor * DT)
     sk = s + _ease(cmd, s, x, brake)
     pos = cmd.at(sk)
     if not np.all(factor == 1.0):  # heading along the slower progress, still rate-limited

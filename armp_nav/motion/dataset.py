@@ -17,7 +17,7 @@ import numpy as np
 from armp_nav.errors import LibraryFileError
 from armp_nav.motion import frames as fr
 from armp_nav.motion.features import (
-    FUTURE_OFFSETS, GROUND_SAMPLES, INPUT, OUTPUT, SAMPLE_OFFSETS, STATE, TERRAIN_LATERAL,
+    FUTURE_OFFSETS, GROUND_SAMPLES, INPUT, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE, TERRAIN_LATERAL,
 )
 
 SMOOTH_FRAMES = 9
@@ -46,6 +46,14 @@ def ground_ref(height: HeightFn, base_xy: np.ndarray, yaw: np.ndarray) -> np.nda
     ok = np.isfinite(h)
     cnt = ok.sum(1)
     return np.where(cnt > 0, np.where(ok, h, 0.0).sum(1) / np.maximum(cnt, 1), np.nan)
+
+
+def probe_points(base_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(n, P, 2) world xy of the forward terrain probes (``PROBE_AHEAD`` on the heading line).
+
+    base_xy : (n, 2) world; yaw : (n,).
+    """
+    return base_xy[:, None, :] + PROBE_AHEAD[None, :, None] * heading_vec(yaw)[:, None, :]
 
 
 def terrain_points(pos: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -156,8 +164,14 @@ def library_pairs(arrays: dict[str, np.ndarray], heights: dict[int, HeightFn]) -
     for t in np.unique(tid[i]):
         rows = tid[i] == t
         h[rows] = heights[int(t)](pts[rows])
+    ppts = probe_points(base[i, :2], yaw[i])
+    probe = np.empty(ppts.shape[:2])
+    for t in np.unique(tid[i]):
+        rows = tid[i] == t
+        probe[rows] = heights[int(t)](ppts[rows])
     X = INPUT.pack({**_state_parts(state[i]),
-                    **traj_blocks(origin[i], yaw[i], pos, dirs, vel_s[si], h)})
+                    **traj_blocks(origin[i], yaw[i], pos, dirs, vel_s[si], h),
+                    "probe_terrain": probe - origin[i, 2:3]})
 
     sj = samples(j, FUTURE_OFFSETS)
     fut = traj_blocks(origin[j], yaw[j], base[sj, :2], heading_vec(yaw[sj]), vel_s[sj],
@@ -212,4 +226,5 @@ def split_by_trajectory(traj: np.ndarray, frame: np.ndarray, val_fraction: float
 
 
 __all__ = ["Dataset", "build_dataset", "library_pairs", "split_by_trajectory", "ground_ref", "terrain_points",
+           "probe_points",
            "traj_blocks", "smooth_velocity", "heading_vec", "SMOOTH_FRAMES"]

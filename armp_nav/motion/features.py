@@ -10,7 +10,12 @@ Input ``X`` (``INPUT``) = the state x_i (``STATE_BLOCKS``) + the root trajectory
 over K = 12 samples (6 past, 6 future, ``SAMPLE_OFFSETS`` frames at 30 Hz):
 planar positions, directions, velocities, speeds, and terrain heights under each
 sample (left / centre / right, ``TERRAIN_LATERAL`` m across the sample's heading,
-relative to ``ground_ref``).
+relative to ``ground_ref``), and the forward terrain probes (``probe_terrain``): the
+terrain height minus ``ground_ref`` at ``PROBE_AHEAD`` (21 points, 0 to 1 m ahead on
+the heading line, the paper's 21 obstacle sensors within 1 m), which let the network
+tell a 0.4 m-deep box (up, then down again) from a stair (up, then up again) before
+the trajectory samples reach it. ``INPUT_V1`` is the layout without them; models
+saved with it still load and run.
 
 Output ``Y`` (``OUTPUT``) = x_{i+1} in the frame of step i+1, the frame's motion
 (dx, dy in frame i, dyaw) and the predicted future trajectory t'_{i+1} (6 future
@@ -39,6 +44,8 @@ FUTURE_Z = FUTURE_OFFSETS / FPS
 """(6,) time z in s of each future sample, in (0, 1]: the blending variable."""
 TERRAIN_LATERAL = np.array([-0.2, 0.0, 0.2])
 """(3,) lateral offsets (m, left positive: right, centre, left) of the terrain samples."""
+PROBE_AHEAD = np.linspace(0.0, 1.0, 21)
+"""(21,) distances (m, along the heading from the base) of the forward terrain probes."""
 GROUND_SAMPLES = np.linspace(-0.3, 0.3, 9)
 """(9,) offsets (m, along the heading) averaged into the frame's ground height."""
 N_LEGS = 4
@@ -105,6 +112,12 @@ TRAJ_BLOCKS: tuple[Block, ...] = (
     _block("traj_terrain", 3 * K, "terrain height minus ground_ref at (right, centre, left) of each sample, m",
            _terrain_mirror()),
 )
+
+PROBE_BLOCKS: tuple[Block, ...] = (
+    _block("probe_terrain", len(PROBE_AHEAD), "terrain height minus ground_ref at PROBE_AHEAD m ahead on the "
+           "heading line, m"),
+)
+"""Last in the input, so every other column keeps its place in ``INPUT_V1``."""
 
 NF = len(FUTURE_OFFSETS)
 OUTPUT_EXTRA: tuple[Block, ...] = (
@@ -188,10 +201,23 @@ class Layout:
 
 
 STATE = Layout("state", STATE_BLOCKS)
-INPUT = Layout("armp-input-v1", STATE_BLOCKS + TRAJ_BLOCKS)
+INPUT = Layout("armp-input-v2", STATE_BLOCKS + TRAJ_BLOCKS + PROBE_BLOCKS)
+INPUT_V1 = Layout("armp-input-v1", STATE_BLOCKS + TRAJ_BLOCKS)
+"""The input before the forward probes (the same columns, less the last block)."""
+INPUT_LAYOUTS: tuple[Layout, ...] = (INPUT, INPUT_V1)
+"""Input layouts this code runs: a model's is the one whose size is its input size."""
 OUTPUT = Layout("armp-output-v1", STATE_BLOCKS + OUTPUT_EXTRA)
 GATING_INDEX = INPUT.indices(GATING_BLOCKS)
-"""(G,) columns of ``X`` fed to the gating network."""
+"""(G,) columns of ``X`` fed to the gating network (the same in every input layout)."""
 
-__all__ = ["Block", "Layout", "STATE", "INPUT", "OUTPUT", "GATING_BLOCKS", "GATING_INDEX", "K", "FPS", "DT",
+
+def input_layout(n_in: int) -> Layout:
+    """The :data:`INPUT_LAYOUTS` entry of ``n_in`` columns (ValueError when none)."""
+    for lay in INPUT_LAYOUTS:
+        if lay.size == n_in:
+            return lay
+    raise ValueError(f"no input layout has {n_in} columns; known: "
+                     + "; ".join(lay.describe() for lay in INPUT_LAYOUTS))
+
+__all__ = ["Block", "Layout", "STATE", "INPUT", "INPUT_V1", "INPUT_LAYOUTS", "input_layout", "PROBE_AHEAD", "OUTPUT", "GATING_BLOCKS", "GATING_INDEX", "K", "FPS", "DT",
            "SAMPLE_OFFSETS", "FUTURE_OFFSETS", "FUTURE_Z", "N_PAST", "NF", "TERRAIN_LATERAL", "GROUND_SAMPLES"]

@@ -154,26 +154,38 @@ __all__ = ["ModelConfig", "ExpertLinear", "MANN", "NumpyMANN"]
 MODEL_FORMAT = "armp-model-v1"
 
 
-def layout_record() -> dict:
-    """The feature layouts this code uses (stored in every model / checkpoint)."""
+def layout_record(input_layout=None) -> dict:
+    """The feature layouts a model uses (stored in every model / checkpoint); the
+    input layout is :data:`~armp_nav.motion.features.INPUT` unless given."""
     from armp_nav.motion.features import GATING_BLOCKS, INPUT, OUTPUT
 
-    return {"input": INPUT.signature(), "output": OUTPUT.signature(), "gating": list(GATING_BLOCKS),
-            "input_name": INPUT.name, "output_name": OUTPUT.name}
+    inp = INPUT if input_layout is None else input_layout
+    return {"input": inp.signature(), "output": OUTPUT.signature(), "gating": list(GATING_BLOCKS),
+            "input_name": inp.name, "output_name": OUTPUT.name}
 
 
 def _describe(sig: list) -> str:
     return " ".join(f"{n}[{s}]" for n, s in sig)
 
 
-def check_layout(stored: dict | None, path: str) -> None:
-    """Raise :class:`FeatureLayoutError` naming both layouts when ``stored`` differs from ours."""
+def check_layout(stored: dict | None, path: str):
+    """The input :class:`~armp_nav.motion.features.Layout` of ``stored`` (one of
+    ``INPUT_LAYOUTS``); :class:`FeatureLayoutError` naming both layouts when it, the
+    output or the gating blocks differ from what this code runs."""
     from armp_nav.errors import FeatureLayoutError
+    from armp_nav.motion.features import INPUT_LAYOUTS
 
     ours = layout_record()
     if stored is None:
         raise FeatureLayoutError(f"{path!r} records no feature layout; this code expects input "
                                  f"{ours['input_name']}: {_describe(ours['input'])}")
+    found = None
+    for lay in INPUT_LAYOUTS:
+        a = stored.get("input")
+        if a is not None and [list(x) for x in a] == lay.signature():
+            found = lay
+    if found is not None:
+        ours = layout_record(found)
     for key in ("input", "output", "gating"):
         a, b = stored.get(key), ours[key]
         same = a is not None and (a == b if key == "gating" else [list(x) for x in a] == [list(x) for x in b])
@@ -182,13 +194,20 @@ def check_layout(stored: dict | None, path: str) -> None:
             raise FeatureLayoutError(
                 f"{path!r} was saved with {key} layout {stored.get(key + '_name', key)}: {desc(a or [])}; "
                 f"this code uses {ours.get(key + '_name', key)}: {desc(b)}")
+    return found
+
+
+def _layout_of(model: MANN):
+    from armp_nav.motion.features import input_layout
+
+    return input_layout(model.cfg.n_in)
 
 
 def save_model(path: str, model: MANN, manifest: dict | None = None) -> None:
     """Weights (float32), config, normalisation and the feature layout, one torch file."""
     import os
 
-    payload = {"format": MODEL_FORMAT, "config": model.cfg.to_dict(), "layout": layout_record(),
+    payload = {"format": MODEL_FORMAT, "config": model.cfg.to_dict(), "layout": layout_record(_layout_of(model)),
                "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
                "manifest": manifest or {}}
     tmp = f"{path}.tmp"
@@ -211,8 +230,11 @@ def load_model(path: str) -> tuple[MANN, dict]:
     if not isinstance(payload, dict) or payload.get("format") not in (MODEL_FORMAT, "armp-checkpoint-v1"):
         fmt = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise ModelFileError(f"{path!r} is not an ARMP model (format {fmt!r}, expected {MODEL_FORMAT!r})")
-    check_layout(payload.get("layout"), path)
+    lay = check_layout(payload.get("layout"), path)
     cfg = ModelConfig.from_dict(payload["config"])
+    if cfg.n_in != lay.size:
+        raise ModelFileError(f"{path!r}: network input size {cfg.n_in} does not match its layout "
+                             f"{lay.describe()}")
     from armp_nav.motion.features import GATING_INDEX
 
     model = MANN(cfg, GATING_INDEX)

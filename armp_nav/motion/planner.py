@@ -47,11 +47,13 @@ from armp_nav.motion import _kernels as _k
 from armp_nav.motion import frames as fr
 from armp_nav.motion.blending import BlendSigmas, blend_weight
 from armp_nav.motion.commands import (
-    HeadingCommand, VelocityCommand, as_commands, heading_targets, path_targets,
+    HORIZON, HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
 )
 from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
+from armp_nav.motion.jump import JumpTemplate, find_box
 from armp_nav.motion.features import (
-    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, INPUT, N_PAST, OUTPUT, SAMPLE_OFFSETS, STATE, TERRAIN_LATERAL,
+    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE,
+    TERRAIN_LATERAL, input_layout,
 )
 from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
 
@@ -77,7 +79,6 @@ _NO_OBST = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), 
 _NO_LINKS = (np.zeros(1, dtype=np.int64), np.zeros((1, 4), dtype=np.int64))
 _CLEARANCE_SEARCH = 2.0  # m: NavMesh.distance_to_closest_obstacle's default max_search_radius
 _FUTURE_T = FUTURE_OFFSETS * DT  # s: the future samples' times in the command's target (its frames 1..F)
-_IN_OFF = _k.input_offsets()
 _OUT_OFF = _k.output_offsets()
 
 
@@ -108,6 +109,15 @@ class ARMPConfig:
         correction in this many consecutive frames has left the training distribution
         for good: it is stood up again, still, at its last navigable point and heading
         (guard kind "recover"; a visible reset, counted, never silent). 0 disables.
+    jump : when the forward probes see a box like the library's ahead of a robot walking
+        straight at it (a VelocityCommand with |vy| <= 0.1 m/s and |yaw_rate| <= 0.3
+        rad/s, or a PathCommand), time its target to the library's mean jump (the
+        model's ``manifest["jump"]``, :mod:`armp_nav.motion.jump`) so that the network
+        takes the jump instead of climbing the box like a stair. Needs a model with the
+        probes and the template (else off). ``Frame.jumping`` says which robots are in one.
+    toe_clearance : with a scene surface (``reset(scene=...)``), a landing or swinging
+        foot whose toe sphere would reach into a riser or box face beside it is moved
+        away from it, a swing foot lifted over its edge (``_kernels.clear_toes``).
     """
 
     sigmas: BlendSigmas = field(default_factory=BlendSigmas)
@@ -126,8 +136,13 @@ class ARMPConfig:
     velocity_feedback: float = 0.0
     recover_after: int = 15
     restep_lift: float = 0.03
+    jump: bool = True
+    toe_clearance: bool = True
 
     def __post_init__(self) -> None:
+        for name in ("jump", "toe_clearance"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidConfigError(f"ARMPConfig.{name} must be True or False, got {getattr(self, name)!r}")
         if self.constraint not in ("slide", "stop"):
             raise InvalidConfigError(f"ARMPConfig.constraint must be 'slide' or 'stop', got {self.constraint!r}")
         if not (isinstance(self.restep_lift, (int, float)) and 0.0 <= self.restep_lift <= 0.2):
@@ -164,7 +179,8 @@ class Frame:
     the reach guard moved in this frame (they may leave the ground or slip); locked (4,)
     bool the stance feet held exactly where they were in the previous frame (a stance foot
     in both frames that is not locked slipped: the network's foot drifted more than
-    ``ARMPConfig.lock_release`` from it).
+    ``ARMPConfig.lock_release`` from it); jumping bool whether the robot's target follows
+    the library's jump (``ARMPConfig.jump``).
     """
 
     t: float
@@ -181,6 +197,7 @@ class Frame:
     guard_events: np.ndarray | int
     reach_guarded: np.ndarray
     locked: np.ndarray
+    jumping: np.ndarray | bool = False
 
 
 def _mean_ground(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -274,8 +291,19 @@ class ARMP:
 
     def __init__(self, model, manifest: dict | None = None, config: ARMPConfig | None = None):
         self.model = model.eval()
+        try:
+            self.input_layout = input_layout(model.cfg.n_in)
+        except ValueError as exc:
+            from armp_nav.errors import FeatureLayoutError
+
+            raise FeatureLayoutError(f"model: {exc}") from None
+        self._in_off = _k.input_offsets(self.input_layout)
+        self._probe = PROBE_AHEAD.copy() if "probe_terrain" in self.input_layout else np.zeros(0)
         self.manifest = manifest or {}
         self.config = config or ARMPConfig()
+        jt = self.manifest.get("jump")
+        self.jump_template = (JumpTemplate.from_dict(jt) if jt and self.config.jump and len(self._probe)
+                              else None)
         self._np_net = _k.NumbaMANN(model)  # small batches; larger ones run the torch model
         self.robot = r = aliengo()
         sg = self.config.sigmas
@@ -355,6 +383,9 @@ class ARMP:
             for k in GUARD_KINDS:
                 self._guard[k][idx] = 0
             self._streak[idx] = 0
+            self._jump_t0[idx] = np.nan
+            self._jump_on[idx] = False
+            self._sc[7][idx] = np.nan
             self._joints[idx] = self._stand(idx, p, y)
             return self._frame(self._joints.copy(), np.zeros(self._n, dtype=np.int64), self._last_traj,
                                self._last_target)
@@ -375,6 +406,8 @@ class ARMP:
         self._count = 0  # frames since reset; slot of frame k is k % _HIST
         self._path_cmd: list = [None] * n
         self._path_s = np.zeros(n)
+        self._jump_t0 = np.full(n, np.nan)  # frame of the (planned) take-off, NaN: none
+        self._jump_on = np.zeros(n, dtype=bool)  # committed to it
         self._guard_counts = np.zeros((len(GUARD_KINDS), n), dtype=np.int64)
         self._guard = {k: self._guard_counts[j] for j, k in enumerate(GUARD_KINDS)}  # views
         self._events = np.zeros(n, dtype=np.int64)
@@ -397,7 +430,8 @@ class ARMP:
                     self._reach_guarded, self._locked, self._guard_counts, self._events, self._streak, self._recover)
         K, L = len(SAMPLE_OFFSETS), len(TERRAIN_LATERAL)
         self._sc = (np.empty((n, _NF, 2)), np.empty((n, K, 2)), np.empty((n, K, 2)), np.empty((n, K, 2)),
-                    np.empty((n, K, L, 2)), np.empty((n, K, L)), np.empty((n, INPUT.size)))
+                    np.empty((n, K, L, 2)), np.empty((n, K, L)), np.empty((n, self.input_layout.size)),
+                    np.full((n, len(self._probe)), np.nan))
         self._tgt = (np.empty((n, _NF, 2)), np.empty((n, _NF)), np.empty((n, _NF, 2)))
         self._no_bad = np.zeros(n, dtype=bool)
         joints = self._stand(np.arange(n), p, y)
@@ -496,6 +530,8 @@ class ARMP:
         if isinstance(first, VelocityCommand) and all(c is first for c in cmds):
             vx, vy = self._feedback(np.full(n, first.vx), np.full(n, first.vy), slice(None))
             _k.velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate), _FUTURE_T, pos, tyaw, vel)
+            if self.jump_template is not None:
+                self._jump_targets(cmds, pos, tyaw, vel)
             return pos, tyaw, vel
         kinds = np.array([0 if isinstance(c, VelocityCommand) else 1 if isinstance(c, HeadingCommand) else 2
                           for c in cmds])
@@ -520,7 +556,52 @@ class ARMP:
             self._path_s[i] = s = max(s, c.project(xy[i], s, s + self.config.path_search))
             p, w, v = path_targets(c, float(yaw[i]), s)
             pos[i], tyaw[i], vel[i] = p[0, at], w[0, at], v[0, at]
+        if self.jump_template is not None:
+            self._jump_targets(cmds, pos, tyaw, vel)
         return pos, tyaw, vel
+
+    def _jump_targets(self, cmds: list, pos: np.ndarray, tyaw: np.ndarray, vel: np.ndarray) -> None:
+        """The jump (``ARMPConfig.jump``): robots walking straight at a box the probes see
+        get their take-off frame planned from the distance to its edge, their commanded
+        speed up to the template's first frame and the template's run-up after it
+        (replanned each frame until the template starts, then kept) and, while the template's frames reach into the 1 s horizon,
+        targets at its speeds along the heading (VelocityCommand) or the path."""
+        tpl = self.jump_template
+        c = self._count
+        t0, on = self._jump_t0, self._jump_on
+        cruise = np.full(self._n, np.nan)
+        for i, cmd in enumerate(cmds):
+            if isinstance(cmd, VelocityCommand):
+                if abs(cmd.vy) <= 0.1 and abs(cmd.yaw_rate) <= 0.3:
+                    cruise[i] = cmd.vx
+            elif isinstance(cmd, PathCommand):
+                cruise[i] = cmd.speed
+        ok = np.isfinite(cruise) & (cruise >= 0.1)
+        on &= ok & (c - t0 < tpl.last)  # done, or no longer walking straight on
+        t0[~on] = np.nan
+        look = np.nonzero(ok & ~on)[0]
+        if look.size:
+            edge = find_box(self._sc[7][look], tpl)
+            hit = np.isfinite(edge)
+            if hit.any():
+                i = look[hit]
+                # the template starts where its run-up ends at the library's take-off point
+                t0[i] = c + (edge[hit] + tpl.takeoff_m - tpl.run_up_m) / cruise[i] / DT - tpl.first
+                on[i] = t0[i] + tpl.first - c <= 0
+        rel = np.arange(1, HORIZON + 1)
+        at = FUTURE_OFFSETS - 1
+        for i in np.nonzero(np.isfinite(t0) & (t0 + tpl.first - c <= HORIZON))[0]:
+            sp = tpl.speeds(c + rel - t0[i], float(cruise[i]))
+            cmd = cmds[i]
+            if isinstance(cmd, PathCommand):
+                p, w, v = path_targets(cmd, float(self._yaw[i]), float(self._path_s[i]), speeds=sp)
+                pos[i], tyaw[i], vel[i] = p[0, at], w[0, at], v[0, at]
+            else:
+                h = np.array([np.cos(self._yaw[i]), np.sin(self._yaw[i])])
+                x = np.cumsum(sp) * DT
+                pos[i] = self._origin[i, :2] + x[at, None] * h
+                tyaw[i] = self._yaw[i]
+                vel[i] = sp[at, None] * h
 
     def _feedback(self, vx: np.ndarray, vy: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray]:
         """Commanded local velocity plus ``velocity_feedback`` x its error over the last
@@ -559,10 +640,10 @@ class ARMP:
         t_pos, t_yaw, t_vel = self._targets(cmds)
         sc = self._sc
         _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
-                    self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, nm is not None, gr.kd, _IN_OFF,
+                    self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, nm is not None, gr.kd, self._in_off,
                     cfg.constraint == "slide", _Ground.CLEARANCE_MARGIN, gr.agent_height, _CLEARANCE_SEARCH,
                     gr.has_boundary, _NO_OBST if nm is None else nm._obstacle_index,
-                    _NO_LINKS if nm is None else nm._kd_links)
+                    _NO_LINKS if nm is None else nm._kd_links, self._probe)
         X = sc[6]
 
         # 4. network (+ the NaN guard: a standing-still output, counted)
@@ -582,7 +663,8 @@ class ARMP:
                             _SNAP_GROUND, _RAY_ABOVE, cfg.height_range[0], cfg.height_range[1], self._cos_tilt,
                             nm is not None, gr.kd, gr.surface is not None, gr.buckets, *self._leg,
                             self.robot.foot_radius, cfg.restep_lift, cfg.min_stance_clearance,
-                            cfg.max_lift_rate * DT, _FOLDED, self._count % _HIST, cfg.recover_after)
+                            cfg.max_lift_rate * DT, _FOLDED, self._count % _HIST, cfg.recover_after,
+                            cfg.toe_clearance)
         self.t += DT
 
         # recovery: a streak of severe corrections re-stands the robot where it last stood
@@ -637,7 +719,8 @@ class ARMP:
                      trajectory=s(traj), target=s(target),
                      guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
                      guard_events=int(events[0]) if self._single else events,
-                     reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()))
+                     reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()),
+                     jumping=bool(self._jump_on[0]) if self._single else self._jump_on.copy())
 
 
 __all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS"]

@@ -270,6 +270,11 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
                         "python": platform.python_version(), "machine": platform.machine()},
         "history": history,
     }
+    from armp_nav.motion.jump import jump_template
+
+    tpl = jump_template(lib)
+    if tpl is not None:
+        manifest["jump"] = tpl.to_dict()  # the planner's jump target (armp_nav.motion.jump)
     save_model(out, model.cpu(), manifest)
     manifest["file_bytes"] = os.path.getsize(out)
     with open(os.path.splitext(out)[0] + ".json", "w") as f:
@@ -327,7 +332,11 @@ def _load_checkpoint(path: str) -> dict:
         raise ModelFileError(f"checkpoint {path!r} is unreadable: {exc}") from exc
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         raise ModelFileError(f"{path!r} is not an ARMP training checkpoint (expected {CHECKPOINT_FORMAT!r})")
-    check_layout(ck.get("layout"), path)
+    if check_layout(ck.get("layout"), path) is not INPUT:
+        from armp_nav.errors import FeatureLayoutError
+
+        raise FeatureLayoutError(f"checkpoint {path!r} was saved with input layout {ck['layout'].get('input_name')}; "
+                                 f"training resumes only in this code's {INPUT.describe()}")
     return ck
 
 

@@ -2,7 +2,8 @@
 mixed batch of 6 robots, the house stairs with the scene surface, the corridor jump).
 
 ``planner_golden.npz`` beside this file was written by the numpy implementation of
-``ARMP.step`` (commit 456a977, the shipped model of that commit) with
+``ARMP.step`` (commit 456a977, the shipped model of that commit, kept beside this file
+as ``armp_model_v1.pt``: its input layout is armp-input-v1, without the forward probes) with
 
     python tests/data/make_planner_golden.py OUT.npz
 
@@ -10,6 +11,7 @@ mixed batch of 6 robots, the house stairs with the scene surface, the corridor j
 with the compiled step and the same (numpy float32) network and compares.
 """
 import os, sys
+from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np
 import armp_nav, navmesh
@@ -21,6 +23,8 @@ KEEP = ("base_pos", "base_quat", "feet_pos", "contacts", "joint_angles", "target
         "reach_guarded", "locked")
 FIELDS = ("base_pos", "base_quat", "base_vel", "feet_pos", "contacts", "joint_angles", "trajectory", "target",
           "guard_events", "reach_guarded", "locked")
+
+MODEL = Path(__file__).resolve().parent / "armp_model_v1.pt"
 
 def nmload(name):
     return navmesh.NavMesh.load(scenes.SCENES_DIR / f"{name}.navmesh")
@@ -37,13 +41,13 @@ def scenarios():
     rng = np.random.default_rng(0)
     res = {}
     nm = nmload("apartment"); info = scenes.load_info("apartment")
-    p = ARMP.load()
+    p = ARMP.load(MODEL)
     p.reset(position=info["start"]["position"], yaw=0.0, navmesh=nm)
     seq = [armp_nav.VelocityCommand(*v) for v in rng.uniform([-0.3, -0.2, -0.6], [0.8, 0.2, 0.6], (20, 3))]
     res["apartment_velocity"] = run(p, lambda i: seq[i // 15], 300)
     # batch: mixed commands, random starts
     starts = nm.sample_points(6, np.random.default_rng(3))
-    pb = ARMP.load()
+    pb = ARMP.load(MODEL)
     pb.reset(position=starts, yaw=np.random.default_rng(4).uniform(-3, 3, 6), navmesh=nm)
     paths = [nm.find_path(s, starts[(j + 1) % 6]).points for j, s in enumerate(starts)]
     cm = [armp_nav.VelocityCommand(0.6, 0.0, 0.0), armp_nav.VelocityCommand(0.3, 0.1, -0.3),
@@ -52,7 +56,7 @@ def scenarios():
     res["apartment_batch"] = run(pb, lambda i: cm, 200)
     # stairs with the scene surface
     nmh = nmload("two_story_house"); ih = scenes.load_info("two_story_house")
-    ph = ARMP.load()
+    ph = ARMP.load(MODEL)
     start = ih["start"]["position"]
     tgt = ih["goals"]["upper_room"]
     path = nmh.find_path(start, tgt)
@@ -61,7 +65,7 @@ def scenarios():
     res["house_stairs"] = run(ph, lambda i: c, 1800)
     # jump
     nmo = nmload("obstacle_corridor"); io = scenes.load_info("obstacle_corridor")
-    po = ARMP.load()
+    po = ARMP.load(MODEL)
     po.reset(position=io["start"]["position"], yaw=0.0, navmesh=nmo, scene=scenes.resolve("obstacle_corridor"))
     res["corridor_jump"] = run(po, lambda i: armp_nav.VelocityCommand(0.3, 0.0, 0.0), 300)
     return res
