@@ -759,8 +759,8 @@ def _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, 
     within ``snap_r``, else the frame's own; no navmesh: the frame's plane), the forward
     probes ``ph`` at ``probe`` m ahead on the heading line (each looked up near the
     previous probe's height, so that a flight of stairs is followed up or down beyond the
-    navmesh's layer tolerance; off the navmesh the nearest navigable height within
-    ``snap_r``, else the previous probe's) and :func:`pack_input` into X."""
+    navmesh's layer tolerance; off the navmesh -- a wall, its eroded margin -- the
+    previous probe's, as if the ground went on) and :func:`pack_input` into X."""
     traj_inputs(origin, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, hist_xy, hist_yaw, hist_vel,
                 slots, sm, w, dz, lateral, pos, dirs, vel, pts)
     q, out, span = np.empty((1, 3)), np.empty((1, 3)), np.empty(1, np.int64)
@@ -778,7 +778,9 @@ def _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, 
         for p in range(probe.shape[0]):
             if has_nav:
                 x, y = origin[i, 0] + probe[p] * c, origin[i, 1] + probe[p] * s
-                zp = _off_mesh(_nav_height(x, y, zp, nav), x, y, zp, snap_r, zp, nav, q, out, span)
+                hp = _nav_height(x, y, zp, nav)
+                if np.isfinite(hp):
+                    zp = hp
             ph[i, p] = zp
     pack_input(X, off, base_pos, base_rot, base_vel, base_angvel, feet_pos, feet_vel, contacts, origin, yaw,
                pos, dirs, vel, h, ph)

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from armp_nav.motion.features import DT, PROBE_AHEAD
 
@@ -77,10 +78,10 @@ class JumpTemplate:
         """m covered at the template's speeds from its first frame to the take-off."""
         return float(self.speed[:-self.first].sum() * DT)
 
-    def fits(self, height: float, depth: float) -> bool:
-        """Whether a box of this height and depth is like the library's (within 25 %)."""
-        return (0.75 * self.height[0] <= height <= 1.25 * self.height[1]
-                and 0.75 * self.depth[0] <= depth <= 1.25 * self.depth[1])
+    def box_limits(self) -> np.ndarray:
+        """(4,) the heights and depths (lo, hi, lo, hi, m) of boxes like the library's
+        (within 25 % of its range): what :func:`find_box` jumps."""
+        return np.array([0.75 * self.height[0], 1.25 * self.height[1], 0.75 * self.depth[0], 1.25 * self.depth[1]])
 
 
 def jump_template(library, before: int = BEFORE, after: int = AFTER) -> JumpTemplate | None:
@@ -125,26 +126,72 @@ def find_box(probe_z: np.ndarray, template: JumpTemplate) -> np.ndarray:
     ``MIN_RISE`` of the base's ends it; its height (the highest probe between) and
     depth (between the two edges, each halfway between its probes) must fit the
     template. A rise without its drop in view is not (yet) a box: a stair."""
-    z = np.asarray(probe_z, dtype=float)
+    z = np.ascontiguousarray(probe_z, dtype=float)
     out = np.full(z.shape[0], np.nan)
-    if z.shape[1] != len(PROBE_AHEAD):
-        return out
-    rel = z - z[:, :1]
-    step = PROBE_AHEAD[1] - PROBE_AHEAD[0]
-    for i in np.nonzero(np.isfinite(rel).all(1) & (rel.max(1) >= MIN_RISE))[0]:
-        up = np.nonzero(rel[i] >= MIN_RISE)[0]
-        a = int(up[0])
-        if a == 0:
-            continue
-        down = np.nonzero(rel[i, a:] < MIN_RISE)[0]
-        if down.size == 0:
-            continue
-        b = a + int(down[0])
-        height = float(rel[i, a:b].max())
-        depth = float((b - a) * step)
-        if template.fits(height, depth):
-            out[i] = float(PROBE_AHEAD[a]) - 0.5 * step
+    if z.ndim == 2 and z.shape[1] == len(PROBE_AHEAD):
+        _find_box(z, PROBE_AHEAD, MIN_RISE, *template.box_limits(), out)
     return out
 
 
-__all__ = ["JumpTemplate", "jump_template", "find_box", "BEFORE", "AFTER", "MIN_RISE"]
+@njit(cache=True)
+def _find_box(z, ahead, min_rise, h_lo, h_hi, d_lo, d_hi, out):
+    """:func:`find_box` into ``out (n,)`` (left as it is where there is no box)."""
+    step = ahead[1] - ahead[0]
+    P = z.shape[1]
+    for i in range(z.shape[0]):
+        z0 = z[i, 0]
+        a = -1
+        ok = np.isfinite(z0)
+        for p in range(P):
+            if not np.isfinite(z[i, p]):
+                ok = False
+            elif a < 0 and z[i, p] - z0 >= min_rise:
+                a = p
+        if not ok or a <= 0:
+            continue
+        b = -1
+        height = -np.inf
+        for p in range(a, P):
+            if z[i, p] - z0 < min_rise:
+                b = p
+                break
+            height = max(height, z[i, p] - z0)
+        if b < 0:
+            continue
+        depth = (b - a) * step
+        if h_lo <= height <= h_hi and d_lo <= depth <= d_hi:
+            out[i] = ahead[a] - 0.5 * step
+
+
+@njit(cache=True)
+def plan_jumps(probe_z, ahead, min_rise, limits, cruise, t0, on, now, first, last, takeoff_m, run_up_m, dt,
+               horizon):
+    """The planner's jump bookkeeping for one frame (:meth:`ARMP._jump_targets`), in place:
+    ``t0 (n,)`` the take-off frame (NaN: none), ``on (n,)`` committed. A robot walking
+    straight (``cruise (n,)`` its speed, NaN: not straight, below 0.1 m/s: no jump)
+    that is not committed looks for a box (:func:`_find_box` on ``probe_z``) and plans
+    its take-off so that the template's run-up ends at ``takeoff_m`` from the edge; it
+    commits once the template starts. A committed robot keeps its ``t0`` until the
+    template's end (``last`` frames after take-off) or until it stops walking straight.
+    Returns how many robots have template frames inside the ``horizon``."""
+    n = t0.shape[0]
+    edge = np.empty(1)
+    active = 0
+    for i in range(n):
+        ok = np.isfinite(cruise[i]) and cruise[i] >= 0.1
+        if on[i] and not (ok and now - t0[i] < last):
+            on[i] = False
+        if not on[i]:
+            t0[i] = np.nan
+            if ok:
+                edge[0] = np.nan
+                _find_box(probe_z[i:i + 1], ahead, min_rise, limits[0], limits[1], limits[2], limits[3], edge)
+                if np.isfinite(edge[0]):
+                    t0[i] = now + (edge[0] + takeoff_m - run_up_m) / cruise[i] / dt - first
+                    on[i] = t0[i] + first - now <= 0
+        if np.isfinite(t0[i]) and t0[i] + first - now <= horizon:
+            active += 1
+    return active
+
+
+__all__ = ["JumpTemplate", "jump_template", "find_box", "plan_jumps", "BEFORE", "AFTER", "MIN_RISE"]

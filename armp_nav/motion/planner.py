@@ -50,7 +50,7 @@ from armp_nav.motion.commands import (
     HORIZON, HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
 )
 from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
-from armp_nav.motion.jump import JumpTemplate, find_box
+from armp_nav.motion.jump import MIN_RISE, JumpTemplate, plan_jumps
 from armp_nav.motion.features import (
     DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE,
     TERRAIN_LATERAL, input_layout,
@@ -304,6 +304,10 @@ class ARMP:
         jt = self.manifest.get("jump")
         self.jump_template = (JumpTemplate.from_dict(jt) if jt and self.config.jump and len(self._probe)
                               else None)
+        if self.jump_template is not None:
+            tpl = self.jump_template
+            self._jump_limits = tpl.box_limits()
+            self._jump_timing = (tpl.first, tpl.last, tpl.takeoff_m, tpl.run_up_m)
         self._np_net = _k.NumbaMANN(model)  # small batches; larger ones run the torch model
         self.robot = r = aliengo()
         sg = self.config.sigmas
@@ -564,30 +568,26 @@ class ARMP:
         """The jump (``ARMPConfig.jump``): robots walking straight at a box the probes see
         get their take-off frame planned from the distance to its edge, their commanded
         speed up to the template's first frame and the template's run-up after it
-        (replanned each frame until the template starts, then kept) and, while the template's frames reach into the 1 s horizon,
-        targets at its speeds along the heading (VelocityCommand) or the path."""
+        (replanned each frame until the template starts, then kept; ``jump.plan_jumps``)
+        and, while the template's frames reach into the 1 s horizon, targets at its
+        speeds along the heading (VelocityCommand) or the path."""
         tpl = self.jump_template
         c = self._count
         t0, on = self._jump_t0, self._jump_on
-        cruise = np.full(self._n, np.nan)
-        for i, cmd in enumerate(cmds):
+
+        def straight_speed(cmd) -> float:
             if isinstance(cmd, VelocityCommand):
-                if abs(cmd.vy) <= 0.1 and abs(cmd.yaw_rate) <= 0.3:
-                    cruise[i] = cmd.vx
-            elif isinstance(cmd, PathCommand):
-                cruise[i] = cmd.speed
-        ok = np.isfinite(cruise) & (cruise >= 0.1)
-        on &= ok & (c - t0 < tpl.last)  # done, or no longer walking straight on
-        t0[~on] = np.nan
-        look = np.nonzero(ok & ~on)[0]
-        if look.size:
-            edge = find_box(self._sc[7][look], tpl)
-            hit = np.isfinite(edge)
-            if hit.any():
-                i = look[hit]
-                # the template starts where its run-up ends at the library's take-off point
-                t0[i] = c + (edge[hit] + tpl.takeoff_m - tpl.run_up_m) / cruise[i] / DT - tpl.first
-                on[i] = t0[i] + tpl.first - c <= 0
+                return cmd.vx if abs(cmd.vy) <= 0.1 and abs(cmd.yaw_rate) <= 0.3 else np.nan
+            return cmd.speed if isinstance(cmd, PathCommand) else np.nan
+
+        first = cmds[0]
+        if all(cmd is first for cmd in cmds):
+            cruise = np.full(self._n, straight_speed(first))
+        else:
+            cruise = np.array([straight_speed(cmd) for cmd in cmds])
+        if not plan_jumps(self._sc[7], PROBE_AHEAD, MIN_RISE, self._jump_limits, cruise, t0, on, c,
+                          *self._jump_timing, DT, HORIZON):
+            return
         rel = np.arange(1, HORIZON + 1)
         at = FUTURE_OFFSETS - 1
         for i in np.nonzero(np.isfinite(t0) & (t0 + tpl.first - c <= HORIZON))[0]:
