@@ -178,3 +178,27 @@ def test_a_swing_toe_low_beside_a_box_face_is_lifted_over_its_edge(gap):
     assert _sphere_box_depth(np.array([1.0 - gap, 0.0, up]), r) <= 0
     assert K._toe_reach(0.9, 0.0, 0.08, r, 0.8, surf, np.empty((1, 3)), np.empty(1),
                         np.empty(K._TOE_DIRS)) == -np.inf  # 10 cm away: nothing to clear
+
+
+def test_the_shipped_model_jumps_the_corridor_box_without_touching_it(corridor):
+    """The issue's obstacle: from 1.2 m at 0.3 m/s the robot leaves the ground (a hop on
+    and a hop off) and no toe, leg or trunk shape of the URDF enters the box (pybullet
+    closest points, every frame)."""
+    import trimesh
+
+    from armp_nav.collision import CollisionChecker
+
+    nm, ob = corridor
+    box = CollisionChecker(trimesh.creation.box(bounds=np.array([[ob["x"][0], ob["y"][0], 0.0],
+                                                                 [ob["x"][1], ob["y"][1], ob["height"]]])))
+    p = ARMP.load()
+    p.reset(position=(ob["x"][0] - 1.2, 0.0, 0.0), yaw=0.0, navmesh=nm, scene=scenes.load("obstacle_corridor"))
+    fs = _walk(p, 310, armp_nav.VelocityCommand(0.3, 0.0, 0.0))
+    clear = np.inf
+    for f in fs:
+        box.pose(f.base_pos, f.base_quat, f.joint_angles)
+        clear = min(clear, box.clearance(max_distance=0.3)[0])
+    box.close()
+    assert fs[-1].base_pos[0] > ob["x"][1] + 0.3  # crossed
+    assert sum(not f.contacts.any() for f in fs) >= 10  # in the air, not climbing
+    assert clear >= 0.0, f"{100 * clear:.2f} cm inside the box"
