@@ -8,19 +8,23 @@
 pass; ``step`` then takes one command for all or a list of n, and the frame's
 arrays gain a leading n. One step:
 
-1. the command's target trajectory (:mod:`.commands`) at the 6 future samples, held
-   on the navmesh from the base's last navigable point by ``try_step`` (slide) or
-   ``try_step_no_sliding`` (stop);
+1. the command's target trajectory (:mod:`.commands`) at the 6 future samples -- timed
+   to the library's mean jump where the forward probes see a box like the library's
+   (:mod:`.jump`, ``ARMPConfig.jump``) -- held on the navmesh from the base's last
+   navigable point by ``try_step`` (slide) or ``try_step_no_sliding`` (stop);
 2. blended with the network's previous prediction (:mod:`.blending`);
 3. features in the local frame (:mod:`.features` layout; terrain heights from the
-   navmesh under every sample), the network, the next local frame from its delta;
+   navmesh under every sample and at the forward probes), the network, the next local
+   frame from its delta;
 4. world state; the network is fed its own (guarded) state back, as PFNN / MANN do;
 5. the guard: non-finite outputs, frame jumps, base height out of range, excessive
    tilt and feet out of the legs' reach are pulled back and counted (``frame.guard``);
 6. the displayed frame: stance feet locked in place (released, and then visible as
    not ``locked``, only if the network's foot drifts ``lock_release`` away) and put on
    the terrain (the navmesh, or the scene's real surface with ``reset(scene=...)``),
-   swing feet kept above it; on stairs the trunk is raised (rate-limited) to stay
+   swing feet kept above it (with the scene surface, landing toes moved off risers and
+   box faces beside them and swing toes lifted over edges, ``ARMPConfig.toe_clearance``);
+   on stairs the trunk is raised (rate-limited) to stay
    ``min_stance_clearance`` above its highest stance foot and the remaining height
    difference is taken up by the leg IK -> 12 joint angles within the URDF limits.
 
