@@ -468,17 +468,23 @@ def _pull_back(body, i, ok, nominal, hip, l1, l2, l3, side, lo, hi):
 
 
 @njit(cache=True)
+def _to_body(feet, base, R, i, leg, body):
+    """Robot i's foot ``leg`` (world) into ``body[0, leg]``: R^T (foot - base)."""
+    ex = feet[i, leg, 0] - base[i, 0]
+    ey = feet[i, leg, 1] - base[i, 1]
+    ez = feet[i, leg, 2] - base[i, 2]
+    for q in range(3):
+        body[0, leg, q] = R[i, 0, q] * ex + R[i, 1, q] * ey + R[i, 2, q] * ez
+
+
+@njit(cache=True)
 def _reach_or_pull(feet, base, R, i, body, okr, hip, l1, l2, l3, side, lo, hi, nominal):
     """Robot i's feet (world) into ``body[0]`` (R^T (feet - base)), which legs reach them
     (``okr``); if any does not, :func:`_pull_back` and the world feet updated. Returns
     whether all reached."""
     allok = True
     for leg in range(4):
-        ex = feet[i, leg, 0] - base[i, 0]
-        ey = feet[i, leg, 1] - base[i, 1]
-        ez = feet[i, leg, 2] - base[i, 2]
-        for q in range(3):
-            body[0, leg, q] = R[i, 0, q] * ex + R[i, 1, q] * ey + R[i, 2, q] * ez
+        _to_body(feet, base, R, i, leg, body)
         okr[leg] = _reach(body, 0, leg, hip, l1, l2, l3, side, lo, hi)
         allok = allok and okr[leg]
     if not allok:
@@ -632,10 +638,7 @@ def display(fg, shown, restep, ok, feet, base_pos, base_rot, lift, foot_radius, 
                                 dbase[i, 2] + ray_above, surf, q, z1, dirs)
                 if up > feet[i, leg, 2]:
                     feet[i, leg, 2] = up + 1e-3
-                    for r_ in range(3):  # the body-frame foot the IK below reads
-                        body[0, leg, r_] = (base_rot[i, 0, r_] * (feet[i, leg, 0] - dbase[i, 0])
-                                            + base_rot[i, 1, r_] * (feet[i, leg, 1] - dbase[i, 1])
-                                            + base_rot[i, 2, r_] * (feet[i, leg, 2] - dbase[i, 2]))
+                    _to_body(feet, dbase, base_rot, i, leg, body)  # what the IK below reads
         for leg in range(4):
             q0, q1, q2, _ = _ik_leg(body[0, leg, 0], body[0, leg, 1], body[0, leg, 2], hip[leg, 0], hip[leg, 1],
                                     hip[leg, 2], l1, l2, l3, side[leg], lo[3 * leg], lo[3 * leg + 1],
@@ -788,6 +791,8 @@ def _pre(origin, yaw, t_pos, t_yaw, t_vel, c_pos, pred_pos, pred_dir, pred_vel, 
 
 _TOE_RINGS = (1.0, 0.75, 0.5, 0.25)  # of the toe radius: where clear_toes samples the surface
 _TOE_DIRS = 8
+_TOE_COS = np.cos(2.0 * np.pi * np.arange(_TOE_DIRS) / _TOE_DIRS)
+_TOE_SIN = np.sin(2.0 * np.pi * np.arange(_TOE_DIRS) / _TOE_DIRS)
 
 
 @njit(cache=True)
@@ -799,8 +804,7 @@ def _toe_reach(x, y, z, r, ray_z, surf, q, z1, dirs):
     at the ring inside it (-inf: none). Both err on the safe side by up to a ring (r / 4)."""
     lift = -np.inf
     for k in range(_TOE_DIRS):
-        a = 2.0 * np.pi * k / _TOE_DIRS
-        cx, cy = np.cos(a), np.sin(a)
+        cx, cy = _TOE_COS[k], _TOE_SIN[k]
         dirs[k] = 0.0
         for m in range(len(_TOE_RINGS)):
             rho = _TOE_RINGS[len(_TOE_RINGS) - 1 - m] * r  # inner rings first
@@ -838,9 +842,8 @@ def clear_toes(feet, fg, shown, lock, ray_z, r, surf, q, z1):
                 ux, uy, need = 0.0, 0.0, 0.0
                 for k in range(_TOE_DIRS):
                     if dirs[k] > 0.0:
-                        a = 2.0 * np.pi * k / _TOE_DIRS
-                        ux -= dirs[k] * np.cos(a)
-                        uy -= dirs[k] * np.sin(a)
+                        ux -= dirs[k] * _TOE_COS[k]
+                        uy -= dirs[k] * _TOE_SIN[k]
                         need = max(need, dirs[k])
                 nrm = np.sqrt(ux * ux + uy * uy)
                 if nrm < 1e-9:

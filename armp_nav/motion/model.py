@@ -179,11 +179,9 @@ def check_layout(stored: dict | None, path: str):
     if stored is None:
         raise FeatureLayoutError(f"{path!r} records no feature layout; this code expects input "
                                  f"{ours['input_name']}: {_describe(ours['input'])}")
-    found = None
-    for lay in INPUT_LAYOUTS:
-        a = stored.get("input")
-        if a is not None and [list(x) for x in a] == lay.signature():
-            found = lay
+    sig = stored.get("input")
+    sig = None if sig is None else [list(x) for x in sig]
+    found = next((lay for lay in INPUT_LAYOUTS if sig == lay.signature()), None)
     if found is not None:
         ours = layout_record(found)
     for key in ("input", "output", "gating"):

@@ -86,6 +86,14 @@ _FUTURE_T = FUTURE_OFFSETS * DT  # s: the future samples' times in the command's
 _OUT_OFF = _k.output_offsets()
 
 
+def _straight_speed(cmd) -> float:
+    """The speed at which ``cmd`` walks straight on (NaN: it turns or sidesteps, or is a
+    HeadingCommand): what a jump is timed with (``ARMPConfig.jump``)."""
+    if isinstance(cmd, VelocityCommand):
+        return cmd.vx if abs(cmd.vy) <= 0.1 and abs(cmd.yaw_rate) <= 0.3 else np.nan
+    return cmd.speed if isinstance(cmd, PathCommand) else np.nan
+
+
 @dataclass(frozen=True)
 class ARMPConfig:
     """Run-time settings of the planner (defaults in one place).
@@ -578,17 +586,11 @@ class ARMP:
         tpl = self.jump_template
         c = self._count
         t0, on = self._jump_t0, self._jump_on
-
-        def straight_speed(cmd) -> float:
-            if isinstance(cmd, VelocityCommand):
-                return cmd.vx if abs(cmd.vy) <= 0.1 and abs(cmd.yaw_rate) <= 0.3 else np.nan
-            return cmd.speed if isinstance(cmd, PathCommand) else np.nan
-
         first = cmds[0]
         if all(cmd is first for cmd in cmds):
-            cruise = np.full(self._n, straight_speed(first))
+            cruise = np.full(self._n, _straight_speed(first))
         else:
-            cruise = np.array([straight_speed(cmd) for cmd in cmds])
+            cruise = np.array([_straight_speed(cmd) for cmd in cmds])
         if not plan_jumps(self._sc[7], PROBE_AHEAD, MIN_RISE, self._jump_limits, cruise, t0, on, c,
                           *self._jump_timing, DT, HORIZON):
             return
