@@ -46,6 +46,12 @@ def _args():
     ap.add_argument("--random-minutes", type=float, default=10.0)
     ap.add_argument("--speed-threads", type=int, nargs="+", default=[1, 2],
                     help="torch thread counts for the batched speed runs (numpy stays at --threads)")
+    ap.add_argument("--jump-distances", type=float, nargs="+", default=[0.6, 1.2, 2.0],
+                    help="approach distances (m) of the obstacle runs")
+    ap.add_argument("--jump-speed", type=float, default=0.3, help="approach speed (m/s) of the obstacle runs")
+    ap.add_argument("--jump-command", choices=["velocity", "path"], default="velocity",
+                    help="obstacle runs under a VelocityCommand or a PathCommand along the corridor")
+    ap.add_argument("--no-jump-target", action="store_true", help="obstacle runs with ARMPConfig(jump=False)")
     ap.add_argument("--skip", nargs="*", default=[],
                     choices=["path", "velocity", "turn", "stairs", "jump", "random", "speed"])
     return ap.parse_args()
@@ -272,6 +278,7 @@ def bench_stairs(model, out_dir: Path, speed: float = 0.25) -> dict:
     below = depth[contacts & on_stairs]
     below_free = depth[contacts & on_stairs & ~guarded]
     res = dict(path_m=float(path.geodesic_distance), reached_upper=bool(upper.any()),
+               flight_frames=int((~contacts.any(1)).sum()),
                reached_goal=bool(np.linalg.norm(base[-1, :2] - goal[:2]) < 0.25 and upper[-1]),
                seconds=len(fs) / 30, max_base_z=float(base[:, 2].max()), guard=fs[-1].guard,
                final_xy=base[-1, :2].round(2).tolist(), stance_feet_on_stairs=int(below.size),
@@ -308,8 +315,10 @@ def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.all((p > lo) & (p < hi), axis=-1)
 
 
-def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0.3) -> dict:
+def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0.3, command: str = "velocity",
+               jump_target: bool = True) -> dict:
     from armp_nav.motion.frames import quat_to_matrix
+    from armp_nav.motion.planner import ARMPConfig
 
     nm = _navmesh("obstacle_corridor")
     ob = scenes.load_info("obstacle_corridor")["features"]["obstacle"]
@@ -330,10 +339,11 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
     fig, axs = plt.subplots(len(distances), 1, figsize=(9, 2.6 * len(distances)), sharex=True)
     for ax, d in zip(np.atleast_1d(axs), distances):
         x0 = ob["x"][0] - d
-        planner = ARMP.load(model)
+        planner = ARMP.load(model, config=ARMPConfig(jump=jump_target))
         planner.reset(position=(x0, 0.0, 0.0), yaw=0.0, navmesh=nm, scene=scene)
-        fs = [planner.step(armp_nav.VelocityCommand(speed, 0.0, 0.0))
-              for _ in range(int((d + 0.4 + 1.5) / speed * 30))]
+        cmd = (armp_nav.VelocityCommand(speed, 0.0, 0.0) if command == "velocity" else
+               armp_nav.PathCommand(np.array([[x0, 0.0, 0.0], [ob["x"][1] + 3.0, 0.0, 0.0]]), speed))
+        fs = [planner.step(cmd) for _ in range(int((d + 0.4 + 1.5) / speed * 30))]
         base = np.array([f.base_pos for f in fs])
         feet = np.array([f.feet_pos for f in fs])
         R = quat_to_matrix(np.array([f.base_quat for f in fs]))
@@ -366,7 +376,7 @@ def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0
     fig.savefig(out_dir / "armp_jump.png", dpi=110)
     plt.close(fig)
     box.close()
-    return dict(runs=out)
+    return dict(runs=out, speed=speed, command=command, jump_target=jump_target)
 
 
 # ----------------------------------------------------------------------------- random commands
@@ -482,7 +492,8 @@ def main() -> int:
         "velocity": lambda: bench_velocity(model, out.parent),
         "turn": lambda: bench_turn(model, out.parent),
         "stairs": lambda: bench_stairs(model, out.parent),
-        "jump": lambda: bench_jump(model, out.parent),
+        "jump": lambda: bench_jump(model, out.parent, tuple(a.jump_distances), a.jump_speed, a.jump_command,
+                                   not a.no_jump_target),
         "random": lambda: bench_random(model, a.random_minutes),
     }
     for name, run in benches.items():
@@ -557,14 +568,19 @@ def report(r: dict, man: dict, a, total: float) -> str:
         L += ["## Stairs (two_story_house, find_path start -> upper_room over the 8 x 0.21 m stairs, 0.25 m/s)", "",
               f"- reached the upper floor: **{q['reached_upper']}**; reached the goal: {q['reached_goal']} "
               f"({q['seconds']:.0f} s, path {q['path_m']:.1f} m, max base z {q['max_base_z']:.2f} m, "
-              f"final xy {q['final_xy']}); guard: {_g(q['guard'])}",
+              f"final xy {q['final_xy']}); guard: {_g(q['guard'])}; frames with no foot down: "
+              f"{q.get('flight_frames', '-')}",
               f"- stance feet on the stairs (foot-frames): {q['stance_feet_on_stairs']}; more than 1 cm below the "
               f"real tread (scene geometry): {q['stance_below_tread_1cm']}, at most {q['max_below_tread_cm']:.1f} cm; "
               f"of those not moved by the reach guard: {q['stance_below_tread_1cm_unguarded']}, at most "
               f"{q['max_below_tread_unguarded_cm']:.1f} cm",
               "", "![stairs](armp_stairs.png)", ""]
     if "jump" in r:
-        L += ["## The 0.2 x 0.4 m obstacle (obstacle_corridor, VelocityCommand(0.3, 0, 0))", "",
+        q = r["jump"]
+        cmd = (f"VelocityCommand({q.get('speed', 0.3)}, 0, 0)" if q.get("command", "velocity") == "velocity"
+               else f"PathCommand along the corridor at {q.get('speed')} m/s")
+        L += [f"## The 0.2 x 0.4 m obstacle (obstacle_corridor, {cmd}"
+              f"{'' if q.get('jump_target', True) else ', ARMPConfig(jump=False)'})", "",
               "| start before the obstacle | crossed | frames with a toe inside | frames with the trunk inside "
               "| min toe clearance | min leg/trunk clearance | frames in the air | frames on the jump target "
               "| max base z | guard |", "|---|---|---|---|---|---|---|---|---|---|"]
