@@ -202,3 +202,11 @@ def test_the_shipped_model_jumps_the_corridor_box_without_touching_it(corridor):
     assert fs[-1].base_pos[0] > ob["x"][1] + 0.3  # crossed
     assert sum(not f.contacts.any() for f in fs) >= 10  # in the air, not climbing
     assert clear >= 0.0, f"{100 * clear:.2f} cm inside the box"
+
+
+@pytest.mark.parametrize("name", ["jump", "toe_clearance"])
+def test_the_switches_take_only_booleans(name):
+    from armp_nav.errors import InvalidConfigError
+
+    with pytest.raises(InvalidConfigError, match=f"ARMPConfig.{name} must be True or False, got 'yes'"):
+        ARMPConfig(**{name: "yes"})
