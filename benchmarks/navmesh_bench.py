@@ -1,6 +1,6 @@
 """Navmesh benchmark: bake time, size and query throughput per scene (shipped and peer),
 and the per-call cost of the point queries, old (pure numpy / Python, kept in
-``navmesh._reference``) against new (numba kernels), in one process.
+``tests/oracles/navmesh_reference``) against new (numba kernels), in one process.
 
     python benchmarks/navmesh_bench.py [--out benchmarks/results] [--repeats 3] [--only bake|queries] [--no-images]
 
@@ -27,13 +27,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "tests"))  # the old implementation, kept as the tests' oracle
 
 import navmesh  # noqa: E402
 from _machine import machine  # noqa: E402
 from armp_nav import scenes  # noqa: E402
 from armp_nav.topdown import floors_of, plot_floors, plot_heights  # noqa: E402
-from navmesh._reference import probe_walk, reference  # noqa: E402
-from navmesh._reference.raycast import SurfaceHeights as OldSurfaceHeights  # noqa: E402
+from oracles.navmesh_reference import probe_walk, reference  # noqa: E402
+from oracles.navmesh_reference.raycast import SurfaceHeights as OldSurfaceHeights  # noqa: E402
 from navmesh.raycast import SurfaceHeights  # noqa: E402
 
 PEER = ROOT / "tests" / "data" / "peer"
@@ -253,7 +254,7 @@ def query_table(rows: list[dict], cold: tuple[dict, dict]) -> list[str]:
         "",
         "Command: `OMP_NUM_THREADS=1 python benchmarks/navmesh_bench.py --only queries` (or the full run).  "
         "Microseconds per call, best of 5 runs, old and new timed alternately in one process: **old** is the "
-        "pure numpy / plain-Python code before the numba kernels (kept verbatim as `navmesh._reference`; "
+        "pure numpy / plain-Python code before the numba kernels (kept verbatim as `tests/oracles/navmesh_reference`; "
         "`SurfaceHeights.below` old is trimesh + embree), **new** the numba kernels (`navmesh._kernels`).  "
         "Points: around a robot (on the navmesh with 10 cm noise, some just off it); snap_point: off the "
         "navmesh 5-50 cm beyond its edge; steps: 0.25 m in random directions from navigable starts; below: "

@@ -2,7 +2,7 @@
 
 Each kernel answers a whole batch in one call, so a query costs one dispatch plus
 its per-point work.  They reproduce the pure numpy / plain-float code they replaced
-(kept in :mod:`navmesh._reference`) operation for operation, so the answers are the
+(kept in the tests, ``tests/oracles/navmesh_reference``) operation for operation, so the answers are the
 same to the last bit:
 
 * code that was numpy squares with ``x * x`` and takes ``math.sqrt``;
@@ -42,6 +42,18 @@ def all_finite(a):
             if not math.isfinite(a[i, j]):
                 return False
     return True
+
+
+@numba.njit(**_JIT)
+def longest_xy(pa, pb):
+    """(row, length) of the longest xy distance between rows of pa and pb (n, 3); (-1, 0) for n = 0."""
+    best, at = 0.0, -1
+    for i in range(pa.shape[0]):
+        dx, dy = pb[i, 0] - pa[i, 0], pb[i, 1] - pa[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        if at < 0 or d > best:
+            best, at = d, i
+    return at, best
 
 
 @numba.njit(**_HELPER)
@@ -250,10 +262,13 @@ def _pmax(a, b):  # Python's max(a, b)
 
 @numba.njit(**_JIT)
 def move(pa, pb, slide, max_dz, out, ox, oy, cs, nx, ny, col_start, zs, col, links):
-    """``try_step`` of each query (n, 3) into out (n, 3): ``stepping.move_one`` from the
-    span under each start (within max_dz); a start off the navmesh is returned unchanged."""
+    """``try_step`` of each query (n, 3) into out (n, 3): the tests' oracle
+    ``navmesh_stepping.move_one`` from the span under each start (within max_dz); a start
+    off the navmesh is returned unchanged.  Sub-steps are shorter than half a cell; a
+    sliding point that stops moving ends the walk (every further sub-step would repeat
+    the last), so the work is bounded by the step's length and the walls it meets."""
     n = pa.shape[0]
-    eps = 1e-7 * cs  # stepping._EDGE_EPS
+    eps = 1e-7 * cs  # the oracle's _EDGE_EPS
     for i in range(n):
         out[i, 0], out[i, 1], out[i, 2] = pa[i, 0], pa[i, 1], pa[i, 2]
         s = _locate1(pa[i, 0], pa[i, 1], pa[i, 2], max_dz, ox, oy, cs, nx, ny, col_start, zs)
@@ -319,6 +334,8 @@ def move(pa, pb, slide, max_dz, out, ox, oy, cs, nx, ny, col_start, zs, col, lin
                         s2 = lyb
                 else:
                     py = _pmin(_pmax(ny_, ly0b + eps), ly0b + cs - eps)
+                if px == x and py == y and s2 == s:
+                    break  # stuck: every further sub-step is this same one (the work is bounded)
                 x, y, s = px, py, s2
             else:
                 first_ok = (lx >= 0 if tx <= ty else ly >= 0) and cross_x and cross_y
@@ -343,7 +360,7 @@ def move(pa, pb, slide, max_dz, out, ox, oy, cs, nx, ny, col_start, zs, col, lin
 @numba.njit(**_JIT)
 def segments(pa, pb, max_dz, start_dz, out, ox, oy, cs, nx, ny, col_start, zs, col, links):
     """``segments_navigable`` (n,) bool into out (unless empty): the DDA of
-    ``stepping.segment_clear`` from the span under each start (within start_dz), then the
+    the oracle's ``navmesh_stepping.segment_clear`` from the span under each start (within start_dz), then the
     end's surface within max_dz.  Returns the answer of segment 0."""
     n = pa.shape[0]
     first = False
@@ -632,7 +649,7 @@ def first_below(pts, lift, max_distance, out, bx0, by0, bsize, bnx, bny, bstart,
     (edges included), NaN when there is none or it lies more than ``max_distance`` below.
 
     Triangles are bucketed by xy box (``bstart`` CSR over buckets into ``btri``); the
-    height is ``raycast._plane_z`` of the triangle (normal ``nrm``) at the point's xy.
+    height is the plane of the triangle (normal ``nrm``) at the point's xy.
     """
     n = pts.shape[0]
     for i in range(n):

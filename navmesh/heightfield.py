@@ -38,6 +38,10 @@ from scipy.sparse.csgraph import connected_components
 
 from navmesh.settings import NavMeshSettings
 
+#: triangles are sampled at most this many cells apart in xy, and this many cell heights apart in z
+SAMPLE_SPACING = 0.7
+SAMPLE_SPACING_Z = 2.0
+
 #: direction index -> (dx, dy): 0 = +x, 1 = +y, 2 = -x, 3 = -y
 DIRS = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], dtype=np.int64)
 OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
@@ -120,13 +124,7 @@ def sample_triangles(tri: np.ndarray, spacing: float, spacing_z: float | None = 
     C = tri[r, (a_idx + 2) % 3]
     u, v = B - A, C - A
     w = C - B
-
-    def parts(d: np.ndarray) -> np.ndarray:
-        return np.maximum(np.linalg.norm(d[:, :2], axis=1) / spacing, np.abs(d[:, 2]) / spacing_z)
-
-    k1 = np.maximum(1, np.ceil(parts(u))).astype(np.int64)
-    k2 = np.maximum(1, np.ceil(parts(v))).astype(np.int64)
-    kb = np.maximum(1, np.ceil(parts(w))).astype(np.int64)
+    k1, k2, kb = (k.astype(np.int64) for k in _edge_parts(tri, spacing, spacing_z))
     # parallelogram lattice, keep the half inside the triangle
     n_t = (k1 + 1) * (k2 + 1)
     owner = np.repeat(r, n_t)
@@ -145,6 +143,58 @@ def sample_triangles(tri: np.ndarray, spacing: float, spacing_z: float | None = 
     t = (np.arange(int(nb.sum())) - np.repeat(offs_b, nb)) / np.repeat(kb, nb)
     pts_b = B[owner_b] + t[:, None] * w[owner_b]
     return np.concatenate([pts, pts_b]), np.concatenate([owner, owner_b])
+
+
+@dataclass(frozen=True)
+class BakeSize:
+    """A bake's size, estimated before anything large is allocated (floats: no overflow).
+
+    columns : xy columns of the grid (nx * ny);  nx, ny : its extent in cells;
+    layers : height bins (z extent / cell_height);  samples : points the voxeliser
+    generates (the parallelogram lattice of every triangle, before halving, plus its third edge).
+    """
+
+    columns: float
+    nx: float
+    ny: float
+    layers: float
+    samples: float
+
+
+def _edge_parts(tri: np.ndarray, spacing: float, spacing_z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Subdivisions (k1, k2, kb) (m,) int64 of the lattice :func:`sample_triangles` lays on each triangle."""
+    e = np.stack(
+        [
+            np.linalg.norm(tri[:, 2] - tri[:, 1], axis=1),  # opposite vertex 0
+            np.linalg.norm(tri[:, 0] - tri[:, 2], axis=1),  # opposite vertex 1
+            np.linalg.norm(tri[:, 1] - tri[:, 0], axis=1),  # opposite vertex 2
+        ],
+        axis=1,
+    )
+    a_idx = np.argmax(e, axis=1)
+    r = np.arange(len(tri))
+    A = tri[r, a_idx]
+    B = tri[r, (a_idx + 1) % 3]
+    C = tri[r, (a_idx + 2) % 3]
+    u, v, w = B - A, C - A, C - B
+
+    def parts(d: np.ndarray) -> np.ndarray:
+        return np.maximum(np.linalg.norm(d[:, :2], axis=1) / spacing, np.abs(d[:, 2]) / spacing_z)
+
+    return np.maximum(1, np.ceil(parts(u))), np.maximum(1, np.ceil(parts(v))), np.maximum(1, np.ceil(parts(w)))
+
+
+def estimate(vertices: np.ndarray, faces: np.ndarray, s: NavMeshSettings) -> BakeSize:
+    """:class:`BakeSize` of baking these triangles with ``s`` (O(triangles) work and memory)."""
+    lo = vertices.min(axis=0)
+    hi = vertices.max(axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        nx = float(np.ceil((hi[0] - lo[0]) / s.cell_size)) + 4.0
+        ny = float(np.ceil((hi[1] - lo[1]) / s.cell_size)) + 4.0
+        layers = float(np.ceil((hi[2] - lo[2]) / s.cell_height)) + 3.0
+        k1, k2, kb = _edge_parts(vertices[faces], SAMPLE_SPACING * s.cell_size, SAMPLE_SPACING_Z * s.cell_height)
+        samples = float(((k1 + 1) * (k2 + 1)).sum() + (kb + 1).sum())
+    return BakeSize(nx * ny, nx, ny, layers, samples)
 
 
 def make_grid(vertices: np.ndarray, cell_size: float) -> Grid:
@@ -170,8 +220,8 @@ def voxel_spans(
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     walk_tri = normal[:, 2] >= np.cos(np.radians(s.agent_max_slope)) - 1e-9  # up-facing only, as Recast
-    spacing = 0.7 * s.cell_size  # < one cell: every column a triangle crosses by a fair share gets a sample
-    spacing_z = 2.0 * s.cell_height  # vertical gaps below the merge gap keep a wall one solid span
+    spacing = SAMPLE_SPACING * s.cell_size  # < one cell: every column a triangle crosses by a fair share gets a sample
+    spacing_z = SAMPLE_SPACING_Z * s.cell_height  # vertical gaps below the merge gap keep a wall one solid span
     pts, owner = sample_triangles(tri, spacing, spacing_z)
     # nudge samples 1e-5 m into the solid (against the normal) and toward their
     # triangle's centroid, so edges lying on cell borders bin on the owning side

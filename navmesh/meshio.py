@@ -112,7 +112,11 @@ def to_triangles(source: SceneLike, up_axis: str | None = None) -> tuple[np.ndar
     keep = finite & (area2 > 1e-12)
     if not keep.any():
         raise SceneLoadError(f"scene {name} holds no non-degenerate finite triangle")
-    return vertices, faces[keep]
+    faces = faces[keep]
+    if not np.isfinite(vertices).all():  # keep only the vertices the finite triangles use
+        used, inverse = np.unique(faces, return_inverse=True)
+        vertices, faces = vertices[used], inverse.reshape(faces.shape).astype(np.int64)
+    return vertices, faces
 
 
 def _scene_to_mesh(scene: trimesh.Scene, name: str) -> trimesh.Trimesh:

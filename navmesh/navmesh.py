@@ -2,10 +2,13 @@
 
 Coordinates are z-up world metres.  Points are ``(3,)`` or ``(n, 3)``; vectorised
 queries return ``(n,)`` answers for ``(n, 3)`` input and scalars for ``(3,)``.
-The heavy lifting lives in topic modules: :mod:`navmesh.heightfield` (bake),
-:mod:`navmesh.stepping` (try_step), :mod:`navmesh.pathfind` (find_path),
-:mod:`navmesh.fileio` (save / load).  The point queries run as compiled batch
-kernels (:mod:`navmesh._kernels`, numba), one call per query.
+Every argument is checked first by :mod:`navmesh.validate` (typed errors naming the
+argument).  The class mostly delegates: :mod:`navmesh.heightfield` (the baked data),
+:mod:`navmesh.pathfind` (rectangles, corridor, funnel), :mod:`navmesh.visibility`
+(exact geodesics), :mod:`navmesh.fileio` (save / load); the point queries and
+``try_step`` run as compiled batch kernels (:mod:`navmesh._kernels`, numba), one
+call per query, and :attr:`NavMesh.kernel_view` (:mod:`navmesh.kernels`) is the
+public view of the arrays they read, for other compiled code.
 """
 
 from __future__ import annotations
@@ -19,16 +22,34 @@ import trimesh
 from scipy.ndimage import distance_transform_cdt
 
 from navmesh import _kernels as K
-from navmesh import pathfind, visibility
-from navmesh.errors import InvalidPointError
-from navmesh.heightfield import Grid, boundary_edges, Spans
+from navmesh import fileio, pathfind, validate, visibility
+from navmesh.errors import InvalidArgumentError, InvalidPointError
+from navmesh.heightfield import Grid, Spans, boundary_edges
+from navmesh.kernels import (
+    MAX_Y_DELTA,
+    LinkArrays,
+    NavMeshArrays,
+    ObstacleArrays,
+    SpanArrays,
+    as_kernel_array,
+)
 from navmesh.settings import NavMeshSettings
 
 #: boundary edges are bucketed for distance_to_closest_obstacle in square blocks about this wide (m)
 OBSTACLE_BLOCK = 0.25
 
 #: vertical tolerance of ``is_navigable`` and of locating a point on a surface (habitat's max_y_delta)
-DEFAULT_MAX_Y_DELTA = 0.5
+DEFAULT_MAX_Y_DELTA = MAX_Y_DELTA
+
+#: the longest step (m, in xy) ``try_step`` / ``try_step_no_sliding`` / ``segments_navigable``
+#: take: a longer one is refused before any work (Habitat's steps are 0.25 m)
+MAX_STEP_LENGTH = 1000.0
+
+#: the most points ``sample_points`` draws in one call
+MAX_SAMPLES = 10_000_000
+
+#: the most pixels ``get_topdown_view`` renders
+MAX_TOPDOWN_PIXELS = 1 << 26
 
 
 @dataclass(frozen=True)
@@ -49,32 +70,6 @@ class ShortestPath:
         return bool(np.isfinite(self.geodesic_distance))
 
 
-def as_points(p, name: str = "point") -> tuple[np.ndarray, bool]:
-    """Validate a ``(3,)`` or ``(n, 3)`` point argument -> ((n, 3) float64, was_single).
-
-    The array returned is C-contiguous and writeable (what the kernels take); an input
-    that already is one (float64, (n, 3)) is returned as is, without a copy.
-    """
-    try:
-        arr = np.asarray(p, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidPointError(f"{name} must be numbers of shape (3,) or (n, 3); could not convert: {exc}") from exc
-    shape = arr.shape
-    single = len(shape) == 1
-    if single:
-        if shape[0] != 3:
-            raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
-        arr = arr[None]
-    elif len(shape) != 2 or shape[1] != 3:
-        raise InvalidPointError(f"{name} must have shape (3,) or (n, 3), got {np.shape(p)}")
-    if not arr.flags.carray:  # C-contiguous, aligned and writeable: one numba type for every caller
-        arr = np.array(arr, dtype=np.float64, order="C")
-    if not K.all_finite(arr):
-        bad = np.nonzero(~np.isfinite(arr).all(axis=1))[0][:5].tolist()
-        raise InvalidPointError(f"{name} holds NaN or inf (rows {bad}); expected finite coordinates")
-    return arr, single
-
-
 def _c_points(pts: np.ndarray) -> np.ndarray:
     """(n, 3) float64 C-contiguous writeable (an internal caller's points, unchecked)."""
     pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
@@ -87,11 +82,6 @@ def _c_points(pts: np.ndarray) -> np.ndarray:
 _NO_INT = np.zeros(0, dtype=np.int64)
 _NO_FLOAT = np.zeros(0, dtype=np.float64)
 _NO_BOOL = np.zeros(0, dtype=np.bool_)
-
-
-def _kernel_array(a, dtype) -> np.ndarray:
-    """A C-contiguous writeable copy-if-needed of ``a`` (one numba type per argument)."""
-    return np.require(a, dtype=dtype, requirements=["C", "W"])
 
 
 class NavMesh:
@@ -155,19 +145,33 @@ class NavMesh:
         """(S,) island of every navigable cell (same order as :meth:`cell_centers`)."""
         return self._island.copy()
 
-    # ------------------------------------------------------------------ locating
+    # ------------------------------------------------------------------ the compiled kernels' view
     @cached_property
-    def _kd(self) -> tuple:
-        """The grid and span columns as the kernels take them: (ox, oy, cs, nx, ny, col_start, z)."""
-        s, g = self._spans, self.grid
-        return (float(g.origin[0]), float(g.origin[1]), float(g.cell_size), int(g.nx), int(g.ny),
-                _kernel_array(s.col_start, np.int64), _kernel_array(s.z, np.float64))
+    def kernel_view(self) -> NavMeshArrays:
+        """The arrays the compiled queries read (:class:`navmesh.kernels.NavMeshArrays`,
+        world frame, z-up metres): what other compiled code (the motion planner's step)
+        takes instead of this object.  Built once per navmesh."""
+        return NavMeshArrays(self._span_arrays, self._link_arrays, self._obstacle_arrays,
+                             bool(len(self._boundary[0]) > 0), float(self.settings.agent_height))
 
     @cached_property
-    def _kd_links(self) -> tuple[np.ndarray, np.ndarray]:
-        """(col, links) of the spans as the stepping kernels take them."""
+    def _span_arrays(self) -> SpanArrays:
+        return SpanArrays(*self._kd, self._snap_cheb)
+
+    @cached_property
+    def _kd(self) -> tuple:
+        """The first seven :class:`SpanArrays` fields (ox, oy, cs, nx, ny, col_start, z): what
+        locating a point needs, splatted into the kernel calls."""
+        s, g = self._spans, self.grid
+        return (float(g.origin[0]), float(g.origin[1]), float(g.cell_size), int(g.nx), int(g.ny),
+                as_kernel_array(s.col_start, np.int64), as_kernel_array(s.z, np.float64))
+
+    @cached_property
+    def _link_arrays(self) -> LinkArrays:
         s = self._spans
-        return _kernel_array(s.col, np.int64), _kernel_array(s.links.reshape(-1, 4), np.int64)
+        return LinkArrays(as_kernel_array(s.col, np.int64), as_kernel_array(s.links.reshape(-1, 4), np.int64))
+
+    # ------------------------------------------------------------------ locating
 
     def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
         """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
@@ -178,8 +182,9 @@ class NavMesh:
 
     def is_navigable(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Whether each point lies over a navigable cell with the surface within
-        ``max_y_delta`` m vertically.  (3,) -> bool; (n, 3) -> (n,) bool."""
-        pts, single = as_points(p, "p")
+        ``max_y_delta`` m (>= 0, inf allowed) vertically.  (3,) -> bool; (n, 3) -> (n,) bool."""
+        pts, single = validate.points(p, "p")
+        max_y_delta = validate.non_negative(max_y_delta, "max_y_delta")
         if single:
             h = K.locate(pts, float(max_y_delta), _NO_INT, _NO_FLOAT, _NO_BOOL, *self._kd)
             return h == h
@@ -189,8 +194,9 @@ class NavMesh:
 
     def height_at(self, p, max_y_delta: float = DEFAULT_MAX_Y_DELTA):
         """Surface height under each point (the navigable surface nearest its z within
-        ``max_y_delta``); NaN where there is none.  (3,) -> float; (n, 3) -> (n,)."""
-        pts, single = as_points(p, "p")
+        ``max_y_delta`` m, >= 0, inf allowed); NaN where there is none.  (3,) -> float; (n, 3) -> (n,)."""
+        pts, single = validate.points(p, "p")
+        max_y_delta = validate.non_negative(max_y_delta, "max_y_delta")
         if single:
             return K.locate(pts, float(max_y_delta), _NO_INT, _NO_FLOAT, _NO_BOOL, *self._kd)
         out = np.empty(len(pts))
@@ -204,7 +210,7 @@ class NavMesh:
         empty = (np.diff(self._spans.col_start) == 0).reshape(g.ny, g.nx)
         if empty.all():
             return np.zeros(g.ncols, dtype=np.int32)
-        return _kernel_array(distance_transform_cdt(empty, metric="chessboard").ravel(), np.int32)
+        return as_kernel_array(distance_transform_cdt(empty, metric="chessboard").ravel(), np.int32)
 
     def _snap(self, pts: np.ndarray, max_search_radius: float) -> tuple[np.ndarray, np.ndarray]:
         """(nearest navigable point (n, 3), NaN none; its span (n,), -1 none), see :meth:`snap_point`."""
@@ -216,8 +222,9 @@ class NavMesh:
 
     def snap_point(self, p, max_search_radius: float = 2.0):
         """Nearest navigable point (its surface height), NaN where nothing is within
-        ``max_search_radius`` m.  A point over a navigable cell keeps its xy."""
-        pts, single = as_points(p, "p")
+        ``max_search_radius`` m (>= 0, inf allowed).  A point over a navigable cell keeps its xy."""
+        pts, single = validate.points(p, "p")
+        max_search_radius = validate.non_negative(max_search_radius, "max_search_radius")
         out = np.empty((len(pts), 3))
         K.snap(pts, float(max_search_radius), DEFAULT_MAX_Y_DELTA, out, np.empty(len(pts), dtype=np.int64), *self._kd,
                self._snap_cheb)
@@ -225,23 +232,25 @@ class NavMesh:
 
     def get_island(self, p):
         """Island id of the cell under each point, -1 off the navmesh."""
-        pts, single = as_points(p, "p")
+        pts, single = validate.points(p, "p")
         s = self._locate(pts, DEFAULT_MAX_Y_DELTA)
         isl = np.where(s >= 0, self._island[np.maximum(s, 0)], -1)
         return int(isl[0]) if single else isl
 
     # ------------------------------------------------------------------ sampling
     def sample_points(self, n: int, rng: np.random.Generator, island: int | None = None) -> np.ndarray:
-        """(n, 3) points uniform by navigable area (all islands, or one island)."""
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise InvalidPointError(f"n must be a non-negative int, got {n!r}")
-        if not isinstance(rng, np.random.Generator):
-            raise InvalidPointError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        """(n, 3) points uniform by navigable area (all islands, or one island).
+
+        n : int in [0, MAX_SAMPLES];  rng : numpy.random.Generator;  island : None or an
+        int in [0, num_islands)."""
+        n = validate.count(n, "n", MAX_SAMPLES)
+        validate.rng(rng)
         if island is None:
             pool = np.arange(self.num_cells)
         else:
-            if not (isinstance(island, (int, np.integer)) and 0 <= island < self.num_islands):
-                raise InvalidPointError(f"island must be an int in [0, {self.num_islands}), got {island!r}")
+            if isinstance(island, (bool, np.bool_)) or not (
+                    isinstance(island, (int, np.integer)) and 0 <= island < self.num_islands):
+                raise InvalidArgumentError(f"island must be an int in [0, {self.num_islands}), got {island!r}")
             pool = np.nonzero(self._island == island)[0]
         if len(pool) == 0:
             raise InvalidPointError("the navmesh has no navigable cell to sample from")
@@ -256,21 +265,29 @@ class NavMesh:
 
     # ------------------------------------------------------------------ stepping
     def _two_point_sets(self, a, b) -> tuple[np.ndarray, np.ndarray, bool]:
-        pa, single_a = as_points(a, "start")
-        pb, single_b = as_points(b, "end")
-        if len(pa) != len(pb):
-            raise InvalidPointError(f"start and end must have the same number of points, got {len(pa)} and {len(pb)}")
-        return pa, pb, single_a and single_b
+        pa, pb, single = validate.point_pairs(a, b)
+        validate.step_lengths(pa, pb, MAX_STEP_LENGTH)
+        return pa, pb, single
 
     def _try_step(self, a, b, slide: bool):
         pa, pb, single = self._two_point_sets(a, b)
         out = np.empty((len(pa), 3))
-        K.move(pa, pb, slide, DEFAULT_MAX_Y_DELTA, out, *self._kd, *self._kd_links)
+        K.move(pa, pb, slide, DEFAULT_MAX_Y_DELTA, out, *self._kd, *self._link_arrays)
         return out[0] if single else out
 
     def try_step(self, start, end):
         """Move from ``start`` toward ``end`` along the surface, sliding along the
-        boundary (habitat-sim ``try_step``).  A start off the navmesh is returned unchanged."""
+        boundary (habitat-sim ``try_step``).  A start off the navmesh is returned unchanged.
+
+        The walk (:func:`navmesh._kernels.move`) goes in sub-steps shorter than half a
+        cell, each crossing at most one cell edge per axis, and crosses an edge only
+        through a span link (climbable rise, head room), so a result never passes
+        through a wall or drops off a ledge.  Where a sub-step is blocked, the blocked
+        axis is clamped to the cell edge and the free axis keeps its motion (Detour's
+        ``moveAlongSurface`` on an axis-aligned boundary gives the same point).  An
+        unblocked move ends exactly at ``end``'s xy; z is the surface of the span it
+        ends on.  Steps are at most :data:`MAX_STEP_LENGTH` m in xy (longer ones raise
+        :class:`~navmesh.errors.InvalidArgumentError` before any work)."""
         return self._try_step(start, end, slide=True)
 
     def try_step_no_sliding(self, start, end):
@@ -282,13 +299,14 @@ class NavMesh:
         on the surface under ``end`` (within ``max_y_delta``, so a segment cannot
         "reach" a point on the floor above): the answer of ``try_step_no_sliding``
         reaching ``end``, from one link lookup per cell edge crossed (what planners
-        need, several times faster).  False for a start off the navmesh.
-        (3,) -> bool; (n, 3) -> (n,) bool."""
+        need, several times faster).  False for a start off the navmesh.  Segments are
+        at most :data:`MAX_STEP_LENGTH` m in xy.  (3,) -> bool; (n, 3) -> (n,) bool."""
         pa, pb, single = self._two_point_sets(start, end)
+        max_y_delta = validate.non_negative(max_y_delta, "max_y_delta")
         if single:
-            return K.segments(pa, pb, float(max_y_delta), DEFAULT_MAX_Y_DELTA, _NO_BOOL, *self._kd, *self._kd_links)
+            return K.segments(pa, pb, max_y_delta, DEFAULT_MAX_Y_DELTA, _NO_BOOL, *self._kd, *self._link_arrays)
         out = np.empty(len(pa), dtype=np.bool_)
-        K.segments(pa, pb, float(max_y_delta), DEFAULT_MAX_Y_DELTA, out, *self._kd, *self._kd_links)
+        K.segments(pa, pb, max_y_delta, DEFAULT_MAX_Y_DELTA, out, *self._kd, *self._link_arrays)
         return out
 
     # ------------------------------------------------------------------ paths
@@ -300,10 +318,8 @@ class NavMesh:
 
     def find_path(self, start, end) -> ShortestPath:
         """Geodesic shortest path across floors, stairs and ramps, string-pulled."""
-        a, _ = as_points(start, "start")
-        b, _ = as_points(end, "end")
-        if len(a) != 1 or len(b) != 1:
-            raise InvalidPointError("find_path takes one start and one end point, each of shape (3,)")
+        a = validate.one_point(start, "start")
+        b = validate.one_point(end, "end")
         snapped, span = self._snap(np.vstack([a, b]), 2.0)
         none = ShortestPath(a[0], b[0], np.zeros((0, 3)), float("inf"))
         if (span < 0).any():
@@ -321,7 +337,7 @@ class NavMesh:
             graph = self._corner_graph
             if graph is not None:
                 bound = visibility.upper_bound(graph, ra, rb, pa, pb) * (1 + 1e-6) + 1e-6
-                best = visibility.shortest(self, graph, pa, pb, bound)
+                best = visibility.shortest(self._domain, graph, pa, pb, bound)
                 if best is not None:
                     pts = best[0]
             if pts is None:  # too many corners for the visibility graph: Detour's corridor + funnel
@@ -340,8 +356,12 @@ class NavMesh:
         return visibility.rect_index(self.grid, self._spans.col, self._rects)
 
     @cached_property
+    def _domain(self) -> visibility.Domain:
+        return visibility.Domain(self.grid, self._spans, self._island, self._rects, self._rect_index, self._locate)
+
+    @cached_property
     def _corner_graph(self) -> visibility.CornerGraph | None:
-        return visibility.build_graph(self, self.MAX_VISIBILITY_CORNERS)
+        return visibility.build_graph(self._domain, self.MAX_VISIBILITY_CORNERS)
 
     def _pull(self, pa: np.ndarray, pb: np.ndarray, ra: int, seq: list[int]) -> np.ndarray:
         por = self._rects.portals
@@ -400,21 +420,17 @@ class NavMesh:
         fixed ``goal`` (3,), equal to :meth:`geodesic_distance` but built once and
         much cheaper per call for a point that moves a little between calls (what
         PointNav's ``distance_to_goal`` needs every step)."""
-        g, _ = as_points(goal, "goal")
-        if len(g) != 1:
-            raise InvalidPointError("distance_to takes one goal point of shape (3,)")
+        g = validate.one_point(goal, "goal")
         snapped, span = self._snap(g, 2.0)
         graph = self._corner_graph if span[0] >= 0 else None
         if graph is None:
             target = g[0]
             return lambda p: self.geodesic_distance(p, target)
-        field = visibility.GoalDistance(self, graph, snapped[0])
+        field = visibility.GoalDistance(self._domain, self._walk_index, graph, snapped[0])
         query, args = field._query, field._args
 
         def f(p) -> float:
-            q, _ = as_points(p, "p")
-            if len(q) != 1:
-                raise InvalidPointError("the distance callable takes one point of shape (3,)")
+            q = validate.one_point(p, "p")
             d = query(q, True, *args)  # on the navmesh: _snap keeps its xy and puts it on that span's surface
             if d == d:
                 return d
@@ -425,7 +441,7 @@ class NavMesh:
 
     @cached_property
     def _walk_index(self) -> visibility.WalkIndex:
-        return visibility.WalkIndex(self)
+        return visibility.WalkIndex(self._domain)
 
     # ------------------------------------------------------------------ obstacles, islands
     @cached_property
@@ -435,10 +451,9 @@ class NavMesh:
         return es, ea, eb, self._spans.z[es]
 
     @cached_property
-    def _obstacle_index(self) -> tuple:
-        """Boundary edges bucketed by blocks of cells for :func:`_kernels.obstacle_distance`:
-        (ox, oy, block size m, nbx, nby, CSR offsets, start, end, height, Chebyshev distance in
-        blocks to the nearest non-empty block)."""
+    def _obstacle_arrays(self) -> ObstacleArrays:
+        """Boundary edges bucketed by blocks of cells for :func:`_kernels.obstacle_distance`
+        (see :class:`navmesh.kernels.ObstacleArrays`)."""
         es, ea, eb, ez = self._boundary
         g = self.grid
         B = max(1, int(round(OBSTACLE_BLOCK / g.cell_size)))
@@ -449,23 +464,24 @@ class NavMesh:
         counts = np.bincount(blk, minlength=nbx * nby)
         start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         cheb = distance_transform_cdt((counts == 0).reshape(nby, nbx), metric="chessboard").ravel()
-        return (float(g.origin[0]), float(g.origin[1]), B * float(g.cell_size), nbx, nby, start,
-                _kernel_array(ea[order], np.float64), _kernel_array(eb[order], np.float64),
-                _kernel_array(ez[order], np.float64), _kernel_array(cheb, np.int32))
+        return ObstacleArrays(float(g.origin[0]), float(g.origin[1]), B * float(g.cell_size), nbx, nby, start,
+                              as_kernel_array(ea[order], np.float64), as_kernel_array(eb[order], np.float64),
+                              as_kernel_array(ez[order], np.float64), as_kernel_array(cheb, np.int32))
 
     def distance_to_closest_obstacle(self, p, max_search_radius: float = 2.0):
         """Horizontal distance from each point to the navmesh boundary (walls, drops and
         other non-navigable area are ``agent_radius`` beyond it) at its own level (edges
-        within ``agent_height`` of the point's height), capped at ``max_search_radius``;
-        exact (boundary edges are bucketed on the grid and searched ring by ring until no
-        unsearched one can be nearer).  (3,) -> float; (n, 3) -> (n,)."""
-        pts, single = as_points(p, "p")
+        within ``agent_height`` of the point's height), capped at ``max_search_radius`` m
+        (>= 0, inf allowed); exact (boundary edges are bucketed on the grid and searched
+        ring by ring until no unsearched one can be nearer).  (3,) -> float; (n, 3) -> (n,)."""
+        pts, single = validate.points(p, "p")
+        max_search_radius = validate.non_negative(max_search_radius, "max_search_radius")
         if len(self._boundary[0]) == 0:
             res = np.full(len(pts), max_search_radius)
             return float(res[0]) if single else res
         res = _NO_FLOAT if single else np.empty(len(pts))
-        d = K.obstacle_distance(pts, float(max_search_radius), float(self.settings.agent_height), res,
-                                *self._obstacle_index)
+        d = K.obstacle_distance(pts, max_search_radius, float(self.settings.agent_height), res,
+                                *self._obstacle_arrays)
         return d if single else res
 
     @cached_property
@@ -488,32 +504,43 @@ class NavMesh:
         return float(r[0]) if np.ndim(isl) == 0 else r
 
     # ------------------------------------------------------------------ pictures & geometry
+    def _topdown_size(self, meters_per_pixel) -> tuple[float, int, int]:
+        mpp = validate.positive_finite(meters_per_pixel, "meters_per_pixel")
+        (x0, y0, _), (x1, y1, _) = self.bounds
+        fx, fy = np.ceil((x1 - x0) / mpp), np.ceil((y1 - y0) / mpp)
+        if not fx * fy <= MAX_TOPDOWN_PIXELS:
+            raise InvalidArgumentError(
+                f"meters_per_pixel={meters_per_pixel!r} makes a {fx:.3g} x {fy:.3g} pixel image of this navmesh, "
+                f"over the cap of {MAX_TOPDOWN_PIXELS} pixels (navmesh.navmesh.MAX_TOPDOWN_PIXELS); use a larger one")
+        return mpp, max(1, int(fx)), max(1, int(fy))
+
     def get_topdown_view(self, meters_per_pixel: float, height: float, eps: float = DEFAULT_MAX_Y_DELTA) -> np.ndarray:
         """Bool image of navigability at a floor height: ``[row, col]`` with row 0 at the
         navmesh's min y and col 0 at its min x (show with ``imshow(origin="lower",
-        extent=nm.topdown_extent(meters_per_pixel))``)."""
-        if not (isinstance(meters_per_pixel, (int, float)) and np.isfinite(meters_per_pixel) and meters_per_pixel > 0):
-            raise InvalidPointError(f"meters_per_pixel must be a positive number, got {meters_per_pixel!r}")
-        if not (isinstance(height, (int, float, np.floating)) and np.isfinite(height)):
-            raise InvalidPointError(f"height must be a finite number, got {height!r}")
-        (x0, y0, _), (x1, y1, _) = self.bounds
-        nxp = max(1, int(np.ceil((x1 - x0) / meters_per_pixel)))
-        nyp = max(1, int(np.ceil((y1 - y0) / meters_per_pixel)))
-        xs = x0 + (np.arange(nxp) + 0.5) * meters_per_pixel
-        ys = y0 + (np.arange(nyp) + 0.5) * meters_per_pixel
+        extent=nm.topdown_extent(meters_per_pixel))``).
+
+        meters_per_pixel : finite > 0, at most MAX_TOPDOWN_PIXELS pixels in all;
+        height : finite, m;  eps : >= 0 (inf allowed), the vertical tolerance, m."""
+        mpp, nxp, nyp = self._topdown_size(meters_per_pixel)
+        height = validate.finite(height, "height")
+        eps = validate.non_negative(eps, "eps")
+        (x0, y0, _), _ = self.bounds
+        xs = x0 + (np.arange(nxp) + 0.5) * mpp
+        ys = y0 + (np.arange(nyp) + 0.5) * mpp
         gx, gy = np.meshgrid(xs, ys)
-        pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, float(height))])
+        pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, height)])
         return (self._locate(pts, eps) >= 0).reshape(nyp, nxp)
 
     def topdown_extent(self, meters_per_pixel: float) -> tuple[float, float, float, float]:
-        """(xmin, xmax, ymin, ymax) of :meth:`get_topdown_view`'s image, for imshow."""
-        (x0, y0, _), (x1, y1, _) = self.bounds
-        nxp = max(1, int(np.ceil((x1 - x0) / meters_per_pixel)))
-        nyp = max(1, int(np.ceil((y1 - y0) / meters_per_pixel)))
-        return (x0, x0 + nxp * meters_per_pixel, y0, y0 + nyp * meters_per_pixel)
+        """(xmin, xmax, ymin, ymax) of :meth:`get_topdown_view`'s image, for imshow
+        (``meters_per_pixel`` as there)."""
+        mpp, nxp, nyp = self._topdown_size(meters_per_pixel)
+        (x0, y0, _), _ = self.bounds
+        return (x0, x0 + nxp * mpp, y0, y0 + nyp * mpp)
 
     def floor_heights(self, min_area: float = 1.0) -> np.ndarray:
-        """Heights (sorted) of the flat levels holding at least ``min_area`` m^2 of cells."""
+        """Heights (sorted) of the flat levels holding at least ``min_area`` m^2 (>= 0) of cells."""
+        min_area = validate.non_negative(min_area, "min_area")
         zq = np.round(self._spans.z / self.settings.cell_height).astype(np.int64)
         vals, counts = np.unique(zq, return_counts=True)
         keep = counts * self.grid.cell_size**2 >= min_area
@@ -541,14 +568,13 @@ class NavMesh:
     def save(self, path: str | Path) -> Path:
         """Write the navmesh to a versioned file (an ``.npz`` archive; the shipped ones are
         named ``<scene>.navmesh``), settings included.  Returns the path written."""
-        from navmesh.fileio import save
-
-        return save(self, path)
+        return fileio.write(path, self.grid, self._spans, self._island, self.settings, self.source)
 
     @classmethod
     def load(cls, path: str | Path) -> "NavMesh":
-        """Read a file written by :meth:`save`; a foreign or corrupt file raises
-        :class:`~navmesh.errors.NavMeshFileError`."""
-        from navmesh.fileio import load
-
-        return load(path)
+        """Read a file written by :meth:`save`.  Nothing is unpickled; the file's arrays
+        must hold the invariants a bake leaves (:func:`navmesh.fileio.check_invariants`).
+        A missing file raises :class:`~navmesh.errors.SceneNotFoundError`; a foreign,
+        truncated, corrupt or Detour/habitat-sim file :class:`~navmesh.errors.NavMeshFileError`
+        naming the file and the reason."""
+        return cls(*fileio.read(path))

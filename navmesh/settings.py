@@ -1,4 +1,5 @@
-"""Bake settings: one frozen, validated dataclass with the Aliengo's defaults."""
+"""Bake settings: one frozen, validated dataclass with the Aliengo's defaults, its
+documented ranges and the caps on a bake's size."""
 
 from __future__ import annotations
 
@@ -6,6 +7,25 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 from navmesh.errors import InvalidSettingsError
+
+#: the range of each setting, inclusive unless noted (agent_max_climb must also be below agent_height)
+RANGES = {
+    "agent_radius": (0.0, 10.0),  # m
+    "agent_height": (0.0, 100.0),  # m, > 0
+    "agent_max_climb": (0.0, 100.0),  # m, < agent_height
+    "agent_max_slope": (0.0, 90.0),  # degrees, < 90
+    "cell_size": (0.001, 1.0),  # m
+    "cell_height": (0.001, 1.0),  # m
+    "region_min_size": (0.0, 1e6),  # m^2
+}
+
+#: a bake refuses (BakeTooLargeError, before allocating) a grid of more xy columns than this
+#: (4096 x 4096: 200 m x 200 m at 5 cm cells)
+MAX_GRID_COLUMNS = 1 << 24
+
+#: ... or a scene whose triangles it would sample at more points than this (about 100 bytes each
+#: at the peak of the bake: ~3 GiB)
+MAX_SURFACE_SAMPLES = 1 << 25
 
 
 @dataclass(frozen=True)
@@ -20,6 +40,13 @@ class NavMeshSettings:
     cell_size : horizontal voxel size, m.
     cell_height : vertical voxel size, m.
     region_min_size : islands smaller than this area, m^2, are dropped.
+
+    Ranges (:data:`RANGES`): agent_radius [0, 10] m; agent_height (0, 100] m;
+    agent_max_climb [0, agent_height); agent_max_slope [0, 90) degrees; cell_size and
+    cell_height [0.001, 1] m; region_min_size [0, 1e6] m^2.  Every field is a finite
+    real number (not bool); anything else raises :class:`InvalidSettingsError`.  A bake
+    also refuses, before allocating, a grid over :data:`MAX_GRID_COLUMNS` columns or a
+    sampling over :data:`MAX_SURFACE_SAMPLES` points (a cell far too small for the scene).
     """
 
     agent_radius: float = 0.3
@@ -53,6 +80,10 @@ class NavMeshSettings:
             )
         if self.cell_size > 1.0:
             raise InvalidSettingsError(f"NavMeshSettings.cell_size must be <= 1 m, got {self.cell_size!r}")
+        for name, (lo, hi) in RANGES.items():
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise InvalidSettingsError(f"NavMeshSettings.{name} must be in [{lo:g}, {hi:g}], got {v!r}")
         if self.agent_max_climb >= self.agent_height:
             raise InvalidSettingsError(
                 "NavMeshSettings.agent_max_climb must be below agent_height "

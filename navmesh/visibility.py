@@ -26,12 +26,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from navmesh.heightfield import Grid, diagonal_neighbours
+from navmesh._kernels import PRM_SIZE, goal_query
+from navmesh.heightfield import Grid, Spans, diagonal_neighbours
+from navmesh.kernels import as_kernel_array
 from navmesh.pathfind import Rects, rect_bounds
 
 _TOL = 1e-7  # m, slack when matching an exit point to a portal
@@ -55,6 +58,25 @@ class RectIndex:
     z0: np.ndarray  # (E,) heights at lo / hi
     z1: np.ndarray
     dz: np.ndarray  # (E,) height change per metre along the portal
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The navigable area as this module reads it (a :class:`~navmesh.NavMesh` builds one).
+
+    grid, spans : the navmesh's heightfield;  island : (S,) island of each span;
+    rects : the rectangle decomposition (:func:`navmesh.pathfind.decompose`);
+    index : :func:`rect_index` of it;
+    locate : ``locate(pts (n, 3), max_dz) -> (n,)`` span under each point whose surface
+        is nearest its z within max_dz, -1 none.
+    """
+
+    grid: Grid
+    spans: Spans
+    island: np.ndarray
+    rects: Rects
+    index: RectIndex
+    locate: Callable[[np.ndarray, float], np.ndarray]
 
 
 def rect_index(grid: Grid, col: np.ndarray, rects: Rects) -> RectIndex:
@@ -215,10 +237,10 @@ def tangent(quad: np.ndarray, u: np.ndarray) -> np.ndarray:
     return (quad[:, 0] * u[:, 0]) * (quad[:, 1] * u[:, 1]) <= TANGENT_SLACK * u2 + TANGENT_HAIR * np.sqrt(u2) + 1e-15
 
 
-def locate_rect(nm, p: np.ndarray) -> np.ndarray:
+def locate_rect(dom: Domain, p: np.ndarray) -> np.ndarray:
     """Rectangle (n,) of the cell under each point (its own surface within 0.5 m), -1 none."""
-    s = nm._locate(p, 0.5)
-    return np.where(s >= 0, nm._rects.rect[np.maximum(s, 0)], -1)
+    s = dom.locate(p, 0.5)
+    return np.where(s >= 0, dom.rects.rect[np.maximum(s, 0)], -1)
 
 
 def nudged(p: np.ndarray, q: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -232,15 +254,15 @@ def nudged(p: np.ndarray, q: np.ndarray, eps: float) -> tuple[np.ndarray, np.nda
     return p2, q2
 
 
-def build_graph(nm, max_corners: int, batch: int = 20000) -> CornerGraph | None:
+def build_graph(dom: Domain, max_corners: int, batch: int = 20000) -> CornerGraph | None:
     """The corner visibility graph and its all-pairs distances; None above ``max_corners``."""
-    s = nm._spans
-    xyz, quad, isl = corners(nm.grid, s.col, s.z, s.links, nm._island)
+    s = dom.spans
+    xyz, quad, isl = corners(dom.grid, s.col, s.z, s.links, dom.island)
     C = len(xyz)
     if C > max_corners:
         return None
-    ix = nm._rect_index
-    eps = 1e-6 * nm.grid.cell_size
+    ix = dom.index
+    eps = 1e-6 * dom.grid.cell_size
     ii, jj = np.triu_indices(C, k=1)
     same = isl[ii] == isl[jj]
     ii, jj = ii[same], jj[same]
@@ -251,8 +273,8 @@ def build_graph(nm, max_corners: int, batch: int = 20000) -> CornerGraph | None:
     for k in range(0, len(ii), batch):
         a, b = xyz[ii[k : k + batch]], xyz[jj[k : k + batch]]
         a2, b2 = nudged(a, b, eps)
-        ra, rb = locate_rect(nm, a2), locate_rect(nm, b2)
-        vis, length, (ray, cpts) = walk(ix, nm.grid, ra, rb, a2, b2, record=True)
+        ra, rb = locate_rect(dom, a2), locate_rect(dom, b2)
+        vis, length, (ray, cpts) = walk(ix, dom.grid, ra, rb, a2, b2, record=True)
         vis &= (ra >= 0) & (rb >= 0)
         src.append(ii[k : k + batch][vis])
         dst.append(jj[k : k + batch][vis])
@@ -274,14 +296,14 @@ def build_graph(nm, max_corners: int, batch: int = 20000) -> CornerGraph | None:
         p = xyz.copy()
         p[:, 0] += qx * quad[:, 0] * 1e3 * eps
         p[:, 1] += qy * quad[:, 1] * 1e3 * eps
-        r = locate_rect(nm, p)
+        r = locate_rect(dom, p)
         owner_r.append(r)
         owner_c.append(np.arange(C))
     owner_r, owner_c = np.concatenate(owner_r), np.concatenate(owner_c)
     keep = owner_r >= 0
     order = np.argsort(owner_r[keep], kind="stable")
     rc = owner_c[keep][order]
-    rs = np.searchsorted(owner_r[keep][order], np.arange(nm._rects.count + 1))
+    rs = np.searchsorted(owner_r[keep][order], np.arange(dom.rects.count + 1))
     return CornerGraph(xyz, quad, isl, dist, pred, rs, rc, edge_id, edge_start.astype(np.int64), edge_pts)
 
 
@@ -297,16 +319,16 @@ def upper_bound(g: CornerGraph, ra: int, rb: int, a: np.ndarray, b: np.ndarray) 
     return float((la[:, None] + g.dist[np.ix_(ca, cb)] + lb[None, :]).min())
 
 
-def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np.inf):
+def shortest(dom: Domain, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np.inf):
     """Corner sequence of the shortest a -> b path (no longer than ``bound``), or None.
 
     Returns (path points (m, 3) with every portal crossing, length); the straight
     segment and every start and goal leg are walked in one batch, and the corner to
     corner pieces come from the crossings stored with the graph.
     """
-    ix = nm._rect_index
-    eps = 1e-6 * nm.grid.cell_size
-    isl = nm._island[nm._locate(a[None], 0.5)[0]]
+    ix = dom.index
+    eps = 1e-6 * dom.grid.cell_size
+    isl = dom.island[dom.locate(a[None], 0.5)[0]]
     da = np.linalg.norm(g.xyz[:, :2] - a[:2], axis=1)
     db = np.linalg.norm(g.xyz[:, :2] - b[:2], axis=1)
     cand = np.nonzero((g.island == isl) & (da + db <= bound + 1e-9))[0]
@@ -321,8 +343,8 @@ def shortest(nm, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np
     starts = np.vstack([a[None], np.broadcast_to(a, (len(ka), 3)), g.xyz[kb]])
     ends = np.vstack([b[None], g.xyz[ka], np.broadcast_to(b, (len(kb), 3))])
     s2, e2 = nudged(starts, ends, eps)
-    r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
-    vis, L, (ray, cpts) = walk(ix, nm.grid, r1, r2, s2, e2, record=True)
+    r1, r2 = locate_rect(dom, s2), locate_rect(dom, e2)
+    vis, L, (ray, cpts) = walk(ix, dom.grid, r1, r2, s2, e2, record=True)
     vis &= (r1 >= 0) & (r2 >= 0)
     on = np.concatenate([[False], on_a[tan_a], on_b[tan_b]])
     if on.any():  # the hair between an end and its corner is clear
@@ -373,32 +395,30 @@ class WalkIndex:
     takes it: rectangle boxes, the portals of each (rectangle, side) group sorted along
     the side (CSR ``gstart``), and each span's rectangle and island."""
 
-    def __init__(self, nm):
-        ix: RectIndex = nm._rect_index
-        from navmesh.navmesh import _kernel_array
-
-        self.org = (float(nm.grid.origin[0]), float(nm.grid.origin[1]))
-        self.cs = float(nm.grid.cell_size)
-        self.nx, self.ny = int(nm.grid.nx), int(nm.grid.ny)
+    def __init__(self, dom: Domain):
+        ix: RectIndex = dom.index
+        self.org = (float(dom.grid.origin[0]), float(dom.grid.origin[1]))
+        self.cs = float(dom.grid.cell_size)
+        self.nx, self.ny = int(dom.grid.nx), int(dom.grid.ny)
         R = len(ix.box)
         group = ix.group
         if len(group) and np.any(np.diff(group) < 0):  # rect_index sorts by group, then along the side
             order = np.argsort(group, kind="stable")
         else:
             order = np.arange(len(group))
-        s = nm._spans
+        s = dom.spans
         gstart = np.searchsorted(group[order], np.arange(4 * R + 1))
-        ints = [s.col_start, nm._rects.rect, nm._island, gstart, ix.nb[order]]
+        ints = [s.col_start, dom.rects.rect, dom.island, gstart, ix.nb[order]]
         floats = [s.z, ix.box.reshape(-1), np.column_stack([ix.lo[order], ix.hi[order], ix.z0[order], ix.dz[order]]).ravel()]
         # the goal kernel's packed inputs (see navmesh._kernels): I, F and the ends of their pieces
-        self.I = _kernel_array(np.concatenate([np.asarray(a, np.int64).ravel() for a in ints]), np.int64)
-        self.F = _kernel_array(np.concatenate([np.asarray(a, np.float64).ravel() for a in floats]), np.float64)
+        self.I = as_kernel_array(np.concatenate([np.asarray(a, np.int64).ravel() for a in ints]), np.int64)
+        self.F = as_kernel_array(np.concatenate([np.asarray(a, np.float64).ravel() for a in floats]), np.float64)
         self.i_ends = np.cumsum([len(np.ravel(a)) for a in ints]).tolist()
         self.f_ends = np.cumsum([len(np.ravel(a)) for a in floats]).tolist()
         # plain-list copies for steady_rect (a goal's corners, once per goal)
         self._col_start = s.col_start.tolist()
         self._z = s.z.tolist()
-        self._rect = nm._rects.rect.tolist()
+        self._rect = dom.rects.rect.tolist()
 
     def locate(self, x: float, y: float, z: float) -> int:
         """Rectangle of the cell under (x, y) whose surface is nearest z within 0.5 m (the
@@ -442,24 +462,22 @@ class GoalDistance:
     their rectangles once (:meth:`WalkIndex.steady_rect`), not once per ray.
     """
 
-    def __init__(self, nm, graph: CornerGraph, goal: np.ndarray):
-        from navmesh._kernels import PRM_SIZE, goal_query
-
-        self.nm, self.g = nm, graph
-        wx = self.wx = nm._walk_index
+    def __init__(self, dom: Domain, wx: WalkIndex, graph: CornerGraph, goal: np.ndarray):
+        self.dom, self.g = dom, graph
+        self.wx = wx
         self.goal = np.asarray(goal, float)
-        span = nm._locate(self.goal[None], 0.5)[0]
-        self.island = int(nm._island[span]) if span >= 0 else -1
+        span = dom.locate(self.goal[None], 0.5)[0]
+        self.island = int(dom.island[span]) if span >= 0 else -1
         dist = np.full(len(graph.xyz), np.inf)
         if self.island >= 0:
             idx = np.nonzero(graph.island == self.island)[0]
             c = graph.xyz[idx]
             idx, c = idx[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])], c[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])]
             if idx.size:
-                eps = 1e-6 * nm.grid.cell_size
+                eps = 1e-6 * dom.grid.cell_size
                 s2, e2 = nudged(c, np.broadcast_to(self.goal, c.shape).copy(), eps)
-                r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
-                vis, L, _ = walk(nm._rect_index, nm.grid, r1, r2, s2, e2)
+                r1, r2 = locate_rect(dom, s2), locate_rect(dom, e2)
+                vis, L, _ = walk(dom.index, dom.grid, r1, r2, s2, e2)
                 vis &= (r1 >= 0) & (r2 >= 0)
                 legs = np.where(vis, L, np.inf)
                 if vis.any():
@@ -479,13 +497,14 @@ class GoalDistance:
         self._prm = np.array([wx.org[0], wx.org[1], wx.cs, 1e-6 * wx.cs, _TOL, 0.5, 2.0, TANGENT_SLACK, TANGENT_HAIR,
                               ON_CORNER, g[0], g[1], g[2], wx.steady_rect(*g), self.island, 0.5, wx.nx, wx.ny,
                               *wx.i_ends, *wx.f_ends], dtype=np.float64)
-        assert len(self._prm) == PRM_SIZE
+        if len(self._prm) != PRM_SIZE:  # the kernel's packing and this list must agree
+            raise RuntimeError(f"goal_query parameters: {len(self._prm)} != {PRM_SIZE}")
         self._last = np.zeros(6)  # valid, x, y, z, distance, rect of the last finite answer
         self._args = (self._prm, self._last, self._crn, wx.I, wx.F)
         self._query = goal_query
 
     def __call__(self, p: np.ndarray) -> float:
-        """The distance of ``p`` (3,) over the span ``NavMesh._locate`` finds it on (inf off it)."""
+        """The distance of ``p`` (3,) over the span ``Domain.locate`` finds it on (inf off it)."""
         q = np.array(p, dtype=np.float64).reshape(1, 3)
         return self._query(q, False, *self._args)
 

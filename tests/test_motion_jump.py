@@ -134,7 +134,7 @@ def _box_surface():
 
     floor = trimesh.creation.box(bounds=[[-1.0, -1.0, -0.1], [3.0, 1.0, 0.0]])
     box = trimesh.creation.box(bounds=[[1.0, -0.5, 0.0], [1.4, 0.5, 0.2]])
-    return SurfaceHeights(trimesh.util.concatenate([floor, box]))._buckets
+    return tuple(SurfaceHeights(trimesh.util.concatenate([floor, box])).kernel_view)
 
 
 def _sphere_box_depth(c, r):

@@ -671,7 +671,7 @@ def test_queries_match_the_old_implementation(which, request):
     nearer point, checked against brute force over every cell; distance_to_closest_obstacle
     also against brute force over every boundary edge) on points near and on walls, on
     stairs and ramps, between the loft's layers, off the grid and on cell borders."""
-    from navmesh._reference import compare, probe_ends, probe_points, reference
+    from oracles.navmesh_reference import compare, probe_ends, probe_points, reference
 
     nm = request.getfixturevalue(which)
     rng = np.random.default_rng(13)
@@ -684,7 +684,7 @@ def test_queries_match_the_old_implementation(which, request):
 def test_try_step_answers_do_not_depend_on_the_batch_size(stairs):
     """On cell borders too (the old numpy batch path could differ from its per-point
     path there; the kernel is one code path)."""
-    from navmesh._reference import probe_ends, probe_points
+    from oracles.navmesh_reference import probe_ends, probe_points
 
     rng = np.random.default_rng(4)
     a = probe_points(stairs, 700, rng)
@@ -697,7 +697,7 @@ def test_try_step_answers_do_not_depend_on_the_batch_size(stairs):
 
 
 def test_point_inputs_of_any_layout_give_the_same_answers(gap_room):
-    from navmesh.navmesh import as_points
+    from navmesh.validate import points as as_points
 
     rng = np.random.default_rng(8)
     p = gap_room.sample_points(40, rng)

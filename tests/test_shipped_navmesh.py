@@ -158,7 +158,7 @@ def test_queries_match_the_old_implementation(shipped):
     borders) -- except snap_point, which may now find a nearer point than the old k=8
     candidates (checked against brute force over every cell), and the distance of such
     a point."""
-    from navmesh._reference import compare, probe_ends, probe_points, reference
+    from oracles.navmesh_reference import compare, probe_ends, probe_points, reference
 
     name, nm, info = shipped
     ref = reference(nm)
@@ -176,13 +176,15 @@ def test_surface_heights_match_embree_and_the_numpy_test(shipped):
     """SurfaceHeights.below (numba, bucketed) gives embree's heights on random points and,
     on triangle edges (box scenes: round coordinates), where embree's float32 test may
     fall through a closed face's edge, the exact numpy test's."""
+    from navmesh.kernels import SurfaceArrays
     from navmesh.raycast import SurfaceHeights
+    from oracles.navmesh_reference.raycast import SurfaceHeights as OldSurfaceHeights
 
     name, nm, _ = shipped
     sc = scenes.load(name)
     new = SurfaceHeights(sc)
-    assert new.backend == "numba"
-    exact = SurfaceHeights(sc, backend="numpy")
+    assert isinstance(new.kernel_view, SurfaceArrays)  # the compiled bucketed test
+    exact = OldSurfaceHeights(sc, backend="numpy")
     rng = np.random.default_rng(3)
     lo, hi = nm.bounds
     n = 6000
@@ -193,7 +195,7 @@ def test_surface_heights_match_embree_and_the_numpy_test(shipped):
     edges[: n // 2, 0] = p[: n // 2, 0]  # on one edge line, or on a corner
     z = new.below(p)
     try:
-        embree = SurfaceHeights(sc, backend="embree").below(p)  # the pre-numba default
+        embree = OldSurfaceHeights(sc, backend="embree").below(p)  # the pre-numba default
     except ImportError:
         embree = None
     for ref in ([embree] if embree is not None else []) + [exact.below(p)]:

@@ -705,12 +705,14 @@ def velocity_targets(xy0, yaw0, vx, vy, wz, z, pos, yaw, vel):
 
 
 # ---------------------------------------------------------------------------- fused step
-# The navmesh and scene-surface queries of the step, inside the kernels: ``nav`` is
-# ``NavMesh._kd + (NavMesh._snap_cheb,)`` and ``surf`` ``SurfaceHeights._buckets``
-# (dummies of the same types when absent, with ``has_nav`` / ``has_surf`` False).
-from navmesh import _kernels as _nk  # noqa: E402
-from navmesh.navmesh import DEFAULT_MAX_Y_DELTA as _MAX_DZ  # noqa: E402
-from navmesh.raycast import _LIFT  # noqa: E402
+# The navmesh and scene-surface queries of the step, inside the kernels, through the
+# navmesh's public kernel views (navmesh.kernels): ``nav`` is ``tuple(NavMesh.kernel_view.spans)``,
+# ``obst`` ``tuple(....obstacles)``, ``links`` ``tuple(....links)`` and ``surf``
+# ``tuple(SurfaceHeights.kernel_view)`` (``*.empty()`` stand-ins when absent, with
+# ``has_nav`` / ``has_surf`` False).
+from navmesh import kernels as _nk  # noqa: E402
+from navmesh.kernels import MAX_Y_DELTA as _MAX_DZ  # noqa: E402
+from navmesh.kernels import RAY_LIFT as _LIFT  # noqa: E402
 
 _FEET_SNAP = 0.5  # m: ``_Ground.off_mesh``'s default search radius (feet)
 _SURF_DIST = 1.0  # m: ``_Ground.feet``'s ray length
@@ -720,7 +722,7 @@ _SURF_DIST = 1.0  # m: ``_Ground.feet``'s ray length
 def _nav_height(x, y, z, nav):
     """``NavMesh.height_at((x, y, z))``: NaN off the navmesh."""
     ox, oy, cs, nx, ny, col_start, zs, cheb = nav
-    s = _nk._locate1(x, y, z, _MAX_DZ, ox, oy, cs, nx, ny, col_start, zs)
+    s = _nk.locate1(x, y, z, _MAX_DZ, ox, oy, cs, nx, ny, col_start, zs)
     return zs[s] if s >= 0 else np.nan
 
 
@@ -944,8 +946,8 @@ def _post(Y, off, origin, yaw, max_step, max_dyaw, contact_threshold, foot_lock,
 def constrain(anchor, b_xy, slide, margin, agent_height, max_r, has_boundary, obst, nav, links, clear, clear_at, out):
     """``_Ground.constrain`` (see its docstring): targets ``b_xy (n, k, 2)`` held on the
     navmesh from ``anchor (n, 3)`` into ``out``; ``clear`` / ``clear_at`` (n,), (n, 2) the
-    cached anchor clearances, updated. ``obst`` is ``NavMesh._obstacle_index``, ``nav`` as for
-    :func:`_nav_height`, ``links`` ``NavMesh._kd_links``."""
+    cached anchor clearances, updated. ``obst`` is ``tuple(NavMesh.kernel_view.obstacles)``, ``nav`` as
+    for :func:`_nav_height`, ``links`` ``tuple(NavMesh.kernel_view.links)``."""
     n, k = b_xy.shape[0], b_xy.shape[1]
     ox, oy, cs, nx, ny, col_start, zs, _ = nav
     col, lk = links
@@ -982,7 +984,7 @@ def constrain(anchor, b_xy, slide, margin, agent_height, max_r, has_boundary, ob
                 cb = r[0]
             else:
                 cb = max_r
-            nav = _nk._locate1(bx, by, az, _MAX_DZ, ox, oy, cs, nx, ny, col_start, zs) >= 0
+            nav = _nk.locate1(bx, by, az, _MAX_DZ, ox, oy, cs, nx, ny, col_start, zs) >= 0
             dx, dy = bx - ax, by - ay
             if nav and np.sqrt(dx * dx + dy * dy) + margin < clear[i] + cb:
                 continue

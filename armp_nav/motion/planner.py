@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from navmesh import kernels as nmk
 
 from armp_nav.errors import InvalidConfigError, InvalidStartError
 from armp_nav.motion import _kernels as _k
@@ -74,13 +75,11 @@ _SNAP_GROUND = 0.3  # m: terrain samples off the navmesh take the height of its 
 _FOLDED = 0.45  # of thigh + calf: the closest a stance foot may come to its hip when the trunk is lowered
 _SLOT_OFFSETS = SAMPLE_OFFSETS[:N_PAST]  # history slots of the past samples (+ frame count, mod _HIST)
 _SMOOTH_OFFSETS = SAMPLE_OFFSETS[:N_PAST, None] + np.arange(-(SMOOTH_FRAMES // 2), SMOOTH_FRAMES // 2 + 1)
-_NO_NAV = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1, dtype=np.int32))
-_NO_SURF = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros((1, 3, 3)),
-            np.zeros((1, 3)))
+_NO_NAV = tuple(nmk.SpanArrays.empty())  # stand-ins of the navmesh kernel views (as plain tuples)
+_NO_SURF = tuple(nmk.SurfaceArrays.empty())
 _DZ = float(FUTURE_Z[1] - FUTURE_Z[0])  # s between future samples (finite-difference velocities)
-_NO_OBST = (0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1),
-            np.zeros(1, dtype=np.int32))
-_NO_LINKS = (np.zeros(1, dtype=np.int64), np.zeros((1, 4), dtype=np.int64))
+_NO_OBST = tuple(nmk.ObstacleArrays.empty())
+_NO_LINKS = tuple(nmk.LinkArrays.empty())
 _CLEARANCE_SEARCH = 2.0  # m: NavMesh.distance_to_closest_obstacle's default max_search_radius
 _FUTURE_T = FUTURE_OFFSETS * DT  # s: the future samples' times in the command's target (its frames 1..F)
 _OUT_OFF = _k.output_offsets()
@@ -239,16 +238,13 @@ class _Ground:
         self.z0 = z0
         self.surface = surface
         # the same queries as the compiled step takes them (see _kernels.post_step)
-        self.kd = (navmesh._kd + (navmesh._snap_cheb,)) if navmesh is not None else _NO_NAV
-        self.agent_height = float(navmesh.settings.agent_height) if navmesh is not None else 1.0
-        self.has_boundary = navmesh is not None and len(navmesh._boundary[0]) > 0
-        if surface is None:
-            self.buckets = _NO_SURF
-        else:
-            from navmesh.raycast import _bucket_triangles
-
-            self.buckets = surface._buckets if getattr(surface, "backend", None) == "numba" \
-                else _bucket_triangles(surface._tri)
+        view = navmesh.kernel_view if navmesh is not None else None  # navmesh.kernels.NavMeshArrays
+        self.kd = tuple(view.spans) if view is not None else _NO_NAV
+        self.obst = tuple(view.obstacles) if view is not None else _NO_OBST
+        self.links = tuple(view.links) if view is not None else _NO_LINKS
+        self.agent_height = view.agent_height if view is not None else 1.0
+        self.has_boundary = view is not None and view.has_boundary
+        self.buckets = tuple(surface.kernel_view) if surface is not None else _NO_SURF
         n = len(z0)
         self._clear = np.full(n, -np.inf)  # clearance at _clear_at
         self._clear_at = np.zeros((n, 2))
@@ -290,10 +286,9 @@ class _Ground:
         """Hold targets on the navmesh. anchor (n, 3) start points; b_xy (n, k, 2) world -> (n, k, 2)."""
         if self.nm is None:
             return b_xy
-        nm = self.nm
         out = np.empty_like(b_xy)
         _k.constrain(anchor, b_xy, mode == "slide", self.CLEARANCE_MARGIN, self.agent_height,
-                     _CLEARANCE_SEARCH, self.has_boundary, nm._obstacle_index, self.kd, nm._kd_links,
+                     _CLEARANCE_SEARCH, self.has_boundary, self.obst, self.kd, self.links,
                      self._clear, self._clear_at, out)
         return out
 
@@ -648,8 +643,7 @@ class ARMP:
         _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
                     self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, nm is not None, gr.kd, self._in_off,
                     cfg.constraint == "slide", _Ground.CLEARANCE_MARGIN, gr.agent_height, _CLEARANCE_SEARCH,
-                    gr.has_boundary, _NO_OBST if nm is None else nm._obstacle_index,
-                    _NO_LINKS if nm is None else nm._kd_links, self._probe)
+                    gr.has_boundary, gr.obst, gr.links, self._probe)
         X = sc[6]
 
         # 4. network (+ the NaN guard: a standing-still output, counted)

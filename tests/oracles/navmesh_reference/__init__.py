@@ -2,9 +2,9 @@
 verbatim as the oracle the tests and ``benchmarks/navmesh_bench.py`` compare against.
 
 Not part of the public API.  :func:`reference` wraps a navmesh's data in the old
-:class:`~navmesh._reference.navmesh.NavMesh` class (its queries: ``height_at``,
+:class:`oracles.navmesh_reference.navmesh.NavMesh` class (its queries: ``height_at``,
 ``is_navigable``, ``snap_point``, ``distance_to_closest_obstacle``, ``try_step*``,
-``segments_navigable``, ``distance_to``); :class:`~navmesh._reference.raycast.SurfaceHeights`
+``segments_navigable``, ``distance_to``); :class:`oracles.navmesh_reference.raycast.SurfaceHeights`
 is the old ray query.  :func:`probe_points` / :func:`probe_ends` make the awkward
 inputs (walls, stairs, between layers, off the grid, cell borders) and
 :func:`compare` checks every query against the old code and brute force.
@@ -19,7 +19,7 @@ import numpy as np
 
 def reference(nm):
     """The old-implementation twin of the navmesh ``nm`` (same grid, spans, islands, settings)."""
-    from navmesh._reference.navmesh import NavMesh
+    from oracles.navmesh_reference.navmesh import NavMesh
 
     return NavMesh(nm.grid, nm._spans, nm._island, nm.settings, nm.source)
 

@@ -14,11 +14,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from navmesh import navmesh as _live
-from navmesh._reference import visibility
+from oracles.navmesh_reference import visibility
 from navmesh.errors import InvalidPointError
 from navmesh.heightfield import Grid, Spans, boundary_edges
 from navmesh.settings import NavMeshSettings
-from navmesh.stepping import move_along_surface, move_one, segment_clear
+from oracles.navmesh_stepping import move_along_surface, move_one, segment_clear
 
 #: batches up to this size step in plain Python floats (same answers, less per-call cost)
 SMALL_BATCH = 64

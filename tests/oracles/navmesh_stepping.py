@@ -17,8 +17,8 @@ of the span the point ends on.
 
 :class:`~navmesh.NavMesh` answers through the compiled :func:`navmesh._kernels.move`
 and :func:`navmesh._kernels.segments`: :func:`move_one` and :func:`segment_clear`
-operation for operation, for batches of any size.  The functions here stay as the
-readable statement of the rules.
+operation for operation, for batches of any size.  The functions here stay (in the
+tests, not the package) as the readable statement of the rules and the kernels' oracle.
 """
 
 from __future__ import annotations

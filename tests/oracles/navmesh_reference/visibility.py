@@ -193,7 +193,7 @@ class GoalDistance:
             if idx.size:
                 eps = 1e-6 * nm.grid.cell_size
                 s2, e2 = nudged(c, np.broadcast_to(self.goal, c.shape).copy(), eps)
-                r1, r2 = locate_rect(nm, s2), locate_rect(nm, e2)
+                r1, r2 = locate_rect(nm._domain, s2), locate_rect(nm._domain, e2)
                 vis, L, _ = walk(nm._rect_index, nm.grid, r1, r2, s2, e2)
                 vis &= (r1 >= 0) & (r2 >= 0)
                 legs = np.where(vis, L, np.inf)
