@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable, urdf_path
 from navmesh.meshio import SceneLike, to_triangles
 
@@ -99,8 +100,6 @@ class CollisionChecker:
         Returns {"frames": (k,) frame indices, "depth": (k,) m, "link": list of names};
         frames whose feet IK cannot reach are posed at the nominal joints and flagged
         in "unreachable"."""
-        from armp_nav.feasibility import quat_to_matrix
-
         base = np.asarray(motion["base_pos"], float)
         quat = np.asarray(motion["base_quat"], float)
         feet = np.asarray(motion["feet_pos"], float)

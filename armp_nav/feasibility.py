@@ -35,6 +35,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from armp_nav.errors import InvalidConfigError
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import aliengo, leg_ik_reachable
 
 GRAVITY = 9.81
@@ -108,21 +109,6 @@ class FeasibilityReport:
             "moving_frames": float(mv.sum()),
             "feasible_fraction_moving": float(ok[mv].mean()) if mv.any() else float("nan"),
         }
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(..., 4) quaternions (x, y, z, w) -> (..., 3, 3) rotation matrices."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
 
 
 def _body_angular_velocity(R: np.ndarray, fps: float) -> np.ndarray:

@@ -120,7 +120,7 @@ def oracle_agent(env, episode, cfg: NavBenchConfig) -> Callable[[Any, dict], np.
 
 
 def _motion_from_states(states: list, teleport: bool, frames_per_step: int) -> dict:
-    from armp_nav.feasibility import quat_to_matrix
+    from armp_nav.geometry import quat_to_matrix
     from armp_nav.robot import leg_fk
 
     base = np.array([s.base_pos[0] for s in states])

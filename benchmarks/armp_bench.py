@@ -88,7 +88,7 @@ def _navmesh(name: str):
 
 def com_of(frame) -> np.ndarray:
     """(3,) whole-body COM (nominal-stance composite offset in the trunk frame)."""
-    from armp_nav.motion.frames import quat_to_matrix
+    from armp_nav.geometry import quat_to_matrix
 
     return frame.base_pos + quat_to_matrix(frame.base_quat) @ aliengo().com_offset
 
@@ -161,7 +161,8 @@ PROFILE = ((2.0, 0.0), (4.0, 0.2), (4.0, 0.4), (4.0, 0.1), (4.0, 0.3), (4.0, 0.0
 
 
 def _forward_velocity(frames) -> np.ndarray:
-    from armp_nav.motion.frames import heading_of, quat_to_matrix
+    from armp_nav.geometry import quat_to_matrix
+    from armp_nav.motion.frames import heading_of
 
     q = np.array([f.base_quat for f in frames])
     yaw = heading_of(quat_to_matrix(q))
@@ -215,7 +216,8 @@ def bench_velocity(model, out_dir: Path) -> dict:
 
 # ----------------------------------------------------------------------------- turn on the spot
 def bench_turn(model, out_dir: Path, rate: float = 0.5) -> dict:
-    from armp_nav.motion.frames import heading_of, quat_to_matrix
+    from armp_nav.geometry import quat_to_matrix
+    from armp_nav.motion.frames import heading_of
 
     planner = ARMP.load(model)
     planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
@@ -317,7 +319,7 @@ def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 def bench_jump(model, out_dir: Path, distances=(0.6, 1.2, 2.0), speed: float = 0.3, command: str = "velocity",
                jump_target: bool = True) -> dict:
-    from armp_nav.motion.frames import quat_to_matrix
+    from armp_nav.geometry import quat_to_matrix
     from armp_nav.motion.planner import ARMPConfig
 
     nm = _navmesh("obstacle_corridor")

@@ -185,7 +185,7 @@ def test_collision_checker_poses_the_trunk_link_frame():
     import trimesh
 
     from armp_nav.collision import CollisionChecker
-    from armp_nav.motion.frames import matrix_to_quat, quat_to_matrix
+    from armp_nav.geometry import matrix_to_quat, quat_to_matrix
     from armp_nav.robot import aliengo, leg_fk
 
     c = CollisionChecker(trimesh.creation.box(extents=[1.0, 1.0, 0.1]))

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from armp_nav.geometry import matrix_to_quat, quat_to_matrix
 from armp_nav.motion import frames as fr
 from armp_nav.motion.dataset import build_dataset, ground_ref, library_pairs, split_by_trajectory
 from armp_nav.motion.features import (
@@ -137,8 +138,8 @@ def test_mirror_is_an_involution(layout):
 def test_quaternions_and_rot6d_against_scipy():
     rot = Rotation.random(20, random_state=1)
     R = rot.as_matrix()
-    np.testing.assert_allclose(fr.quat_to_matrix(rot.as_quat()), R, atol=1e-12)
-    q = fr.matrix_to_quat(R)
+    np.testing.assert_allclose(quat_to_matrix(rot.as_quat()), R, atol=1e-12)
+    q = matrix_to_quat(R)
     np.testing.assert_allclose(np.abs(np.sum(q * rot.as_quat(), 1)), 1.0, atol=1e-12)
     np.testing.assert_allclose(fr.from_rot6d(fr.rot6d(R)), R, atol=1e-12)
     yaw = Rotation.from_matrix(R).as_euler("ZYX")[:, 0]
@@ -272,8 +273,8 @@ def test_validation_split_is_by_trajectory():
 def test_matrix_to_quat_near_half_turns():
     rot = Rotation.from_euler("ZYX", [[np.pi, 0.05, -0.03], [np.pi, 0.0, 0.0], [-np.pi + 1e-9, 0.2, 0.1],
                                       [0.0, np.pi, 0.0], [0.3, 0.2, np.pi - 1e-7]])
-    q = fr.matrix_to_quat(rot.as_matrix())
-    np.testing.assert_allclose(fr.quat_to_matrix(q), rot.as_matrix(), atol=1e-9)
+    q = matrix_to_quat(rot.as_matrix())
+    np.testing.assert_allclose(quat_to_matrix(q), rot.as_matrix(), atol=1e-9)
 
 
 def test_a_mirrored_library_is_not_mirrored_again_and_stays_grouped(tmp_path):

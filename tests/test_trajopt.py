@@ -105,7 +105,7 @@ def test_jump_legs_clear_the_box_in_pybullet(standing_jump):
 
     from armp_nav.collision import CollisionChecker
     from armp_nav.robot import leg_ik
-    from armp_nav.trajopt.check import quat_to_matrix
+    from armp_nav.geometry import quat_to_matrix
 
     r, terrain = standing_jump
     fr = r["frames"]

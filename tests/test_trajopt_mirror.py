@@ -7,7 +7,7 @@ import pytest
 
 from armp_nav.errors import InvalidConfigError
 from armp_nav.robot import aliengo
-from armp_nav.trajopt.check import quat_to_matrix
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.trajopt.gaits import GAIT_NAMES, periodic_schedule
 from armp_nav.trajopt.library import (
     TERRAIN_OFFSETS, TrajectorySpec, WindowSpec, build_trajectory, check_frames,

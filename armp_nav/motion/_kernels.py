@@ -542,7 +542,7 @@ def guard_state(new_ground, new_yaw, h_lo, h_hi, cos_tilt, base_pos, base_rot, b
 
 @njit(cache=True)
 def _quat(R, i, q):
-    """``frames.matrix_to_quat`` of R[i] into q (4,): (x, y, z, w), w >= 0."""
+    """``armp_nav.geometry.matrix_to_quat`` of R[i] into q (4,): (x, y, z, w), w >= 0."""
     d0, d1, d2 = R[i, 0, 0], R[i, 1, 1], R[i, 2, 2]
     w = 0.5 * np.sqrt(max(0.0, 1.0 + d0 + d1 + d2))
     x = np.copysign(0.5 * np.sqrt(max(0.0, 1.0 + d0 - d1 - d2)), R[i, 2, 1] - R[i, 1, 2])

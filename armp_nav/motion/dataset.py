@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from armp_nav.errors import LibraryFileError
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.motion import frames as fr
 from armp_nav.motion.features import (
     FUTURE_OFFSETS, GROUND_SAMPLES, INPUT, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE, TERRAIN_LATERAL,
@@ -130,7 +131,7 @@ def library_pairs(arrays: dict[str, np.ndarray], heights: dict[int, HeightFn]) -
     N = len(tid)
     if N == 0:
         raise LibraryFileError("library holds no frames")
-    rot = fr.quat_to_matrix(arrays["base_quat"])
+    rot = quat_to_matrix(arrays["base_quat"])
     yaw = np.unwrap(fr.heading_of(rot))
     base = np.asarray(arrays["base_pos"], dtype=float)
     vel_s = smooth_velocity(np.asarray(arrays["base_vel"], dtype=float)[:, :2], tid)

@@ -11,65 +11,6 @@ import numpy as np
 from armp_nav.motion.features import STATE
 
 
-def wrap(a: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(..., 4) (x, y, z, w) -> (..., 3, 3) rotation matrices (need not be unit: normalised)."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations -> (..., 4) (x, y, z, w) with w >= 0.
-
-    Each component's magnitude from the diagonal, the signs from the off-diagonal
-    differences (w >= 0), cheap for small batches; near half turns (w ~ 0), where those
-    signs degenerate, Shepperd's method.
-    """
-    R = np.asarray(R, dtype=float)
-    d0, d1, d2 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    q = np.empty(R.shape[:-2] + (4,))
-    q[..., 3] = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + d0 + d1 + d2))
-    q[..., 0] = np.copysign(0.5 * np.sqrt(np.maximum(0.0, 1.0 + d0 - d1 - d2)), R[..., 2, 1] - R[..., 1, 2])
-    q[..., 1] = np.copysign(0.5 * np.sqrt(np.maximum(0.0, 1.0 - d0 + d1 - d2)), R[..., 0, 2] - R[..., 2, 0])
-    q[..., 2] = np.copysign(0.5 * np.sqrt(np.maximum(0.0, 1.0 - d0 - d1 + d2)), R[..., 1, 0] - R[..., 0, 1])
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    near_pi = q[..., 3] < 1e-3  # the signs above degenerate near half turns: use Shepperd there
-    if np.any(near_pi):
-        q[near_pi] = _shepperd(R[near_pi])
-    return q
-
-
-def _shepperd(R: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) -> (..., 4) (x, y, z, w) with w >= 0 (Shepperd's method, batched)."""
-    R = np.asarray(R, dtype=float)
-    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    cand = np.stack([
-        np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1], 1 + tr], -1),
-        np.stack([1 + R[..., 0, 0] - R[..., 1, 1] - R[..., 2, 2], R[..., 0, 1] + R[..., 1, 0],
-                  R[..., 0, 2] + R[..., 2, 0], R[..., 2, 1] - R[..., 1, 2]], -1),
-        np.stack([R[..., 0, 1] + R[..., 1, 0], 1 + R[..., 1, 1] - R[..., 0, 0] - R[..., 2, 2],
-                  R[..., 1, 2] + R[..., 2, 1], R[..., 0, 2] - R[..., 2, 0]], -1),
-        np.stack([R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1],
-                  1 + R[..., 2, 2] - R[..., 0, 0] - R[..., 1, 1], R[..., 1, 0] - R[..., 0, 1]], -1),
-    ], -2)  # (..., 4 candidates, 4)
-    diag = np.stack([tr, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], -1)
-    best = np.argmax(diag, axis=-1)
-    q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return q * np.where(q[..., 3:4] < 0, -1.0, 1.0)
-
-
-
 def rotz(yaw: np.ndarray) -> np.ndarray:
     """(...,) -> (..., 3, 3) rotation about z."""
     yaw = np.asarray(yaw, dtype=float)
@@ -179,5 +120,5 @@ def decode_state(state: np.ndarray, origin: np.ndarray, yaw: np.ndarray) -> dict
     }
 
 
-__all__ = ["wrap", "quat_to_matrix", "matrix_to_quat", "rotz", "heading_of", "rot2", "rot3", "rot6d",
+__all__ = ["rotz", "heading_of", "rot2", "rot3", "rot6d",
            "from_rot6d", "encode_state", "decode_state"]

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError, InvalidStartError
+from armp_nav.geometry import matrix_to_quat
 from armp_nav.motion import _kernels as _k
 from armp_nav.motion import frames as fr
 from armp_nav.motion.blending import BlendSigmas, blend_weight
@@ -501,7 +502,7 @@ class ARMP:
         self._display_contacts[idx] = True
         self._locked[idx] = False
         self._display_base[idx] = base
-        self._quat[idx] = fr.matrix_to_quat(R)
+        self._quat[idx] = matrix_to_quat(R)
         self._lift[idx] = 0.0
         return leg_ik(fr.rot3(feet - base[:, None, :], -y))
 

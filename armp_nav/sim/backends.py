@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError
+from armp_nav.geometry import wrap_angle
 from armp_nav.sim.actions import AgentCommand, BodyCommand
 from armp_nav.sim.config import EnvConfig, did_you_mean
 
@@ -48,10 +49,6 @@ def quat_yaw(q: np.ndarray) -> np.ndarray:
     """(n, 4) quaternion (x, y, z, w) -> (n,) heading of the body x axis about +z."""
     x, y, z, w = np.moveaxis(np.asarray(q, float), -1, 0)
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 @dataclass

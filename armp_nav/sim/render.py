@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.sim.backends import RobotState
 
 #: egocentric camera in the trunk frame: just ahead of the head, looking along +x
@@ -98,15 +99,6 @@ def scene_obj_files(scene) -> list[tuple[Path, np.ndarray]]:
     return out
 
 
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 class SceneRenderer:
     """One pybullet DIRECT client holding the scene and one Aliengo.
 
@@ -173,7 +165,7 @@ class SceneRenderer:
         """Put the robot at agent ``i``'s base pose and joint angles."""
         pb = self.pb
         q = state.base_quat[i]
-        p = state.base_pos[i] + _quat_matrix(q) @ self._com
+        p = state.base_pos[i] + quat_to_matrix(q) @ self._com
         pb.resetBasePositionAndOrientation(self.robot, p.tolist(), q.tolist(), physicsClientId=self.cid)
         pb.resetJointStatesMultiDof(self.robot, self.joints, [[float(a)] for a in state.joint_angles[i]],
                                     physicsClientId=self.cid)
@@ -202,7 +194,7 @@ class SceneRenderer:
 
     def head_camera(self, state: RobotState, i: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(eye (3,), forward (3,), up (3,)) of agent ``i``'s egocentric camera, world."""
-        r = _quat_matrix(state.base_quat[i])
+        r = quat_to_matrix(state.base_quat[i])
         eye = state.base_pos[i] + r @ HEAD_CAMERA_OFFSET
         return eye, r[:, 0], r[:, 2]
 

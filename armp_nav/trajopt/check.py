@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import aliengo, leg_ik_reachable
+from armp_nav.trajopt.legs import box_sdf, leg_clearances, obstacle_box
 from armp_nav.trajopt.terrain import Terrain
 
 GRAVITY = 9.81
@@ -51,17 +53,6 @@ class CheckReport:
     ok: bool
     worst: dict[str, float]
     violations: list[str] = field(default_factory=list)
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(..., 4) (x, y, z, w) -> (..., 3, 3)."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
 
 
 def check_motion(frames: dict[str, np.ndarray], terrain: Terrain, *, fps: float, mu: float,
@@ -148,8 +139,6 @@ def _trunk_surface(spacing: float = 0.025) -> np.ndarray:
 
 
 def _check_legs(worst, bad, base, R, feet, con, terrain: Terrain, lim: CheckLimits) -> None:
-    from armp_nav.trajopt.legs import box_sdf, leg_clearances, obstacle_box
-
     box = obstacle_box(terrain)
     if box is None:
         return

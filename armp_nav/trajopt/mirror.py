@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.gaits import GAITS
 from armp_nav.trajopt.terrain import Terrain
@@ -66,8 +67,6 @@ def mirror_frames(frames: dict[str, np.ndarray], terrain: Terrain, gait_names,
     copied unchanged. Raises :class:`InvalidConfigError` if the trajectory does not start
     heading along +x (the start frame must be the world frame up to a y offset).
     """
-    from armp_nav.trajopt.check import quat_to_matrix
-
     R0 = quat_to_matrix(frames["base_quat"][0])
     yaw0 = float(np.arctan2(R0[1, 0], R0[0, 0]))
     if abs(yaw0) > 1e-3:
@@ -114,8 +113,6 @@ def terrain_samples(base_pos: np.ndarray, base_quat: np.ndarray, terrain: Terrai
                     offsets: np.ndarray) -> np.ndarray:
     """(T, S) terrain height minus the base's ground height at ``offsets (S, 2)`` of the local
     frame (origin under the base, x along the heading, y left)."""
-    from armp_nav.trajopt.check import quat_to_matrix
-
     R = quat_to_matrix(base_quat)
     yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
     c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]

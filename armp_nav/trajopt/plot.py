@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import LEG_NAMES
-from armp_nav.trajopt.check import quat_to_matrix
 
 
 def plot_trajectory(frames: dict[str, np.ndarray], fps: float, path: str, title: str = "") -> str:
