@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 
 
 def register(subparsers) -> None:
@@ -27,13 +28,19 @@ def register(subparsers) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
+    from armp_nav.interrupts import Interrupted
     from armp_nav.trajopt.library import LibraryConfig, build_library
     from armp_nav.trajopt.srbd import TrajOptConfig
 
     cfg = LibraryConfig(minutes=args.minutes, seed=args.seed, workers=args.workers,
                         executor=args.executor, address=args.address, mirror=not args.no_mirror)
     tcfg = TrajOptConfig() if args.max_iter is None else TrajOptConfig(max_iter=args.max_iter)
-    summary = build_library(args.out, cfg, tcfg, progress=not args.no_progress)
+    try:
+        summary = build_library(args.out, cfg, tcfg, progress=not args.no_progress)
+    except Interrupted as exc:
+        print(f"armp-nav build-library: {exc}; the solved windows are kept in {args.out}.cache/, "
+              "the same command resumes", file=sys.stderr)
+        return exc.exit_code
     keys = ("n_traj", "n_mirrored", "motion_s", "solves", "failed", "cached", "wall_s")
     print(json.dumps({k: summary[k] for k in keys}))
     from pathlib import Path

@@ -39,8 +39,10 @@ its command halfway from the previous window's (the speed it starts with; a wind
 leg-clearance constraint also samples its legs one point denser, see :func:`_retry_config`) and
 otherwise ends its trajectory there (its prefix is kept if at
 least ``min_traj_s`` long). Solved windows are cached under ``<out>.cache/`` keyed
-by a hash of everything that determines them, so an interrupted build resumes.
-The same seed and settings give the same file.
+by a hash of everything that determines them (each entry written atomically, and only for a
+genuine solver outcome: a solve stopped by SIGINT / SIGTERM raises instead, see
+:mod:`armp_nav.interrupts`), so a build interrupted by SIGINT, SIGTERM or SIGKILL resumes
+to the file an uninterrupted build writes. The same seed and settings give the same file.
 
 With ``mirror`` (the default) every kept trajectory is followed by its left/right mirror
 image (:mod:`armp_nav.trajopt.mirror`), re-checked like a solve; ``mirrored_of`` in its
@@ -53,6 +55,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
@@ -60,6 +63,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError, LibraryFileError
+from armp_nav.geometry import matrix_to_quat
+from armp_nav.interrupts import stop_on_signals
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
@@ -254,7 +259,7 @@ def _frames_from(res, phase: np.ndarray, terrain: Terrain, gait_idx: int, comman
     base = res.com - R @ rob.com_offset
     w_world = np.einsum("tij,tj->ti", R, res.omega)
     base_vel = res.vel - np.cross(w_world, R @ rob.com_offset)
-    quat = _matrix_to_quat(R)
+    quat = matrix_to_quat(R)
     T = base.shape[0]
     yaw = res.euler[:, 2]
     c, s = np.cos(yaw), np.sin(yaw)
@@ -266,14 +271,6 @@ def _frames_from(res, phase: np.ndarray, terrain: Terrain, gait_idx: int, comman
                 gait=np.full(T, gait_idx), terrain_heights=heights,
                 command=np.tile(np.asarray(command, dtype=float), (T, 1)),
                 _com=res.com, _vel=res.vel, _euler=res.euler, _omega=res.omega, _ref=res.info["ref"])
-
-
-def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) -> (T, 4) (x, y, z, w), w >= 0."""
-    from scipy.spatial.transform import Rotation
-
-    q = Rotation.from_matrix(R).as_quat()
-    return q * np.where(q[:, 3:4] < 0, -1.0, 1.0)
 
 
 def _cache_key(*parts) -> str:
@@ -466,6 +463,12 @@ def _ray_map(specs, tcfg, cache_dir, cfg: LibraryConfig):
             ray.shutdown()
 
 
+def _ignore_sigint() -> None:
+    """Pool-worker initializer: Ctrl-C reaches the whole process group; the parent stops the
+    workers (SIGKILL, which leaves the cache consistent: entries are written atomically)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _process_map(specs, tcfg, cache_dir, workers: int):
     if workers == 1:
         for s in specs:
@@ -474,19 +477,57 @@ def _process_map(specs, tcfg, cache_dir, workers: int):
     import multiprocessing as mp
 
     os.environ["OMP_NUM_THREADS"] = "1"
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+    before = set(mp.active_children())
+    ex = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_ignore_sigint)
+    try:
         futs = [ex.submit(build_trajectory, s, tcfg, cache_dir) for s in specs]
         for f in as_completed(futs):
             yield f.result()
+    except BaseException:  # interrupted (or closed early, or a worker failed): stop the workers now
+        ex.shutdown(wait=False, cancel_futures=True)
+        workers_left = [p for p in mp.active_children() if p not in before]
+        for p in workers_left:
+            p.kill()
+        for p in workers_left:
+            p.join()
+        raise
+    ex.shutdown()
 
 
 def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = None,
                   progress: bool = True) -> dict:
-    """Build the library file at ``out``; returns the build summary (also stored)."""
+    """Build the library file at ``out``; returns the build summary (also stored).
+
+    SIGINT or SIGTERM stops the build promptly (a running IPOPT solve included) with
+    :class:`armp_nav.interrupts.Interrupted`; the windows solved so far stay in ``<out>.cache/``
+    and the interrupted solve is not recorded, so the same call resumes to the file an
+    uninterrupted build writes. Raises :class:`LibraryFileError` if ``out`` cannot be written.
+    """
     tcfg = tcfg or TrajOptConfig()
-    specs = plan_trajectories(cfg)
+    with stop_on_signals():
+        return _build_library(out, cfg, tcfg, progress)
+
+
+def _prepare_output(out: str) -> str:
+    """Check that ``out`` can be written and create its cache folder; returns the folder."""
+    out = os.fspath(out)
+    if not out or os.path.isdir(out):
+        raise LibraryFileError(f"library output {out!r} must be a file path, not a folder")
     cache_dir = out + ".cache"
-    os.makedirs(cache_dir, exist_ok=True)
+    try:
+        os.makedirs(cache_dir, exist_ok=True)
+    except OSError as exc:
+        parent = os.path.dirname(os.path.abspath(out))
+        while parent and not os.path.exists(parent):
+            parent = os.path.dirname(parent)
+        why = f"{parent!r} is a file, not a folder" if os.path.isfile(parent) else exc.strerror or str(exc)
+        raise LibraryFileError(f"cannot write the library {out!r} (its cache {cache_dir!r}): {why}") from exc
+    return cache_dir
+
+
+def _build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig, progress: bool) -> dict:
+    specs = plan_trajectories(cfg)
+    cache_dir = _prepare_output(out)
     t0 = time.perf_counter()
     from tqdm import tqdm
 
@@ -497,14 +538,17 @@ def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = Non
     order = sorted(specs, key=_expected_cost, reverse=True) if cfg.workers > 1 else specs
     mapper = (_ray_map(order, tcfg, cache_dir, cfg) if cfg.executor == "ray"
               else _process_map(order, tcfg, cache_dir, cfg.workers))
-    with tqdm(total=len(specs), desc="trajectories", disable=not progress, unit="traj") as bar:
-        for r in mapper:
-            results[r["spec_index"]] = r
-            for n in ("solves", "failed", "cached"):
-                tot[n] += r["stats"][n]
-            tot["motion_s"] += r["meta"]["frames"] * tcfg.dt
-            bar.set_postfix(solves=tot["solves"], failed=tot["failed"], motion_s=f"{tot['motion_s']:.0f}")
-            bar.update(1)
+    try:
+        with tqdm(total=len(specs), desc="trajectories", disable=not progress, unit="traj") as bar:
+            for r in mapper:
+                results[r["spec_index"]] = r
+                for n in ("solves", "failed", "cached"):
+                    tot[n] += r["stats"][n]
+                tot["motion_s"] += r["meta"]["frames"] * tcfg.dt
+                bar.set_postfix(solves=tot["solves"], failed=tot["failed"], motion_s=f"{tot['motion_s']:.0f}")
+                bar.update(1)
+    finally:
+        mapper.close()  # an interrupt here stops the workers now, not when the traceback is freed
     wall = time.perf_counter() - t0
     by_case = _by_case(specs, results, tcfg)
     arrays: dict[str, list] = {}

@@ -58,7 +58,9 @@ IPOPT is capped by ``max_iter``, with the Hessian perturbation capped at 1e6 and
 barrier parameter at 1: a hopeless solve then ends in ~150 iterations of ~20 ms
 instead of crawling through slow, heavily regularised ones; ``max_wall_time`` is
 only a safety net (the one non-deterministic cap). A failed solve returns a
-:class:`SolveResult` with ``success=False`` and IPOPT's status, never an exception.
+:class:`SolveResult` with ``success=False`` and IPOPT's status, never an exception; a solve
+stopped by SIGINT or SIGTERM raises :class:`armp_nav.interrupts.Interrupted` (IPOPT would
+report it as a failure, which is not an outcome of the problem).
 """
 
 from __future__ import annotations
@@ -69,8 +71,10 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError
+from armp_nav.interrupts import stop_on_signals
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.gaits import phases_of
+from armp_nav.trajopt.legs import ca_box_clearance, ca_leg_points, leg_shapes, obstacle_box
 from armp_nav.trajopt.terrain import Terrain
 
 GRAVITY = 9.81
@@ -458,8 +462,6 @@ def _add_leg_clearance(ca, add, V, lay, Rs, c_off, obstacle, cfg: TrajOptConfig)
     by the smooth conservative face distance (:func:`armp_nav.trajopt.legs.ca_box_clearance`);
     the toe of a swing leg ``toe radius + toe_margin``; points on the trunk's bottom edges
     ``leg_margin``."""
-    from armp_nav.trajopt.legs import ca_box_clearance, ca_leg_points, leg_shapes
-
     rob = aliengo()
     shp = leg_shapes()
     x0, x1, top = obstacle[0], obstacle[1], obstacle[2]
@@ -673,8 +675,6 @@ def setup_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
 
 def _obstacle_params(terrain: Terrain) -> np.ndarray:
     """(3,) box x0, x1 and top height of a box terrain (the constraint's obstacle)."""
-    from armp_nav.trajopt.legs import obstacle_box
-
     lo, hi = obstacle_box(terrain)
     return np.array([lo[0], hi[0], hi[2]])
 
@@ -686,6 +686,7 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
 
     contacts : (K, 4) bool schedule; start : the knot-0 state; target : (3,) final base
     (x, y, yaw), world. Returns a :class:`SolveResult`; failure is reported, not raised.
+    Raises :class:`armp_nav.interrupts.Interrupted` when SIGINT or SIGTERM stops the solve.
     """
     cfg = cfg or TrajOptConfig()
     contacts = np.asarray(contacts, dtype=bool)
@@ -693,7 +694,8 @@ def solve_window(contacts: np.ndarray, start: StartState, target: np.ndarray, te
         contacts, start, target, terrain, cfg, guess, end_vel)
     K = lay.K
     t0 = time.perf_counter()
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params)
+    with stop_on_signals():  # IPOPT stops on SIGINT / SIGTERM and returns a failure: raise instead
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=params)
     solve_time = time.perf_counter() - t0
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
