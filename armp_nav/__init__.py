@@ -22,14 +22,18 @@ _LAZY = {
     "HeadingCommand": "armp_nav.motion.commands",
     "PathCommand": "armp_nav.motion.commands",
 }
+#: subpackages reachable as ``armp_nav.<name>`` right after ``import armp_nav``, imported on first access
+_LAZY_MODULES = ("scenes",)
 
 
 def __getattr__(name: str):
+    import importlib
+
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f"armp_nav.{name}")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'armp_nav' has no attribute {name!r}")
-    import importlib
-
     return getattr(importlib.import_module(module), name)
 
 
@@ -39,6 +43,7 @@ __all__ = [
     "VelocityCommand",
     "HeadingCommand",
     "PathCommand",
+    "scenes",
     "ArmpNavError",
     "InvalidCommandError",
     "InvalidConfigError",

@@ -20,8 +20,8 @@ def pyplot():
 
 def floors_of(nm, info: dict | None = None) -> list[tuple[str, float]]:
     """``[(name, height)]`` sorted by height: a scene sidecar's floors, else the
-    navmesh's flat levels (see :func:`armp_nav.planning.loading.scene_floors`)."""
-    from armp_nav.planning.loading import scene_floors
+    navmesh's flat levels (see :func:`armp_nav.scenes.scene_floors`)."""
+    from armp_nav.scenes import scene_floors
 
     return scene_floors(nm, info)
 

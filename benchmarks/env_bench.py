@@ -81,7 +81,7 @@ def _step(env, vector: bool) -> None:
 def components(scene: str, width: int, model: str | None, armp: bool) -> list[tuple[str, float]]:
     """Mean milliseconds of the pieces one env step is made of (for the table's notes)."""
     from armp_nav import scenes
-    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.scenes import load_navmesh
     from armp_nav.sim.backends import TeleportBackend
     from armp_nav.sim.config import EnvConfig
     from armp_nav.sim.render import SceneRenderer

@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from armp_nav.planning import RRTStar, three_wall_map  # noqa: E402
 from _machine import machine  # noqa: E402
-from armp_nav.planning.loading import load_navmesh  # noqa: E402
+from armp_nav.scenes import load_navmesh  # noqa: E402
 
 BUDGETS = (0.1, 0.25, 0.5, 1.0, 2.0)
 

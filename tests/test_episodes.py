@@ -14,7 +14,7 @@ import pytest
 
 import armp_nav  # noqa: F401
 from armp_nav.errors import EpisodeFileError
-from armp_nav.planning.loading import load_navmesh
+from armp_nav.scenes import load_navmesh
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.env import PointNavEnv
 

@@ -89,7 +89,7 @@ def test_robot_stands_up_on_the_stairs_and_beside_the_stair_opening():
     from navmesh.raycast import SurfaceHeights
 
     from armp_nav import scenes
-    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.scenes import load_navmesh
     from armp_nav.robot import aliengo
 
     nm, _ = load_navmesh("two_story_house")
@@ -117,7 +117,7 @@ def test_stance_feet_never_slide_on_the_stairs():
     from navmesh.raycast import SurfaceHeights
 
     from armp_nav import scenes
-    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.scenes import load_navmesh
 
     nm, info = load_navmesh("two_story_house")
     planner = armp_nav.ARMP.load()

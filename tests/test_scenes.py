@@ -647,7 +647,7 @@ def test_scenes_dir_env_override(tmp_path):
 def test_default_scenes_dir_is_repo_scenes():
     if os.environ.get("ARMP_NAV_SCENES_DIR"):
         pytest.skip("overridden")
-    assert scenes.SCENES_DIR == Path(scenes.__file__).resolve().parents[1] / "scenes"
+    assert scenes.SCENES_DIR == Path(scenes.__file__).resolve().parents[2] / "scenes"  # armp_nav/scenes/__init__.py
 
 
 def _shipped_navmesh(name: str):

@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_nav(args: argparse.Namespace) -> int:
     from armp_nav import navbench
-    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.scenes import load_navmesh
     from armp_nav.sim import episodes as ep
 
     if args.limit is not None and args.limit < 1:

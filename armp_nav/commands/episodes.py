@@ -29,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from armp_nav import scenes
     from armp_nav.errors import InvalidCommandError
-    from armp_nav.planning.loading import load_navmesh
+    from armp_nav.scenes import load_navmesh
     from armp_nav.sim import episodes as ep
 
     if args.num < 1:

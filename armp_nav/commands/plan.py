@@ -23,7 +23,7 @@ def _point(arg, name: str, info: dict) -> np.ndarray:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from armp_nav.planning import RRTStar
-    from armp_nav.planning.loading import load_navmesh, scene_floors
+    from armp_nav.scenes import load_navmesh, scene_floors
     from armp_nav.planning.plot import plot_navmesh_plan
 
     nm, info = load_navmesh(args.scene)

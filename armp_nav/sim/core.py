@@ -51,7 +51,7 @@ class PointNavSim:
     """``n`` PointNav episodes on ``cfg.scene`` with ``cfg.motion``."""
 
     def __init__(self, cfg: EnvConfig, n: int = 1) -> None:
-        from armp_nav.planning.loading import load_navmesh, scene_floors
+        from armp_nav.scenes import load_navmesh, scene_floors
 
         self.cfg = cfg
         self.n = int(n)

@@ -1,7 +1,7 @@
-"""Shipped indoor scenes: procedural builders, GLB/JSON writing and loading.
+"""Procedural builders of the shipped indoor scenes (deterministic, z-up, in memory).
 
-Three scenes are generated here, deterministically, from axis-aligned
-``trimesh.creation.box`` pieces (plus one extruded triangle prism for the ramp):
+Three scenes are generated here from axis-aligned ``trimesh.creation.box`` pieces
+(plus one extruded triangle prism for the ramp):
 
 ``apartment``
     one floor, 20 x 12 m, five rooms joined by 1.0-1.2 m doorways, furniture in
@@ -15,13 +15,10 @@ Three scenes are generated here, deterministically, from axis-aligned
     one straight staircase of 8 risers of 0.21 m, and a 15 degree ramp onto a
     0.4 m platform in the single-storey wing.
 
-Frames: everything in memory is z-up (x forward, metres).  A ``.glb`` file is
-y-up as glTF requires: :func:`write` exports a copy whose vertices are
-transformed by ``inv(Y_UP_TO_Z_UP)``; :func:`load` converts back.
-
-Each scene has a JSON sidecar (``<name>.json``) describing floors, start, goals,
-objects and the special geometry (``features``) so tests and other modules read
-numbers from it instead of hard-coding them.
+Each build returns the z-up ``trimesh.Scene`` and its sidecar (``info``: floors,
+start, goals, objects and the special geometry under ``features``) so tests and
+other modules read numbers from it instead of hard-coding them.  Writing the files
+is :mod:`armp_nav.scenes.catalog`'s job.
 """
 
 from __future__ import annotations
@@ -29,51 +26,19 @@ from __future__ import annotations
 import difflib
 import json
 import math
-import os
-import sys
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable, Iterable, Sequence, Union
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 import trimesh
 
-from armp_nav.errors import ArmpNavError, SceneFileError, UnknownSceneError
-from navmesh.errors import SceneNotFoundError
-from navmesh.meshio import MESH_SUFFIXES, Y_UP_TO_Z_UP, load_scene
-
-SHIPPED_SCENES: tuple[str, ...] = ("apartment", "obstacle_corridor", "two_story_house")
-
-def _default_scenes_dir() -> Path:
-    """The checkout's top-level ``scenes/`` (editable installs), else the copy a wheel
-    installs under ``<prefix>/share/armp_nav/scenes``."""
-    repo = Path(__file__).resolve().parents[1] / "scenes"
-    if repo.is_dir():
-        return repo
-    import sys
-
-    return Path(sys.prefix) / "share" / "armp_nav" / "scenes"
-
-
-#: the repository's top-level ``scenes/`` folder (or a wheel's copy); ``ARMP_NAV_SCENES_DIR`` overrides it
-SCENES_DIR: Path = Path(os.environ.get("ARMP_NAV_SCENES_DIR") or _default_scenes_dir())
+from armp_nav.errors import UnknownSceneError
 
 FORMAT_VERSION = 1
 WALL_THICKNESS = 0.1
 FLOOR_THICKNESS = 0.1
 GROUND_WALL_HEIGHT = 1.2
 KINDS = ("floor", "wall", "furniture", "stairs", "ramp", "obstacle", "slab", "railing")
-
-SceneArg = Union[str, Path, trimesh.Scene, trimesh.Trimesh]
-
-
-class MissingSceneFileError(UnknownSceneError, SceneNotFoundError):
-    """A scene path (or a shipped scene's file) does not exist.
-
-    Both an :class:`UnknownSceneError` (``ValueError``) and a
-    :class:`navmesh.errors.SceneNotFoundError` (``FileNotFoundError``).
-    """
-
 
 @dataclass(frozen=True)
 class BuiltScene:
@@ -630,14 +595,14 @@ _BUILDERS: dict[str, Callable[[], BuiltScene]] = {
 }
 
 
-# --------------------------------------------------------------------------- #
-# public API
-# --------------------------------------------------------------------------- #
+#: the names :func:`build` knows, in catalogue order
+NAMES: tuple[str, ...] = tuple(_BUILDERS)
 
 
-def _unknown(name: str) -> str:
-    msg = f"unknown scene {name!r}; shipped scenes: {', '.join(SHIPPED_SCENES)}"
-    close = difflib.get_close_matches(str(name), SHIPPED_SCENES, n=1)
+def unknown_scene_message(name: str) -> str:
+    """"unknown scene ..." listing the shipped names, with a did-you-mean."""
+    msg = f"unknown scene {name!r}; shipped scenes: {', '.join(NAMES)}"
+    close = difflib.get_close_matches(str(name), NAMES, n=1)
     if close:
         msg += f" (did you mean {close[0]!r}?)"
     return msg + "; or pass the path of a mesh file"
@@ -646,172 +611,23 @@ def _unknown(name: str) -> str:
 def build(name: str) -> BuiltScene:
     """Build shipped scene ``name`` procedurally (deterministic, z-up, in memory)."""
     if name not in _BUILDERS:
-        raise UnknownSceneError(_unknown(name))
+        raise UnknownSceneError(unknown_scene_message(name))
     return _BUILDERS[name]()
 
 
-def _looks_like_path(s: str) -> bool:
-    return "/" in s or os.sep in s or Path(s).suffix.lower() in MESH_SUFFIXES
-
-
-def resolve(scene: str | Path) -> Path:
-    """A shipped scene name -> ``SCENES_DIR/<name>.glb``; an existing file -> itself.
-
-    A path-like argument that does not exist raises :class:`MissingSceneFileError`
-    (a ``FileNotFoundError``); anything else raises :class:`UnknownSceneError`
-    listing the shipped names.
-    """
-    if isinstance(scene, str) and scene in SHIPPED_SCENES:
-        return SCENES_DIR / f"{scene}.glb"
-    if not isinstance(scene, (str, Path)):
-        raise UnknownSceneError(f"scene must be a name or a path, got {type(scene).__name__}")
-    path = Path(scene)
-    if path.is_file():
-        return path
-    if path.exists():
-        raise SceneFileError(f"scene path {str(path)!r} is not a file")
-    if isinstance(scene, Path) or _looks_like_path(str(scene)):
-        raise MissingSceneFileError(
-            f"scene file {str(path)!r} does not exist (shipped scenes: {', '.join(SHIPPED_SCENES)})"
-        )
-    raise UnknownSceneError(_unknown(str(scene)))
-
-
-def load(scene: SceneArg, up_axis: str | None = None) -> trimesh.Scene:
-    """Any scene argument -> a z-up ``trimesh.Scene``.
-
-    Files go through :func:`navmesh.meshio.load_scene` (glTF converted from y-up,
-    other formats z-up unless ``up_axis="y"``); in-memory objects are taken as
-    z-up (converted if ``up_axis="y"``).  The input object is never modified.
-    """
-    if isinstance(scene, trimesh.Scene):
-        out = scene.copy()
-    elif isinstance(scene, trimesh.Trimesh):
-        out = trimesh.Scene()
-        out.add_geometry(scene.copy(), geom_name="mesh", node_name="mesh")
-    else:
-        path = resolve(scene)
-        if isinstance(scene, str) and scene in SHIPPED_SCENES and not path.is_file():
-            raise MissingSceneFileError(
-                f"shipped scene {scene!r} has no file at {str(path)!r}; run `armp-nav scenes build`"
-            )
-        return load_scene(path, up_axis)
-    if up_axis not in (None, "y", "z"):
-        raise SceneFileError(f"up_axis must be None, 'y' or 'z', got {up_axis!r}")
-    if up_axis == "y":
-        out.apply_transform(Y_UP_TO_Z_UP)
-    return out
-
-
-def _minimal_info(name: str) -> dict:
-    return {"name": name, "floors": [], "start": None, "goals": {}}
-
-
-def _read_json(path: Path) -> dict:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except (OSError, json.JSONDecodeError) as exc:
-        raise SceneFileError(f"could not read scene sidecar {str(path)!r}: {exc}") from exc
-    if not isinstance(data, dict):
-        raise SceneFileError(f"scene sidecar {str(path)!r} does not hold a JSON object")
-    return data
-
-
-def load_info(scene: str | Path) -> dict:
-    """The JSON sidecar of a scene: ``SCENES_DIR/<name>.json`` for a shipped name
-    (built in memory if that file is missing), ``<stem>.json`` beside a file if
-    present, else ``{name, floors: [], start: None, goals: {}}``."""
-    if isinstance(scene, str) and scene in SHIPPED_SCENES:
-        path = SCENES_DIR / f"{scene}.json"
-        return _read_json(path) if path.is_file() else build(scene).info
-    path = resolve(scene)
-    side = path.with_suffix(".json")
-    if side.is_file():
-        return _read_json(side)
-    return _minimal_info(path.stem)
-
-
-def to_y_up(scene: trimesh.Scene) -> trimesh.Scene:
-    """A copy of a z-up scene with every geometry's vertices (world, via node
-    transforms) expressed y-up, identity node transforms: what glTF files hold."""
-    inv = np.linalg.inv(Y_UP_TO_Z_UP)
-    out = trimesh.Scene()
-    for node in scene.graph.nodes_geometry:
-        transform, geom_name = scene.graph[node]
-        geom = scene.geometry[geom_name].copy()
-        geom.apply_transform(inv @ transform)
-        out.add_geometry(geom, geom_name=geom_name, node_name=node)
-    return out
-
-
-def write(built: BuiltScene, out_dir: Path) -> dict[str, Path]:
-    """Write ``<name>.glb`` (y-up) and ``<name>.json`` into ``out_dir``."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    glb = out_dir / f"{built.name}.glb"
-    side = out_dir / f"{built.name}.json"
-    to_y_up(built.scene).export(str(glb), file_type="glb")
-    with open(side, "w", encoding="utf-8") as fh:
-        json.dump(built.info, fh, indent=1)
-        fh.write("\n")
-    return {"glb": glb, "json": side}
-
-
-def build_all(
-    out_dir: Path | None = None,
-    names: Sequence[str] | None = None,
-    bake: bool = True,
-    progress: bool = True,
-) -> list[Path]:
-    """Build, write (and with ``bake`` bake the navmesh of) each scene; returns the
-    written paths.
-
-    out_dir : folder to write into (default :data:`SCENES_DIR`).
-    names : scene names (default :data:`SHIPPED_SCENES`).
-    bake : also bake ``<name>.navmesh`` (an ``.npz`` that ``navmesh.NavMesh.load`` reads)
-        with the default :class:`navmesh.NavMeshSettings`.
-    progress : one line per file on stderr.
-    """
-    out = Path(out_dir) if out_dir is not None else SCENES_DIR
-    names = list(names) if names else list(SHIPPED_SCENES)
-    for n in names:
-        if n not in _BUILDERS:
-            raise UnknownSceneError(_unknown(n))
-    if bake:
-        import navmesh
-
-        if not hasattr(navmesh, "bake"):
-            raise ArmpNavError("navmesh.bake is not available yet; build with bake=False (--no-bake)")
-    written: list[Path] = []
-    for n in names:
-        built = build(n)
-        paths = write(built, out)
-        written += [paths["glb"], paths["json"]]
-        if progress:
-            print(f"scenes: wrote {paths['glb']} and {paths['json'].name}", file=sys.stderr)
-        if bake:
-            nm = navmesh.bake(built.scene, navmesh.NavMeshSettings())
-            nm_path = out / f"{n}.navmesh"
-            saved = Path(nm.save(nm_path) or nm_path)
-            if saved != nm_path:  # NavMesh.save appends ``.npz``; ship the plain name
-                os.replace(saved, nm_path)
-            written.append(nm_path)
-            if progress:
-                print(f"scenes: baked {nm_path}", file=sys.stderr)
-    return written
-
-
 __all__ = [
-    "SHIPPED_SCENES",
-    "SCENES_DIR",
+    "NAMES",
+    "KINDS",
     "BuiltScene",
-    "MissingSceneFileError",
     "build",
-    "build_all",
-    "load",
-    "load_info",
-    "resolve",
-    "to_y_up",
-    "write",
+    "unknown_scene_message",
+    "FORMAT_VERSION",
+    "WALL_THICKNESS",
+    "FLOOR_THICKNESS",
+    "GROUND_WALL_HEIGHT",
+    "STEP_RISE",
+    "STEP_RUN",
+    "N_STEPS",
+    "UPPER_Z",
+    "SLAB_THICKNESS",
 ]
