@@ -150,3 +150,72 @@ def test_rgb_array_frames_work_with_gymnasium_render_wrappers():
     frames = env.render()
     assert len(frames) == 2 and all(f.shape == frames[0].shape and f.dtype == np.uint8 for f in frames)
     env.close()
+
+
+def _vertex_coloured_wall_obj(path) -> None:
+    """The room's floor (grey) and, at x = 4 facing -x, a wall whose vertices are red where
+    y < 1.5 and green where y > 1.5 (OBJ ``v x y z r g b``; no vertex shared between halves)."""
+    lines = []
+    quads = [
+        ((-0.1, -0.1, 0.0), (4.1, -0.1, 0.0), (4.1, 3.1, 0.0), (-0.1, 3.1, 0.0), (0.6, 0.6, 0.6)),  # floor, up
+        ((4.0, 0.0, 0.0), (4.0, 0.0, 1.2), (4.0, 1.5, 1.2), (4.0, 1.5, 0.0), (0.9, 0.1, 0.1)),  # red, facing -x
+        ((4.0, 1.5, 0.0), (4.0, 1.5, 1.2), (4.0, 3.0, 1.2), (4.0, 3.0, 0.0), (0.1, 0.9, 0.1)),  # green
+    ]
+    faces = []
+    for q, (a, b, c, d, rgb) in enumerate(quads):
+        for x, y, z in (a, b, c, d):
+            lines.append(f"v {x} {y} {z} {rgb[0]} {rgb[1]} {rgb[2]}")
+        o = 4 * q + 1
+        faces += [f"f {o} {o + 1} {o + 2}", f"f {o} {o + 2} {o + 3}"]
+    path.write_text("\n".join(lines + faces) + "\n")
+
+
+def test_obj_vertex_colours_are_rendered(tmp_path, monkeypatch):
+    monkeypatch.setenv("ARMP_NAV_CACHE", str(tmp_path / "cache"))
+    p = tmp_path / "coloured_wall.obj"
+    _vertex_coloured_wall_obj(p)
+    scene = scenes.load(p)
+    assert {g.visual.kind for g in scene.geometry.values()} == {"vertex"}  # trimesh kept the colours
+    r = SceneRenderer(scene, 32, 32, hfov=90.0, max_depth=10.0)
+    try:
+        rgb, _ = r.egocentric(stance((1.0, 1.5, 0.0), 0.0))
+    finally:
+        r.close()
+    # looking along +x from y = 1.5: +y (green) is on the image's left, -y (red) on its right
+    left, right = rgb[14:17, 9:14].reshape(-1, 3).astype(int), rgb[14:17, 19:24].reshape(-1, 3).astype(int)
+    assert np.all(left[:, 1] > 100) and np.all(left[:, 1] > 3 * left[:, 0]) and np.all(left[:, 1] > 3 * left[:, 2])
+    assert np.all(right[:, 0] > 100) and np.all(right[:, 0] > 3 * right[:, 1]) and np.all(right[:, 0] > 3 * right[:, 2])
+    floor = rgb[31, 16].astype(int)  # the grey floor stays grey
+    assert floor.max() - floor.min() < 10 and floor[0] > 60
+
+
+def test_per_face_colours_in_memory_and_the_palette_limit(tmp_path, monkeypatch):
+    """A trimesh with per-face colours (one geometry, two colours) is drawn in both; more
+    distinct colours than the palette holds are quantized, each channel within its step."""
+    from armp_nav.sim import render
+
+    monkeypatch.setenv("ARMP_NAV_CACHE", str(tmp_path / "cache"))
+    s = room_scene()
+    wall = trimesh.creation.box(bounds=[[3.9, 0.0, 0.0], [4.0, 3.0, 1.2]])
+    centres = wall.triangles_center
+    wall.visual.face_colors = np.where((centres[:, 1] < 1.5)[:, None], [20, 20, 220, 255], [230, 200, 20, 255])
+    s.add_geometry(wall, geom_name="two_tone", node_name="two_tone")
+    parts = render.scene_obj_files(s)
+    assert sum(p.texture is not None for p in parts) == 1
+    r = SceneRenderer(s, 32, 32, hfov=90.0, max_depth=10.0)
+    try:
+        rgb, _ = r.egocentric(stance((1.0, 1.5, 0.0), 0.0))
+    finally:
+        r.close()
+    left, right = rgb[15, 8].astype(int), rgb[15, 24].astype(int)  # +y: yellow, -y: blue
+    assert left[0] > 2 * left[2] and left[1] > 2 * left[2]
+    assert right[2] > 2 * right[0] and right[2] > 2 * right[1]
+
+    rng = np.random.default_rng(0)
+    colours = rng.uniform(0, 1, (20000, 4))
+    palette, index = render._palette(colours)
+    assert len(palette) <= render.MAX_PALETTE_COLORS and index.shape == (20000,)
+    err = np.abs(palette[index].astype(float) - colours[:, :3] * 255)
+    assert err.max() <= 16.5  # 4 bits a channel: within half a step of 32 (+ rounding)
+    exact, idx = render._palette(colours[:50])
+    np.testing.assert_array_equal(exact[idx], np.round(colours[:50, :3] * 255).astype(np.uint8))

@@ -2,10 +2,13 @@
 URDF posed from joint angles, an egocentric RGB-D camera on the robot's head and a
 third-person follow camera.
 
-pybullet cannot read ``.glb``, so the scene's geometries are written once, grouped by
-colour and in world coordinates, to ``.obj`` files in a cache folder keyed by a hash of
-the geometry (``$ARMP_NAV_CACHE`` or ``~/.cache/armp_nav/render/<hash>/``); each becomes
-one visual shape with its ``rgbaColor``.
+pybullet cannot read ``.glb``, so the scene's geometries are written once, in world
+coordinates, to ``.obj`` files in a cache folder keyed by a hash of the geometry
+(``$ARMP_NAV_CACHE`` or ``~/.cache/armp_nav/render/<hash>/``): geometries of one colour
+grouped by colour, each group one visual shape with its ``rgbaColor``; geometries whose
+faces differ in colour (per-vertex colours, as OBJ ``v x y z r g b`` lines or PLY scans
+carry them, per-face colours, textures) one shape whose faces sample their colour
+(per-vertex colours averaged over the face) from a palette texture.
 
 Renderers: ``"tiny"`` (TinyRenderer, CPU, the default) and ``"egl"`` (the EGL plugin,
 for a GPU); when EGL cannot be loaded a warning says so and TinyRenderer is used.
@@ -18,6 +21,7 @@ import math
 import os
 import warnings
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,8 +37,43 @@ def cache_root() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "armp_nav"
 
 
+DEFAULT_RGBA = np.array([0.7, 0.7, 0.7, 1.0])
+#: most distinct face colours a scene's palette texture holds (more are quantized to fewer bits)
+MAX_PALETTE_COLORS = 4096
+#: texels per side of one palette colour (so the EGL renderer's filtering stays inside it)
+PALETTE_BLOCK = 4
+
+
+class ObjPart(NamedTuple):
+    """One ``.obj`` pybullet loads as a visual shape: drawn in ``rgba`` (0..1), or, when
+    ``texture`` is set, in the colours of that palette PNG (``rgba`` then white)."""
+
+    path: Path
+    rgba: np.ndarray
+    texture: Path | None = None
+
+
+def _face_colors(g) -> np.ndarray:
+    """(f, 4) float 0..255 RGBA of each face: face colours as they are, vertex colours (and a
+    texture's colours at the vertices) averaged over each face's three corners."""
+    n = len(g.faces)
+    try:
+        vis = g.visual
+        if vis.kind == "texture" or (vis.kind is None and hasattr(vis, "to_color")):
+            vis = vis.to_color()
+        if vis.kind == "vertex":
+            vc = np.asarray(vis.vertex_colors, float)
+            return vc[np.asarray(g.faces)].mean(axis=1)
+        if vis.kind == "face":
+            return np.asarray(vis.face_colors, float)
+    except Exception:  # noqa: BLE001 - any odd visual keeps the default grey
+        pass
+    return np.tile(DEFAULT_RGBA * 255.0, (n, 1))
+
+
 def _world_geometries(scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """[(vertices (v, 3) world, faces (f, 3), rgba (4,) float 0..1)] of a trimesh.Scene."""
+    """[(vertices (v, 3) world, faces (f, 3), rgba)] of a trimesh.Scene; ``rgba`` is (4,) float
+    0..1 for a geometry of one colour, else (f, 4) float 0..1 per face."""
     out = []
     for node in scene.graph.nodes_geometry:
         transform, name = scene.graph[node]
@@ -42,16 +81,8 @@ def _world_geometries(scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         if not hasattr(g, "faces") or len(g.faces) == 0:
             continue
         v = trimesh_transform(np.asarray(g.vertices, float), transform)
-        rgba = np.array([0.7, 0.7, 0.7, 1.0])
-        try:
-            vis = g.visual
-            if vis.kind == "vertex":
-                rgba = np.asarray(vis.vertex_colors, float).mean(axis=0) / 255.0
-            elif vis.kind in ("face", "texture") or hasattr(vis, "material"):
-                c = vis.to_color().vertex_colors if vis.kind == "texture" else vis.face_colors
-                rgba = np.asarray(c, float).mean(axis=0) / 255.0
-        except Exception:  # noqa: BLE001 - any odd visual keeps the default grey
-            pass
+        fc = _face_colors(g) / 255.0
+        rgba = fc[0] if np.all(fc == fc[0]) else fc
         out.append((v, np.asarray(g.faces, np.int64), rgba))
     return out
 
@@ -60,18 +91,67 @@ def trimesh_transform(v: np.ndarray, t: np.ndarray) -> np.ndarray:
     return v @ t[:3, :3].T + t[:3, 3]
 
 
-def scene_obj_files(scene) -> list[tuple[Path, np.ndarray]]:
-    """Write (once) the scene's geometry as one ``.obj`` per colour -> [(path, rgba)]."""
+def _obj_lines(v: np.ndarray, f: np.ndarray, base: int, nbase: int, uv: np.ndarray | None = None) -> list[str]:
+    """OBJ lines of one mesh: vertices, one normal per face (flat shading; shared box corners
+    would smear it), faces; with ``uv`` (f,) the texture coordinate index of each face."""
+    e1 = v[f[:, 1]] - v[f[:, 0]]
+    e2 = v[f[:, 2]] - v[f[:, 0]]
+    nrm = np.cross(e1, e2)
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    lines = [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in v]
+    lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in nrm]
+    if uv is None:
+        lines += [f"f {a + base}//{k + nbase} {b + base}//{k + nbase} {c + base}//{k + nbase}"
+                  for k, (a, b, c) in enumerate(f)]
+    else:
+        lines += [f"f {a + base}/{t}/{k + nbase} {b + base}/{t}/{k + nbase} {c + base}/{t}/{k + nbase}"
+                  for k, ((a, b, c), t) in enumerate(zip(f, uv + 1))]
+    return lines
+
+
+def _palette(colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(f, 4) float 0..1 face colours -> (palette (n, 3) uint8, index (f,) of each face), at
+    most :data:`MAX_PALETTE_COLORS` colours (channels quantized to fewer bits if needed)."""
+    c8 = np.clip(np.round(colors[:, :3] * 255.0), 0, 255).astype(np.uint8)
+    for bits in range(8, 0, -1):
+        shift = 8 - bits
+        q = (c8 >> shift << shift) + (np.uint8((1 << shift) // 2) if shift else np.uint8(0))
+        palette, index = np.unique(q, axis=0, return_inverse=True)
+        if len(palette) <= MAX_PALETTE_COLORS:
+            return palette, index.reshape(-1)
+    raise AssertionError("unreachable: 1 bit per channel gives at most 8 colours")
+
+
+def _write_atomic(path: Path, write) -> None:
+    tmp = path.with_name(f"{path.stem}.tmp{os.getpid()}{path.suffix}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def scene_obj_files(scene) -> list[ObjPart]:
+    """Write (once) the scene's geometry as ``.obj`` files -> [:class:`ObjPart`].
+
+    Geometries of one colour are grouped into one ``.obj`` per colour; geometries whose
+    faces or vertices differ in colour go into one ``textured.obj`` whose faces point at
+    their colour in a palette texture ``palette.png`` (per-vertex colours are averaged
+    over each face).
+    """
     geoms = _world_geometries(scene)
     h = hashlib.sha1(b"obj-v2 face normals")
     for v, f, c in geoms:
         h.update(np.round(v, 5).tobytes())
         h.update(f.tobytes())
+        if c.ndim == 2:
+            h.update(b"per-face colours")
         h.update(np.round(c, 4).tobytes())
     folder = cache_root() / "render" / h.hexdigest()[:16]
     groups: dict[tuple, list] = {}
+    textured = []
     for v, f, c in geoms:
-        groups.setdefault(tuple(np.round(c, 3)), []).append((v, f))
+        if c.ndim == 2:
+            textured.append((v, f, c))
+        else:
+            groups.setdefault(tuple(np.round(c, 3)), []).append((v, f))
     out = []
     for k, (color, parts) in enumerate(sorted(groups.items())):
         path = folder / f"part{k:03d}.obj"
@@ -80,22 +160,43 @@ def scene_obj_files(scene) -> list[tuple[Path, np.ndarray]]:
             lines = []
             base, nbase = 1, 1
             for v, f in parts:
-                # one normal per face (flat shading; shared box corners would smear it)
-                e1 = v[f[:, 1]] - v[f[:, 0]]
-                e2 = v[f[:, 2]] - v[f[:, 0]]
-                nrm = np.cross(e1, e2)
-                nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
-                lines += [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in v]
-                lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in nrm]
-                lines += [f"f {a + base}//{k + nbase} {b + base}//{k + nbase} {c + base}//{k + nbase}"
-                          for k, (a, b, c) in enumerate(f)]
+                lines += _obj_lines(v, f, base, nbase)
                 base += len(v)
                 nbase += len(f)
-            tmp = path.with_suffix(f".tmp{os.getpid()}")
-            tmp.write_text("\n".join(lines) + "\n")
-            os.replace(tmp, path)
-        out.append((path, np.array(color)))
+            _write_atomic(path, lambda p: p.write_text("\n".join(lines) + "\n"))
+        out.append(ObjPart(path, np.array(color)))
+    if textured:
+        out.append(_textured_part(folder, textured))
     return out
+
+
+def _textured_part(folder: Path, geoms: list) -> ObjPart:
+    """The per-face-coloured geometries as ``textured.obj`` + ``palette.png``."""
+    path, png = folder / "textured.obj", folder / "palette.png"
+    if not (path.is_file() and png.is_file()):
+        import cv2
+
+        folder.mkdir(parents=True, exist_ok=True)
+        palette, index = _palette(np.concatenate([c for _, _, c in geoms]))
+        b = PALETTE_BLOCK
+        cols = int(math.ceil(math.sqrt(len(palette))))
+        rows = int(math.ceil(len(palette) / cols))
+        image = np.zeros((rows * b, cols * b, 3), np.uint8)
+        r, c = np.divmod(np.arange(len(palette)), cols)
+        for k in range(len(palette)):
+            image[r[k] * b:(r[k] + 1) * b, c[k] * b:(c[k] + 1) * b] = palette[k]
+        # OBJ texture coordinates: u left to right, v bottom to top, at each block's centre
+        uv = np.column_stack([(c * b + b / 2) / image.shape[1], 1.0 - (r * b + b / 2) / image.shape[0]])
+        lines = [f"vt {u:.6f} {w:.6f}" for u, w in uv]
+        base, nbase, start = 1, 1, 0
+        for v, f, _ in geoms:
+            lines += _obj_lines(v, f, base, nbase, index[start:start + len(f)])
+            base += len(v)
+            nbase += len(f)
+            start += len(f)
+        _write_atomic(png, lambda p: cv2.imwrite(str(p), image[:, :, ::-1]))
+        _write_atomic(path, lambda p: p.write_text("\n".join(lines) + "\n"))
+    return ObjPart(path, np.ones(4), png)
 
 
 def _quat_matrix(q: np.ndarray) -> np.ndarray:
@@ -131,10 +232,13 @@ class SceneRenderer:
         if renderer == "egl":
             self._try_egl()
         self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
-        for path, rgba in scene_obj_files(scene):
-            vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=[float(c) for c in rgba],
+        for part in scene_obj_files(scene):
+            vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(part.path), rgbaColor=[float(c) for c in part.rgba],
                                       physicsClientId=self.cid)
-            pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vs, physicsClientId=self.cid)
+            body = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vs, physicsClientId=self.cid)
+            if part.texture is not None:
+                tex = pb.loadTexture(str(part.texture), physicsClientId=self.cid)
+                pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.cid)
         self.robot = pb.loadURDF(urdf_path(), [0, 0, 0], [0, 0, 0, 1], useFixedBase=True, physicsClientId=self.cid)
         names = {pb.getJointInfo(self.robot, j, physicsClientId=self.cid)[1].decode(): j
                  for j in range(pb.getNumJoints(self.robot, physicsClientId=self.cid))}
@@ -308,4 +412,4 @@ class TopDownMap:
         return img
 
 
-__all__ = ["SceneRenderer", "TopDownMap", "scene_obj_files", "HEAD_CAMERA_OFFSET"]
+__all__ = ["SceneRenderer", "TopDownMap", "ObjPart", "scene_obj_files", "HEAD_CAMERA_OFFSET"]
