@@ -15,7 +15,8 @@ Runs the planner (the shipped model unless ``--model``) and writes
 * random commands (``--random-minutes``, default 10) in apartment: divergence checks
   (base height range, NaN) and guard events;
 * speed of the whole ``planner.step`` (targets, navmesh, blending, features, network,
-  IK): frames/s for 1 robot and robot-frames/s for 256 batched, in apartment.
+  IK): frames/s for 1 robot (a velocity command, and a PathCommand of 4,000 points) and
+  robot-frames/s for 256 batched, in apartment.
 
     python benchmarks/armp_bench.py                          # everything, shipped model
     python benchmarks/armp_bench.py --model /tmp/m.pt --out /tmp/armp.md --random-minutes 0.5
@@ -415,6 +416,9 @@ def _best_rate(fn, count: int, blocks: int) -> float:
     return count / best
 
 
+PATH_POINTS = 4000  # points of the speed run's PathCommand
+
+
 def bench_speed(model, batch: int = 256) -> dict:
     import torch
 
@@ -432,6 +436,22 @@ def bench_speed(model, batch: int = 256) -> dict:
             planner.step(cmd)
 
     single = _best_rate(single_block, n1, 5)
+    # the same single robot following a PathCommand of 4,000 points (the navmesh path from the
+    # start to simple_nav, resampled evenly by arc length): a step's cost must not grow with them
+    pts = nm.find_path(np.array(info["start"]["position"], float), np.array(info["goals"]["simple_nav"], float)).points
+    cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1))]
+    s = np.linspace(0.0, cum[-1], PATH_POINTS)
+    path_cmd = armp_nav.PathCommand(np.column_stack([np.interp(s, cum, pts[:, j]) for j in range(3)]), speed=0.3)
+    pp = ARMP.load(model)
+    pp.reset(position=pts[0], yaw=info["start"]["yaw"], navmesh=nm)
+    for _ in range(30):
+        pp.step(path_cmd)
+
+    def path_block():
+        for _ in range(n1):
+            pp.step(path_cmd)
+
+    path_single = _best_rate(path_block, n1, 5)
     # the network alone, single sample (the compiled float32 MANN the step uses), for scale
     X = np.random.default_rng(0).normal(size=(1, planner.model.cfg.n_in))
 
@@ -461,7 +481,7 @@ def bench_speed(model, batch: int = 256) -> dict:
                 planner.model(Xb)
 
     net_batched = _best_rate(net_batch_block, nb * batch, 4)
-    return dict(single_fps=single, batched_robot_fps=batched, batch=batch, net_single_fps=net_single,
+    return dict(single_fps=single, path_single_fps=path_single, path_points=PATH_POINTS, batched_robot_fps=batched, batch=batch, net_single_fps=net_single,
                 net_batched_robot_fps=net_batched, torch_threads=torch.get_num_threads())
 
 
@@ -607,10 +627,12 @@ def report(r: dict, man: dict, a, total: float) -> str:
               "The single robot runs the compiled float32 network (one thread); the batch runs torch with the "
               "thread count given. Each figure is the fastest of several blocks (5 x 300 frames single, "
               "4 x 20 batched frames) on the shared 2-core box.", "",
-              "| torch threads | 1 robot: whole step | 1 robot: network alone | 256 robots: whole step "
-              "| 256 robots: network alone |", "|---|---|---|---|---|"]
+              "| torch threads | 1 robot: whole step | 1 robot: network alone | 1 robot, PathCommand of "
+              f"{r['speed'][0].get('path_points', 4000)} points | 256 robots: whole step "
+              "| 256 robots: network alone |", "|---|---|---|---|---|---|"]
         for s in r["speed"]:
             L.append(f"| {s['torch_threads']} | **{s['single_fps']:.0f} frames/s** | {s['net_single_fps']:.0f} | "
+                     f"{s.get('path_single_fps', float('nan')):.0f} frames/s | "
                      f"**{s['batched_robot_fps']:.0f} robot-frames/s** | {s['net_batched_robot_fps']:.0f} |")
         L += ["", "Targets: >= 2,000 frames/s single, >= 20,000 robot-frames/s batched. The box's 2 cores are "
               "shared with other work, so these numbers move with its load (`uptime` load average "
