@@ -175,12 +175,6 @@ def aliengo() -> AliengoConstants:
     )
 
 
-def _rx(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
 def leg_fk(joints: np.ndarray, robot: AliengoConstants | None = None) -> np.ndarray:
     """Foot (toe-centre) positions in the body frame.
 

@@ -33,7 +33,7 @@ def test_compiled_step_reproduces_the_numpy_step(monkeypatch):
     def numpy_net(self, *a, **k):
         init(self, *a, **k)
         # batches too; the toe clearance (after this recording) off, the v1 model has no jump
-        self.config = dataclasses.replace(self.config, numpy_max_batch=64, toe_clearance=False)
+        self.config = dataclasses.replace(self.config, compiled_max_batch=64, toe_clearance=False)
         net = NumpyMANN(self.model)
         self._np_net = lambda X: net(X).astype(np.float64)
 

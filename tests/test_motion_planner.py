@@ -7,15 +7,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given, settings as hsettings, strategies as st
 
 import armp_nav
 import navmesh
 from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError
-from armp_nav.motion.blending import BlendSigmas, blend, blend_directions
+from armp_nav.motion.blending import BlendSigmas
 from armp_nav.motion.commands import HORIZON, heading_targets, path_targets, velocity_targets
 from armp_nav.motion.planner import ARMP, ARMPConfig
 from armp_nav.motion.train import TrainConfig, train
 from armp_nav.robot import aliengo
+from oracles import path as path_oracle
+from oracles.blending import blend, blend_directions
 from test_motion_data import synthetic_library
 
 SPECS = [dict(vx=0.4, vy=0.0, wz=0.0, seconds=3.0), dict(vx=0.2, vy=0.0, wz=0.5, seconds=3.0),
@@ -126,7 +129,7 @@ def test_torch_and_numpy_networks_agree(model_path, room):
     starts = np.array([[1.0, 1.0, 0.0], [2.0, 1.5, 0.0]])
     out = []
     for nb in (8, 0):  # numpy for the batch of 2, then torch
-        p = ARMP.load(model_path, ARMPConfig(numpy_max_batch=nb))
+        p = ARMP.load(model_path, ARMPConfig(compiled_max_batch=nb))
         p.reset(position=starts, yaw=[0.0, 0.5], navmesh=room)
         for _ in range(10):
             f = p.step(armp_nav.VelocityCommand(0.3, 0.0, 0.1))
@@ -384,3 +387,81 @@ def test_forward_probes_read_the_navmesh_ahead(scene):
     far = np.min(np.abs(x[:, None] - edges[None, :]), 1) > 0.08  # navmesh cells blur the edges
     np.testing.assert_allclose(probe[far], want_fn(x[far]) - origin_z, atol=0.02)
     assert (probe.max() - probe.min() > 0.55) if scene == "two_story_house" else probe[-1] < 0.05
+
+
+# ---------------------------------------------------------------------- PathCommand
+_paths = st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3), st.sampled_from([0.0, 1e-3, 1.0])),
+                  min_size=1, max_size=40)
+
+
+@given(steps=_paths, q=st.tuples(st.floats(-5, 5), st.floats(-5, 5)), lo=st.floats(0, 1), span=st.floats(0, 2),
+       s=st.lists(st.floats(-1, 2), min_size=1, max_size=8))
+@hsettings(max_examples=300, deadline=None)
+def test_path_queries_equal_the_whole_path_oracle(steps, q, lo, span, s):
+    """``PathCommand.at`` / ``project`` read only the points near the query; the answers
+    are those of the O(m) code over the whole path (tests/oracles/path.py), bit for bit:
+    random polylines with long, short (1 mm) and repeated points, windows anywhere
+    (past the end too) and the whole path."""
+    scale = np.array([v[2] for v in steps])[:, None]
+    pts = np.column_stack([np.cumsum(np.array([v[:2] for v in steps]) * scale, axis=0), np.zeros(len(steps))])
+    cmd = armp_nav.PathCommand(pts, 0.3)
+    L, xy = cmd.length, np.array(q)
+    for s_lo, s_hi in ((0.0, L), (lo * L, lo * L + span), (lo * L, lo * L), (L, L + 1.0)):
+        assert cmd.project(xy, s_lo, s_hi) == path_oracle.project(cmd.points, cmd.cum, xy, s_lo, s_hi)
+    sq = np.array(s) * L
+    np.testing.assert_array_equal(cmd.at(sq), path_oracle.at(cmd.points, cmd.cum, sq))
+    np.testing.assert_array_equal(cmd.at(sq[0]), path_oracle.at(cmd.points, cmd.cum, sq[0]))
+
+
+def test_a_long_path_gives_the_targets_of_the_whole_path_oracle(monkeypatch):
+    """A 4,000-point path walked by the planner's own calls (progress searched ahead,
+    then the targets) gives the targets the whole-path oracle gives."""
+    t = np.linspace(0.0, 6 * np.pi, 4000)
+    pts = np.column_stack([t * np.cos(t) * 0.3, t * np.sin(t) * 0.3, np.zeros_like(t)])
+    cmd = armp_nav.PathCommand(pts, 0.5)
+    s_new = s_old = 0.0
+    got, want = [], []
+    for k in range(0, 4000, 97):
+        xy = pts[k, :2] + 0.05
+        s_new = max(s_new, cmd.project(xy, s_new, s_new + 1.0))
+        got.append(np.concatenate([a.ravel() for a in path_targets(cmd, 0.3 * k, s_new)]))
+    with monkeypatch.context() as m:
+        m.setattr(armp_nav.PathCommand, "at", lambda self, s: path_oracle.at(self.points, self.cum, s))
+        m.setattr(armp_nav.PathCommand, "project",
+                  lambda self, xy, lo, hi: path_oracle.project(self.points, self.cum, xy, lo, hi))
+        for k in range(0, 4000, 97):
+            xy = pts[k, :2] + 0.05
+            s_old = max(s_old, cmd.project(xy, s_old, s_old + 1.0))
+            want.append(np.concatenate([a.ravel() for a in path_targets(cmd, 0.3 * k, s_old)]))
+    assert s_new == s_old > 0.5 * cmd.length
+    np.testing.assert_array_equal(np.array(got), np.array(want))
+
+
+def test_a_path_whose_end_cannot_be_reached_is_flagged():
+    """Frame.path_unreachable: in the two-storey house, the navmesh path to a point on the
+    upper floor is followed (False); a straight path to the same point, which walks under
+    it on the ground floor, and a path ending outside the house are flagged from their
+    first frame on; under a velocity command nothing is; the flag returns with the command."""
+    from armp_nav import scenes
+    from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
+    from armp_nav.motion.model import MANN, ModelConfig
+
+    nm = navmesh.NavMesh.load(scenes.SCENES_DIR / "two_story_house.navmesh")
+    start, upper = np.array([1.0, 1.0, 0.0]), np.array([2.16, 3.89, 1.68])
+    assert np.isfinite(nm.height_at(upper)) and np.isfinite(nm.height_at(upper * [1, 1, 0]))  # floor under it
+    ok = armp_nav.PathCommand(nm.find_path(start, upper).points, 0.3)
+    under = armp_nav.PathCommand(np.stack([start, upper]), 0.3)
+    outside = armp_nav.PathCommand(np.stack([start, start + [-5.0, 0.0, 0.0]]), 0.3)
+    cfg = ModelConfig(n_in=INPUT.size, n_out=OUTPUT.size, n_gating_in=len(GATING_INDEX), hidden=(8, 8))
+    p = ARMP(MANN(cfg, GATING_INDEX))
+    assert p.reset(position=np.stack([start] * 3), yaw=np.zeros(3), navmesh=nm).path_unreachable.tolist() == [False] * 3
+    cmds = [ok, under, outside]
+    assert p.step(cmds).path_unreachable.tolist() == [False, True, True]
+    assert p.step(cmds).path_unreachable.tolist() == [False, True, True]
+    assert not p.step(armp_nav.VelocityCommand(0.2)).path_unreachable.any()
+    assert p.step([ok, armp_nav.VelocityCommand(), outside]).path_unreachable.tolist() == [False, False, True]
+    single = ARMP(p.model)
+    single.reset(position=start, navmesh=nm)
+    assert single.step(under).path_unreachable is True
+    single.reset(position=start)  # without a navmesh nothing constrains the path
+    assert single.step(under).path_unreachable is False

@@ -7,7 +7,9 @@ For z in [0, 1] s after now::
 with t' the network's predicted future and t^ the command's target (already held
 on the navmesh). Separate sigmas for position, direction and velocity: a small
 sigma follows the command sooner, a large one trusts the prediction longer.
-Directions are renormalised after blending.
+Directions are renormalised after blending. The blend itself runs inside the
+planner's compiled step (``_kernels.traj_inputs``); its numpy reference lives with
+the tests (``tests/oracles/blending.py``).
 """
 
 from __future__ import annotations
@@ -40,25 +42,4 @@ def blend_weight(z: np.ndarray, sigma: float) -> np.ndarray:
     return np.clip(z, 0.0, 1.0) ** sigma
 
 
-def blend(pred: np.ndarray, target: np.ndarray, z: np.ndarray, sigma: float) -> np.ndarray:
-    """(1 - z^sigma) pred + z^sigma target. pred, target : (n, Z, d); z : (Z,)."""
-    w = blend_weight(z, sigma)[None, :, None]
-    return (1.0 - w) * pred + w * target
-
-
-def blend_directions(pred: np.ndarray, target: np.ndarray, z: np.ndarray, sigma: float) -> np.ndarray:
-    """Blend unit vectors (n, Z, 2) and renormalise; a degenerate blend keeps the target."""
-    d = blend(pred, target, z, sigma)
-    n = np.linalg.norm(d, axis=-1, keepdims=True)
-    return np.where(n > 1e-6, d / np.maximum(n, 1e-12), target)
-
-
-def blend_trajectory(pred: dict[str, np.ndarray], target: dict[str, np.ndarray], z: np.ndarray,
-                     sigmas: BlendSigmas) -> dict[str, np.ndarray]:
-    """Blend {pos, dir, vel} (each (n, Z, 2), same frame) of prediction and target."""
-    return {"pos": blend(pred["pos"], target["pos"], z, sigmas.position),
-            "dir": blend_directions(pred["dir"], target["dir"], z, sigmas.direction),
-            "vel": blend(pred["vel"], target["vel"], z, sigmas.velocity)}
-
-
-__all__ = ["BlendSigmas", "blend_weight", "blend", "blend_directions", "blend_trajectory"]
+__all__ = ["BlendSigmas", "blend_weight"]

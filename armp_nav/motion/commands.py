@@ -87,6 +87,10 @@ class PathCommand:
     max_turn_rate: float = 0.8
     turn_in_place: float = float(np.radians(60.0))
     cum: np.ndarray = field(init=False, repr=False)  # (m,) arc length at each point (xy)
+    # per segment j (points j -> j + 1), computed once so that a query touches only the
+    # segments near it: start xy, direction b - a, squared length (>= 1e-12), its root, and
+    # the running max of where each segment ends (cum_j + length_j), for the binary searches
+    _seg: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         try:
@@ -116,29 +120,52 @@ class PathCommand:
         cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1))]
         cum.setflags(write=False)
         object.__setattr__(self, "cum", cum)
+        a = np.ascontiguousarray(p[:-1, :2])
+        ab = np.ascontiguousarray(p[1:, :2] - a)
+        L2 = np.maximum((ab ** 2).sum(1), 1e-12)
+        seg_len = np.sqrt(L2)
+        seg_hi = np.maximum.accumulate(cum[:-1] + seg_len) if len(a) else np.zeros(0)
+        cols = (np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]))
+        object.__setattr__(self, "_seg", (a, ab, L2, seg_len, seg_hi, np.ascontiguousarray(cum[:-1])) + cols)
 
     @property
     def length(self) -> float:
         return float(self.cum[-1])
 
     def at(self, s: np.ndarray) -> np.ndarray:
-        """(..., 2) xy at arc lengths ``s`` (clamped to the path)."""
+        """(..., 2) xy at arc lengths ``s`` (clamped to the path): linear interpolation
+        between the points around them (only those: the cost does not grow with m)."""
         if len(self.points) == 1:
             return np.broadcast_to(self.points[0, :2], np.shape(s) + (2,)).copy()
         s = np.clip(s, 0.0, self.length)
-        x = np.interp(s, self.cum, self.points[:, 0])
-        y = np.interp(s, self.cum, self.points[:, 1])
+        cum, px, py = self.cum, self._seg[6], self._seg[7]
+        lo = max(int(np.searchsorted(cum, np.min(s), "right")) - 1, 0)  # last point at or before min(s)
+        hi = int(np.searchsorted(cum, np.max(s), "left")) + 1  # past the first point at or after max(s)
+        x = np.interp(s, cum[lo:hi], px[lo:hi])
+        y = np.interp(s, cum[lo:hi], py[lo:hi])
         return np.stack([x, y], -1)
 
     def project(self, xy: np.ndarray, s_lo: float, s_hi: float) -> float:
-        """Arc length of the point of the path within [s_lo, s_hi] nearest ``xy (2,)``."""
+        """Arc length of the point of the path within [s_lo, s_hi] nearest ``xy (2,)``
+        (the first such point in the path's order on a tie).
+
+        Each segment's nearest point, clipped to [s_lo, s_hi], is a candidate; a segment
+        that ends by ``s_lo`` can only give ``s_lo`` and one that starts at ``s_hi`` or later
+        only ``s_hi``, so those stand in as one candidate each, in the same order, and only
+        the segments between them (binary search) are measured: the answer is that of all
+        segments, at a cost that grows with the window, not with the path."""
         if len(self.points) == 1:
             return 0.0
-        a, b = self.points[:-1, :2], self.points[1:, :2]
-        ab = b - a
-        L2 = np.maximum((ab ** 2).sum(1), 1e-12)
-        u = np.clip(((xy - a) * ab).sum(1) / L2, 0.0, 1.0)
-        s = self.cum[:-1] + u * np.sqrt(L2)
+        if s_hi <= s_lo:  # every candidate is clipped to s_hi
+            return float(s_hi)
+        a, ab, L2, seg_len, seg_hi, seg_lo = self._seg[:6]
+        m = len(a)
+        j0 = int(np.searchsorted(seg_hi, s_lo, "right"))  # segments before j0 end by s_lo
+        j1 = int(np.searchsorted(seg_lo, s_hi, "left"))  # segments from j1 on start at s_hi or later
+        u = np.clip(((xy - a[j0:j1]) * ab[j0:j1]).sum(1) / L2[j0:j1], 0.0, 1.0)
+        s = seg_lo[j0:j1] + u * seg_len[j0:j1]
+        if j0 > 0 or j1 < m:
+            s = np.concatenate([[s_lo] if j0 > 0 else [], s, [s_hi] if j1 < m else []])
         s = np.clip(s, s_lo, s_hi)
         d = np.linalg.norm(self.at(s) - xy, axis=1)
         return float(s[int(np.argmin(d))])

@@ -1,8 +1,9 @@
 """Motion library (npz, :mod:`armp_nav.trajopt.library`) -> training pairs (X, Y).
 
 The helpers here (:func:`ground_ref`, :func:`terrain_points`, :func:`traj_blocks`,
-:func:`smooth_velocity`) are shared with the runtime planner, so training and
-run-time features are computed by the same code. Terrain heights come from the
+:func:`smooth_velocity`) compute the features the run-time planner's kernels compute
+on the navmesh (what both share, the layout, ``SMOOTH_FRAMES`` and ``heading_vec``,
+lives in :mod:`.features`; the planner imports nothing from here). Terrain heights come from the
 library's terrain description (``Library.terrain(i).height``), which gives the
 exact height under any point; at run time they come from the navmesh.
 """
@@ -17,23 +18,12 @@ import numpy as np
 from armp_nav.errors import LibraryFileError
 from armp_nav.motion import frames as fr
 from armp_nav.motion.features import (
-    FUTURE_OFFSETS, GROUND_SAMPLES, INPUT, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE, TERRAIN_LATERAL,
+    FUTURE_OFFSETS, GROUND_SAMPLES, INPUT, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, SMOOTH_FRAMES, STATE, TERRAIN_LATERAL,
+    heading_vec,
 )
-
-SMOOTH_FRAMES = 9
-"""Centred moving-average width (frames) of the trajectory velocities."""
 
 HeightFn = Callable[[np.ndarray], np.ndarray]
 """(..., 2) world xy -> (...,) terrain height (NaN where unknown)."""
-
-
-def heading_vec(yaw: np.ndarray) -> np.ndarray:
-    """(...,) -> (..., 2) unit heading vectors."""
-    c = np.cos(yaw)
-    out = np.empty(np.shape(c) + (2,), dtype=np.result_type(c))
-    out[..., 0] = c
-    out[..., 1] = np.sin(yaw)
-    return out
 
 
 def ground_ref(height: HeightFn, base_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:

@@ -48,8 +48,20 @@ PROBE_AHEAD = np.linspace(0.0, 1.0, 21)
 """(21,) distances (m, along the heading from the base) of the forward terrain probes."""
 GROUND_SAMPLES = np.linspace(-0.3, 0.3, 9)
 """(9,) offsets (m, along the heading) averaged into the frame's ground height."""
+SMOOTH_FRAMES = 9
+"""Centred moving-average width (frames) of the trajectory velocities."""
 N_LEGS = 4
 LEG_MIRROR = np.array([1, 0, 3, 2])  # FR<->FL, RR<->RL
+
+
+def heading_vec(yaw: np.ndarray) -> np.ndarray:
+    """(...,) rad -> (..., 2) unit heading vectors (cos, sin), in the yaw's frame (the
+    ``traj_dir`` feature before it is rotated into the local frame)."""
+    c = np.cos(yaw)
+    out = np.empty(np.shape(c) + (2,), dtype=np.result_type(c))
+    out[..., 0] = c
+    out[..., 1] = np.sin(yaw)
+    return out
 
 
 @dataclass(frozen=True)
@@ -220,4 +232,5 @@ def input_layout(n_in: int) -> Layout:
                      + "; ".join(lay.describe() for lay in INPUT_LAYOUTS))
 
 __all__ = ["Block", "Layout", "STATE", "INPUT", "INPUT_V1", "INPUT_LAYOUTS", "input_layout", "PROBE_AHEAD", "OUTPUT", "GATING_BLOCKS", "GATING_INDEX", "K", "FPS", "DT",
-           "SAMPLE_OFFSETS", "FUTURE_OFFSETS", "FUTURE_Z", "N_PAST", "NF", "TERRAIN_LATERAL", "GROUND_SAMPLES"]
+           "SAMPLE_OFFSETS", "FUTURE_OFFSETS", "FUTURE_Z", "N_PAST", "NF", "TERRAIN_LATERAL", "GROUND_SAMPLES",
+           "SMOOTH_FRAMES", "heading_vec"]

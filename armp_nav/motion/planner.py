@@ -53,11 +53,10 @@ from armp_nav.motion.blending import BlendSigmas, blend_weight
 from armp_nav.motion.commands import (
     HORIZON, HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
 )
-from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
 from armp_nav.motion.jump import MIN_RISE, JumpTemplate, plan_jumps
 from armp_nav.motion.features import (
-    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE,
-    TERRAIN_LATERAL, input_layout,
+    DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, SMOOTH_FRAMES, STATE,
+    TERRAIN_LATERAL, heading_vec, input_layout,
 )
 from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
 
@@ -84,6 +83,7 @@ _NO_LINKS = (np.zeros(1, dtype=np.int64), np.zeros((1, 4), dtype=np.int64))
 _CLEARANCE_SEARCH = 2.0  # m: NavMesh.distance_to_closest_obstacle's default max_search_radius
 _FUTURE_T = FUTURE_OFFSETS * DT  # s: the future samples' times in the command's target (its frames 1..F)
 _OUT_OFF = _k.output_offsets()
+PATH_END_TOLERANCE = 0.1  # m: a PathCommand's end counts as reached on the navmesh this close (Frame.path_unreachable)
 
 
 def _straight_speed(cmd) -> float:
@@ -109,8 +109,9 @@ class ARMPConfig:
         of its highest stance foot (stairs: the IK height compensation; the network's own
         trunk height is left alone); the lift changes by at most ``max_lift_rate`` m/s.
     max_speed, max_yaw_rate : largest frame motion (m/s, rad/s) accepted from the network (guard).
-    numpy_max_batch : batches up to this size run the compiled float32 network (numba), larger ones
-        torch (which is faster from 2 rows on with this BLAS).
+    compiled_max_batch : batches of up to this many robots run the compiled float32 network
+        (numba, ``_kernels.NumbaMANN``), larger ones the torch model (which is faster from 2
+        rows on with this BLAS).
     path_search : m of path ahead of the current progress searched for the nearest point.
     velocity_feedback : gain on a velocity command's tracking error added to its target
         (0: the paper's open-loop target).
@@ -143,7 +144,7 @@ class ARMPConfig:
     min_stance_clearance: float = 0.28
     max_lift_rate: float = 0.6
     max_yaw_rate: float = 4.0
-    numpy_max_batch: int = 1
+    compiled_max_batch: int = 1
     path_search: float = 1.0
     velocity_feedback: float = 0.0
     recover_after: int = 15
@@ -174,6 +175,12 @@ class ARMPConfig:
         if isinstance(self.recover_after, bool) or not isinstance(self.recover_after, (int, np.integer)) \
                 or self.recover_after < 0:
             raise InvalidConfigError(f"ARMPConfig.recover_after must be an int >= 0 (0: never), got {self.recover_after!r}")
+        if isinstance(self.compiled_max_batch, bool) or not isinstance(self.compiled_max_batch, (int, np.integer)) \
+                or self.compiled_max_batch < 0:
+            raise InvalidConfigError("ARMPConfig.compiled_max_batch must be an int >= 0 (0: always torch), "
+                                     f"got {self.compiled_max_batch!r}")
+        if not (isinstance(self.path_search, (int, float)) and np.isfinite(self.path_search) and self.path_search > 0):
+            raise InvalidConfigError(f"ARMPConfig.path_search must be a finite number > 0 (m), got {self.path_search!r}")
         if not isinstance(self.sigmas, BlendSigmas):
             raise InvalidConfigError(f"ARMPConfig.sigmas must be a BlendSigmas, got {type(self.sigmas).__name__}")
 
@@ -192,7 +199,10 @@ class Frame:
     bool the stance feet held exactly where they were in the previous frame (a stance foot
     in both frames that is not locked slipped: the network's foot drifted more than
     ``ARMPConfig.lock_release`` from it); jumping bool whether the robot's target follows
-    the library's jump (``ARMPConfig.jump``).
+    the library's jump (``ARMPConfig.jump``); path_unreachable bool whether the robot follows
+    a PathCommand it cannot follow to its end on the navmesh -- the end is off the navmesh,
+    on a floor the path does not reach or behind a wall (``ARMP._check_paths``, once per
+    command when a robot first steps with it): following it then stops short of the end.
     """
 
     t: float
@@ -210,6 +220,7 @@ class Frame:
     reach_guarded: np.ndarray
     locked: np.ndarray
     jumping: np.ndarray | bool = False
+    path_unreachable: np.ndarray | bool = False
 
 
 def _mean_ground(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -422,6 +433,8 @@ class ARMP:
         self._count = 0  # frames since reset; slot of frame k is k % _HIST
         self._path_cmd: list = [None] * n
         self._path_s = np.zeros(n)
+        self._path_bad = np.zeros(n, dtype=bool)  # its PathCommand's end is unreachable (_check_paths)
+        self._on_path = np.zeros(n, dtype=bool)  # following a PathCommand in this frame
         self._jump_t0 = np.full(n, np.nan)  # frame of the (planned) take-off, NaN: none
         self._jump_on = np.zeros(n, dtype=bool)  # committed to it
         self._guard_counts = np.zeros((len(GUARD_KINDS), n), dtype=np.int64)
@@ -496,6 +509,8 @@ class ARMP:
         for i in idx:
             self._path_cmd[i] = None
         self._path_s[idx] = 0.0
+        self._path_bad[idx] = False
+        self._on_path[idx] = False
         self._reach_guarded[idx] = False
         self._display_feet[idx] = feet
         self._display_contacts[idx] = True
@@ -544,6 +559,7 @@ class ARMP:
         at = FUTURE_OFFSETS - 1
         first = cmds[0]
         if isinstance(first, VelocityCommand) and all(c is first for c in cmds):
+            self._on_path[:] = False
             vx, vy = self._feedback(np.full(n, first.vx), np.full(n, first.vy), slice(None))
             _k.velocity_targets(xy, yaw, vx, vy, np.full(n, first.yaw_rate), _FUTURE_T, pos, tyaw, vel)
             if self.jump_template is not None:
@@ -563,11 +579,17 @@ class ARMP:
             p, w, v = heading_targets(xy[idx], yaw[idx], *(np.array([getattr(cmds[i], a) for i in idx])
                                                            for a in ("heading", "speed", "max_turn_rate")))
             pos[idx], tyaw[idx], vel[idx] = p[:, at], w[:, at], v[:, at]
-        for i in np.nonzero(kinds == 2)[0]:
+        on_path = kinds == 2
+        self._on_path[:] = on_path
+        new = [i for i in np.nonzero(on_path)[0] if self._path_cmd[i] is not cmds[i]]
+        for i in new:
             c = cmds[i]
-            if self._path_cmd[i] is not c:
-                self._path_cmd[i] = c
-                self._path_s[i] = c.project(xy[i], 0.0, c.length)
+            self._path_cmd[i] = c
+            self._path_s[i] = c.project(xy[i], 0.0, c.length)
+        if new:
+            self._check_paths(np.array(new))
+        for i in np.nonzero(on_path)[0]:
+            c = cmds[i]
             s = self._path_s[i]
             self._path_s[i] = s = max(s, c.project(xy[i], s, s + self.config.path_search))
             p, w, v = path_targets(c, float(yaw[i]), s)
@@ -575,6 +597,36 @@ class ARMP:
         if self.jump_template is not None:
             self._jump_targets(cmds, pos, tyaw, vel)
         return pos, tyaw, vel
+
+    def _check_paths(self, idx: np.ndarray) -> None:
+        """``Frame.path_unreachable`` of robots ``idx``, which have just taken up a new
+        PathCommand (at progress ``_path_s``): its end has no navigable surface within 0.5 m
+        of its height (``NavMesh.height_at``), or a walk on the navmesh from the robot's anchor to its
+        point on the path and on through the path's later points (``try_step``, sliding)
+        stops more than ``PATH_END_TOLERANCE`` (3D) from the navmesh's point under the end:
+        the end is on a floor the path does not reach, or behind a wall. Without a navmesh
+        nothing is unreachable."""
+        nm = self._ground.nm
+        if nm is None:
+            self._path_bad[idx] = False
+            return
+        cmds = [self._path_cmd[i] for i in idx]
+        end = np.array([c.points[-1] for c in cmds])
+        h = nm.height_at(end)
+        legs = []
+        for i, c in zip(idx, cmds):
+            s = float(self._path_s[i])
+            legs.append(np.vstack([c.at(np.array([s])), c.points[np.searchsorted(c.cum, s, "right"):, :2]]))
+        n_legs = np.array([len(w) for w in legs])
+        way = np.zeros((len(idx), n_legs.max(), 3))
+        for k, w in enumerate(legs):
+            way[k, :len(w), :2] = w
+        walk = self._anchor[idx].copy()
+        for j in range(way.shape[1]):
+            act = n_legs > j
+            walk[act] = nm.try_step(walk[act], way[act, j])
+        miss = np.linalg.norm(walk - np.column_stack([end[:, :2], h]), axis=1)
+        self._path_bad[idx] = ~(np.isfinite(h) & (miss <= PATH_END_TOLERANCE))
 
     def _jump_targets(self, cmds: list, pos: np.ndarray, tyaw: np.ndarray, vel: np.ndarray) -> None:
         """The jump (``ARMPConfig.jump``): robots walking straight at a box the probes see
@@ -623,7 +675,7 @@ class ARMP:
         return vx + ex, vy + ey
 
     def _network(self, X: np.ndarray) -> np.ndarray:
-        if X.shape[0] <= self.config.numpy_max_batch:
+        if X.shape[0] <= self.config.compiled_max_batch:
             return self._np_net(X)
         import torch
 
@@ -719,6 +771,7 @@ class ARMP:
         quat = self._quat.copy()
         feet = self._display_feet
         s = (lambda a: a[0]) if self._single else (lambda a: a)
+        unreach = self._path_bad & self._on_path
         return Frame(t=self.t, base_pos=s(self._display_base.copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
                      base_angvel=s(w["base_angvel"].copy()), feet_pos=s(feet.copy()),
                      contacts=s(self._display_contacts.copy()), joint_angles=s(joints),
@@ -726,7 +779,8 @@ class ARMP:
                      guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
                      guard_events=int(events[0]) if self._single else events,
                      reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()),
-                     jumping=bool(self._jump_on[0]) if self._single else self._jump_on.copy())
+                     jumping=bool(self._jump_on[0]) if self._single else self._jump_on.copy(),
+                     path_unreachable=bool(unreach[0]) if self._single else unreach)
 
 
 __all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS"]
