@@ -6,10 +6,21 @@ are z-up metres::
     import navmesh
     nm = navmesh.bake("scene.glb", navmesh.NavMeshSettings(agent_radius=0.3))
     nm.find_path(a, b).geodesic_distance
+
+Layout: :mod:`~navmesh.settings` (what a bake takes, ranges and caps), :mod:`~navmesh.meshio`
+(scene files -> z-up triangles), :mod:`~navmesh.heightfield` (the bake), :mod:`~navmesh.bake`,
+:mod:`~navmesh.navmesh` (the :class:`NavMesh` facade over :mod:`~navmesh.pathfind`,
+:mod:`~navmesh.visibility` and :mod:`~navmesh.fileio`), :mod:`~navmesh.validate` (the argument
+checks every query makes), :mod:`~navmesh.raycast` (vertical rays into a scene),
+:mod:`~navmesh.kernels` (the public array views and compiled queries for other compiled code,
+over the private numba kernels of :mod:`~navmesh._kernels`), :mod:`~navmesh.errors`.
 """
 
 from navmesh.bake import bake
 from navmesh.errors import (
+    BakeTooLargeError,
+    DetourNavMeshFileError,
+    InvalidArgumentError,
     InvalidPointError,
     InvalidSettingsError,
     NavMeshError,
@@ -32,6 +43,9 @@ __all__ = [
     "load_scene",
     "to_triangles",
     "NavMeshError",
+    "BakeTooLargeError",
+    "DetourNavMeshFileError",
+    "InvalidArgumentError",
     "InvalidPointError",
     "InvalidSettingsError",
     "NavMeshFileError",

@@ -17,7 +17,9 @@ searches: a cell or block is skipped only when its box is farther than the best
 answer found, and the search stops when no unsearched ring can be nearer.
 
 Kernels are compiled on first use and cached on disk (``cache=True``); there are
-few of them, each taking the navmesh arrays it needs as arguments.
+few of them, each taking the navmesh arrays it needs as arguments (the fields of the
+views in :mod:`navmesh.kernels`, which is how code outside this package reaches them).
+The module is one idea -- the compiled queries -- and so stays one file.
 """
 
 from __future__ import annotations
@@ -423,7 +425,8 @@ PRM_SIZE = 26
 
 @numba.njit(**_HELPER)
 def _sx_locate(x, y, z, ox, oy, cs, nx, ny, col_start, zs, rect):
-    """``ScalarIndex.locate``: rectangle of the span nearest z within 0.5 m (the last of equals)."""
+    """The oracle's ``ScalarIndex.locate`` (tests/oracles): the rectangle of the span nearest z
+    within 0.5 m (the last of equals)."""
     ix = _cell(x, ox, cs, nx)
     iy = _cell(y, oy, cs, ny)
     if ix < 0 or iy < 0:
@@ -439,7 +442,7 @@ def _sx_locate(x, y, z, ox, oy, cs, nx, ny, col_start, zs, rect):
 
 @numba.njit(**_HELPER)
 def _steady_rect(x, y, z, ox, oy, cs, nx, ny, col_start, zs, rect):
-    """``ScalarIndex.steady_rect`` with -2 for None."""
+    """The oracle's ``ScalarIndex.steady_rect`` with -2 for None."""
     fx = (x - ox) / cs
     fy = (y - oy) / cs
     fx -= math.floor(fx)
@@ -471,7 +474,7 @@ def _portal(g, along, tol, gstart, por, pnb):
 
 @numba.njit(**_JIT)
 def _walk(a0, a1, a2, b0, b1, b2, ra, rb, prm, nx, ny, col_start, zs, rect, box, gstart, por, pnb):
-    """``ScalarIndex.walk`` (ra / rb -2 for None)."""
+    """The oracle's ``ScalarIndex.walk`` (ra / rb -2 for None)."""
     ox, oy, cs, eps, tol = prm[_P_OX], prm[_P_OY], prm[_P_CS], prm[_P_EPS], prm[_P_TOL]
     half, two = prm[_P_HALF], prm[_P_TWO]
     inf = math.inf

@@ -10,7 +10,7 @@ from navmesh import heightfield
 from navmesh.errors import BakeTooLargeError, InvalidSettingsError, NothingWalkableError
 from navmesh.meshio import SceneLike, to_triangles
 from navmesh.navmesh import NavMesh
-from navmesh.settings import MAX_GRID_COLUMNS, MAX_SURFACE_SAMPLES, NavMeshSettings
+from navmesh.settings import MAX_GRID_COLUMNS, MAX_SURFACE_SAMPLES, RANGES, NavMeshSettings
 
 #: the largest product of grid columns and height bins (the voxel keys are int64)
 _MAX_VOXEL_KEYS = float(1 << 62)
@@ -21,10 +21,13 @@ def check_size(size: heightfield.BakeSize, settings: NavMeshSettings, name: str)
     cs, ch = settings.cell_size, settings.cell_height
     if not size.columns <= MAX_GRID_COLUMNS:
         ext = (size.nx - 4) * cs, (size.ny - 4) * cs
+        need = cs * (size.columns / MAX_GRID_COLUMNS) ** 0.5
+        fix = (f"raise cell_size (to at least {need:.3g} m)" if need <= RANGES["cell_size"][1]
+               else "bake a smaller part of the scene (no cell_size in range is coarse enough)")
         raise BakeTooLargeError(
             f"baking {name} ({ext[0]:.4g} m x {ext[1]:.4g} m in xy) at cell_size={cs:g} m needs a grid of "
             f"{size.columns:.3g} columns, over the cap of {MAX_GRID_COLUMNS} (navmesh.settings.MAX_GRID_COLUMNS); "
-            f"raise cell_size (to at least {cs * (size.columns / MAX_GRID_COLUMNS) ** 0.5:.3g} m) or bake a smaller scene")
+            f"{fix}")
     if not size.samples <= MAX_SURFACE_SAMPLES:
         raise BakeTooLargeError(
             f"baking {name} at cell_size={cs:g} m, cell_height={ch:g} m samples its triangles at {size.samples:.3g} "

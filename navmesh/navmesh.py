@@ -172,7 +172,6 @@ class NavMesh:
         return LinkArrays(as_kernel_array(s.col, np.int64), as_kernel_array(s.links.reshape(-1, 4), np.int64))
 
     # ------------------------------------------------------------------ locating
-
     def _locate(self, pts: np.ndarray, max_dz: float) -> np.ndarray:
         """Span containing each point's xy whose surface is nearest its z within max_dz; -1 none."""
         pts = _c_points(pts)

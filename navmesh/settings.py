@@ -23,8 +23,8 @@ RANGES = {
 #: (4096 x 4096: 200 m x 200 m at 5 cm cells)
 MAX_GRID_COLUMNS = 1 << 24
 
-#: ... or a scene whose triangles it would sample at more points than this (about 100 bytes each
-#: at the peak of the bake: ~3 GiB)
+#: ... or a scene whose triangles it would sample at more points than this (about 110 bytes each
+#: at the peak of the bake: ~3.5 GiB; the two-story house samples 1.8 million)
 MAX_SURFACE_SAMPLES = 1 << 25
 
 

@@ -66,6 +66,14 @@ def _navmesh() -> navmesh.NavMesh:
     return _NM
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _warm():
+    """Bake the scene and compile the kernels before any example's deadline counts."""
+    _navmesh()
+    _surface()
+    _file_bytes()
+
+
 # ----------------------------------------------------------------------------- strategies
 
 _coord = st.one_of(
@@ -372,22 +380,17 @@ _FILE = None
 
 
 def _file_bytes() -> tuple[bytes, dict]:
+    """A small navmesh file as bytes, and its arrays."""
     global _FILE
     if _FILE is None:
-        nm = navmesh.bake(_box([0, 0, -0.1], [2, 1.5, 0]))
-        buf = io.BytesIO()
-        from navmesh import fileio
-
         import tempfile
         from pathlib import Path
 
+        nm = navmesh.bake(_box([0, 0, -0.1], [2, 1.5, 0]))
         with tempfile.TemporaryDirectory() as d:
-            path = Path(d) / "x.navmesh"
-            fileio.write(path, nm.grid, nm._spans, nm._island, nm.settings, nm.source)
-            raw = path.read_bytes()
+            raw = nm.save(Path(d) / "x.navmesh").read_bytes()
         with np.load(io.BytesIO(raw), allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-        del buf
         _FILE = (raw, arrays)
     return _FILE
 

@@ -177,7 +177,7 @@ def test_a_5_km_triangle_is_refused_before_allocating():
     big = trimesh.Trimesh(vertices=[[0, 0, 0], [5000, 0, 0], [0, 5000, 0]], faces=[[0, 1, 2]], process=False)
     tracemalloc.start()
     try:
-        with pytest.raises(BakeTooLargeError, match=r"1e\+10 columns.*MAX_GRID_COLUMNS.*raise cell_size"):
+        with pytest.raises(BakeTooLargeError, match=r"1e\+10 columns.*MAX_GRID_COLUMNS.*bake a smaller part"):
             navmesh.bake(big)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -188,6 +188,8 @@ def test_a_5_km_triangle_is_refused_before_allocating():
 def test_a_millimetre_cell_on_a_room_is_refused_naming_the_setting():
     with pytest.raises(BakeTooLargeError, match=r"cell_size=0.001 m.*MAX_SURFACE_SAMPLES.*raise cell_size"):
         navmesh.bake(_room(), NavMeshSettings(cell_size=0.001))
+    with pytest.raises(BakeTooLargeError, match=r"MAX_GRID_COLUMNS; raise cell_size \(to at least 0.0733 m\)"):
+        navmesh.bake(trimesh.creation.box(bounds=[[0, 0, -0.1], [300, 300, 0]]))
     assert issubclass(BakeTooLargeError, InvalidSettingsError)
 
 
