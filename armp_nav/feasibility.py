@@ -264,25 +264,15 @@ def evaluate(
 
 
 def library_motions(path: str, ids=None):
-    """Yield (traj_id, motion dict, terrain height function) from a motion library file."""
-    import json
+    """Yield (traj_id, motion dict, terrain height function) from a motion library file
+    (read by :func:`armp_nav.trajopt.library_file.load_library`, which validates it)."""
+    from armp_nav.trajopt.library_file import load_library
 
-    from armp_nav.trajopt.terrain import Terrain
-
-    data = np.load(path, allow_pickle=False)
-    meta = json.loads(str(data["meta_json"]))
-    tid = data["traj_id"]
-    for k in range(int(tid.max()) + 1) if ids is None else ids:
-        m = tid == k
-        motion = {key: data[key][m] for key in ("base_pos", "base_quat", "feet_pos", "contacts")}
-        terr = meta[k].get("terrain", {}) if k < len(meta) else {}
-        terrain = Terrain(
-            kind=terr.get("kind", "flat"),
-            slope=tuple(terr.get("slope", (0.0, 0.0))),
-            edges=tuple(terr.get("edges", ())),
-            rises=tuple(terr.get("rises", ())),
-        ) if terr else Terrain("flat")
-        yield k, motion, (lambda p, t=terrain: t.height(np.asarray(p)[:, :2]))
+    lib = load_library(path)
+    for k in range(len(lib.meta)) if ids is None else ids:
+        fr = lib.trajectory(k)
+        motion = {key: fr[key] for key in ("base_pos", "base_quat", "feet_pos", "contacts")}
+        yield k, motion, (lambda p, t=lib.terrain(k): t.height(np.asarray(p)[:, :2]))
 
 
 def motion_from_frames(base_pos, base_quat, feet_pos, contacts) -> dict:

@@ -45,7 +45,7 @@ def _build(args: argparse.Namespace) -> int:
     print(json.dumps({k: summary[k] for k in keys}))
     from pathlib import Path
 
-    from armp_nav.trajopt.library import library_manifest
+    from armp_nav.trajopt.library_file import library_manifest
 
     manifest = Path(str(args.out) + ".manifest.json")
     manifest.write_text(json.dumps(library_manifest(args.out), indent=1))
@@ -54,7 +54,7 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from armp_nav.trajopt.library import load_library
+    from armp_nav.trajopt.library_file import load_library
     from armp_nav.trajopt.plot import plot_trajectory
 
     lib = load_library(args.path)

@@ -134,7 +134,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     """Train and write ``out`` (best-validation model + manifest). Returns the manifest."""
     from tqdm import tqdm
 
-    from armp_nav.trajopt.library import load_library
+    from armp_nav.trajopt.library_file import load_library
 
     t_start = time.perf_counter()
     device = _resolve_device(cfg.device)

@@ -16,7 +16,7 @@ from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import LEG_NAMES, leg_ik
 from armp_nav.trajopt.gaits import GAIT_NAMES
 from armp_nav.trajopt.legs import leg_clearances, obstacle_box
-from armp_nav.trajopt.library import load_library
+from armp_nav.trajopt.library_file import load_library
 
 JUMP_PHASES = ("take-off", "flight 1 (front legs over)", "straddle (mid stance)", "flight 2 (hind legs over)",
                "landing")

@@ -1,31 +1,6 @@
 """Motion-library builder: randomised tasks -> stitched SRBD windows -> one npz file.
 
-File format (``format_version`` 1, numpy ``.npz``, all frames at ``fps`` = 30)::
-
-    format_version  ()        int   1
-    fps             ()        float 30
-    traj_id         (N,)      int   trajectory of each frame (0..n_traj-1, frames contiguous)
-    base_pos        (N, 3)    world, trunk-frame origin, m
-    base_quat       (N, 4)    world, (x, y, z, w)
-    base_vel        (N, 3)    world, trunk origin velocity, m/s
-    base_angvel     (N, 3)    world, rad/s
-    feet_pos        (N, 4, 3) world, toe-sphere centres (FR, FL, RR, RL), m
-    feet_vel        (N, 4, 3) world, m/s (forward differences, last frame repeated)
-    feet_force      (N, 4, 3) world, ground reaction on each foot, N
-    contacts        (N, 4)    bool
-    phase           (N,)      gait phase in [0, 1)
-    gait            (N,)      int index into ``gait_names``
-    terrain_heights (N, S)    terrain height minus the base's ground height at the
-                              ``terrain_offsets (S, 2)`` points of the robot's local
-                              frame (x along heading, y left), m
-    command         (N, 3)    the window's command (vx, vy, yaw rate), local frame
-    gait_names      (G,)      str
-    meta_json       ()        str, JSON list, one dict per trajectory: gait(s),
-                              terrain (kind, edges, rises, slope), seed, windows,
-                              frames, solve statistics (per window: status,
-                              iterations, seconds), ``mirrored`` (bool) and
-                              ``mirrored_of`` (traj_id of the original, -1)
-    build_json      ()        str, JSON: LibraryConfig, TrajOptConfig, totals
+The file it writes: :mod:`armp_nav.trajopt.library_file` (format, validated loader).
 
 Trajectories are lists of windows (``window_s`` seconds each) solved in order,
 each starting from the previous window's final knot (position, velocity,
@@ -68,13 +43,15 @@ from armp_nav.interrupts import stop_on_signals
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
+from armp_nav.trajopt.library_file import (  # the file it writes; re-exported for the builder's callers
+    FORMAT_VERSION, Library, library_manifest, load_library, terrain_of,
+)
 from armp_nav.trajopt.mirror import mirror_frames
 from armp_nav.trajopt.srbd import (
     SolveResult, StartState, TrajOptConfig, rotation_zyx, solve_window, uses_leg_clearance,
 )
 from armp_nav.trajopt.terrain import BOX_DEPTH, Terrain, make_terrain
 
-FORMAT_VERSION = 1
 SOLVER_VERSION = 9  # bump when a change to the problem invalidates cached windows
 TERRAIN_OFFSETS = np.array([(x, y) for x in (-0.4, 0.0, 0.4, 0.8, 1.2) for y in (-0.2, 0.0, 0.2)])
 TASK_KINDS = ("locomotion", "turn", "slope", "stairs_up", "stairs_down", "jump")
@@ -570,7 +547,7 @@ def _build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig, progress: 
         m = dict(r["meta"], mirrored=False, mirrored_of=-1, stats={k: v for k, v in r["stats"].items()})
         keep(fr, m)
         if cfg.mirror:
-            terrain = _terrain_of(m["terrain"])
+            terrain = terrain_of(m["terrain"])
             fm, tm = mirror_frames(fr, terrain, GAIT_NAMES, TERRAIN_OFFSETS)
             if not check_frames(fm, tm, tcfg).ok:
                 mirror_dropped += 1
@@ -631,88 +608,7 @@ def _feet_vel(feet: np.ndarray, tid: np.ndarray, dt: float) -> np.ndarray:
     return v
 
 
-@dataclass
-class Library:
-    """A loaded library file; ``trajectory(i)`` returns one trajectory's frames."""
-
-    arrays: dict[str, np.ndarray]
-    meta: list[dict]
-    build: dict
-
-    @property
-    def fps(self) -> float:
-        return float(self.arrays["fps"])
-
-    def trajectory(self, i: int) -> dict[str, np.ndarray]:
-        if not 0 <= i < len(self.meta):
-            raise LibraryFileError(f"trajectory id must be in [0, {len(self.meta) - 1}], got {i}")
-        sel = self.arrays["traj_id"] == i
-        n = sel.shape[0]
-        return {k: v[sel] for k, v in self.arrays.items() if v.ndim >= 1 and v.shape[0] == n}
-
-    def terrain(self, i: int) -> Terrain:
-        return _terrain_of(self.meta[i]["terrain"])
-
-
-def _terrain_of(t: dict) -> Terrain:
-    """The :class:`Terrain` of a trajectory's ``meta["terrain"]`` dict."""
-    forbidden = ((t["edges"][0], t["edges"][1]),) if t["kind"] == "box" else ()
-    return Terrain(t["kind"], tuple(t["slope"]), tuple(t["edges"]), tuple(t["rises"]), forbidden)
-
-
-def load_library(path: str) -> Library:
-    if not os.path.exists(path):
-        raise LibraryFileError(f"library file {path!r} does not exist")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {n: z[n] for n in z.files}
-    except (OSError, ValueError) as exc:
-        raise LibraryFileError(f"{path!r} is not a readable npz library: {exc}") from exc
-    v = int(arrays.get("format_version", -1))
-    if v != FORMAT_VERSION:
-        raise LibraryFileError(f"{path!r} has format_version {v}, this code reads {FORMAT_VERSION}")
-    return Library(arrays, json.loads(str(arrays["meta_json"])), json.loads(str(arrays["build_json"])))
-
-
-def library_manifest(path: str, command: str | None = None) -> dict:
-    """A small JSON-able description of a library file, to ship beside what is trained
-    from it (the library itself stays out of git): how to rebuild it, what is in it,
-    its sha256."""
-    import subprocess
-
-    import armp_nav
-
-    data = np.load(path, allow_pickle=False)
-    build = json.loads(str(data["build_json"]))
-    meta = json.loads(str(data["meta_json"]))
-    digest = hashlib.sha256(open(path, "rb").read()).hexdigest()
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                                cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        commit = None
-    lib = build.get("library", {})
-    kinds: dict[str, int] = {}
-    for m in meta:
-        kinds[m.get("kind", "?")] = kinds.get(m.get("kind", "?"), 0) + 1
-    return {
-        "file": os.path.basename(path),
-        "sha256": digest,
-        "format_version": int(data["format_version"]),
-        "command": command or (
-            f"armp-nav build-library --out {os.path.basename(path)} --minutes {lib.get('minutes')} "
-            f"--workers {lib.get('workers')} --seed {lib.get('seed')}" + ("" if lib.get("mirror", True) else " --no-mirror")
-        ),
-        "armp_nav_version": armp_nav.__version__,
-        "code_commit": commit,
-        "frames": int(build.get("n_frames", len(data["traj_id"]))),
-        "trajectories": int(build.get("n_traj", len(meta))),
-        "mirrored": int(build.get("n_mirrored", 0)),
-        "motion_s": float(build.get("motion_s", len(data["traj_id"]) / float(data["fps"]))),
-        "solves": build.get("solves"),
-        "failed": build.get("failed"),
-        "build_wall_s": build.get("wall_s"),
-        "trajectories_by_kind": kinds,
-        "by_case": build.get("by_case", {}),
-        "library_config": lib,
-    }
+__all__ = ["FORMAT_VERSION", "LEG_CHECK_TOLERANCE", "SOLVER_VERSION", "TASK_KINDS", "TERRAIN_OFFSETS", "Library",
+           "LibraryConfig", "TrajectorySpec", "WindowSpec", "build_library", "build_trajectory", "check_frames",
+           "initial_state", "library_manifest", "load_library", "plan_trajectories", "window_schedule",
+           "window_target"]
