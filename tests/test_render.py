@@ -17,7 +17,7 @@ from armp_nav import scenes
 from armp_nav.sim.backends import RobotState, TeleportBackend
 from armp_nav.sim.config import EnvConfig
 from armp_nav.sim.env import PointNavEnv
-from armp_nav.sim.frames import FrameWriter, side_by_side
+from armp_nav.sim.video import FrameWriter, side_by_side
 from armp_nav.sim.render import HEAD_CAMERA_OFFSET, SceneRenderer
 
 RED = (200, 30, 30, 255)
@@ -110,6 +110,58 @@ def test_egl_falls_back_with_a_warning_or_works():
         assert rgb.shape == (16, 16, 3)
     finally:
         r.close()
+
+
+def _probe(path) -> str:
+    """ffmpeg's description of the file's streams (``ffmpeg -i``, the imageio-ffmpeg binary)."""
+    import subprocess
+
+    from armp_nav.sim.video import ffmpeg_exe
+
+    res = subprocess.run([ffmpeg_exe(), "-hide_banner", "-i", str(path)], capture_output=True, text=True)
+    return res.stderr  # "At least one output file must be specified" (exit 1) after the stream info
+
+
+def test_frame_writer_mp4_is_h264_a_browser_plays(tmp_path):
+    from armp_nav.sim.video import FrameWriter
+
+    fw = FrameWriter(tmp_path / "out", fps=7.5, png=False)
+    frames = []
+    for k in range(15):  # a bright square moving right on a dark ground, odd size 41 x 31
+        a = np.full((31, 41, 3), 30, np.uint8)
+        a[10:20, 2 * k:2 * k + 10] = (230, 60, 40)
+        frames.append(a)
+        fw.add(a)
+    mp4 = fw.close()
+    assert not (tmp_path / "out" / "frames").exists()  # png=False
+    info = _probe(mp4)
+    video = [line for line in info.splitlines() if "Video:" in line]
+    assert len(video) == 1, info
+    assert "Video: h264" in video[0] and "yuv420p" in video[0] and "40x30" in video[0], video[0]
+    assert "7.50 fps" in video[0], video[0]
+    data = mp4.read_bytes()
+    assert data[4:8] == b"ftyp" and data.index(b"moov") < data.index(b"mdat")  # +faststart
+    cap = cv2.VideoCapture(str(mp4))
+    decoded = []
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        decoded.append(f[:, :, ::-1])
+    assert len(decoded) == 15
+    for k in (0, 7, 14):  # the square where it was drawn (lossy, so within a tolerance)
+        want = cv2.resize(frames[k], (40, 30), interpolation=cv2.INTER_AREA).astype(int)
+        assert np.abs(decoded[k].astype(int) - want).mean() < 6
+
+
+def test_frame_writer_rejects_bad_input(tmp_path):
+    from armp_nav.errors import InvalidConfigError
+    from armp_nav.sim.video import FrameWriter, VideoFrameError
+
+    with pytest.raises(InvalidConfigError, match="fps must be a positive number, got 0"):
+        FrameWriter(tmp_path, fps=0)
+    with pytest.raises(VideoFrameError, match=r"\(h, w, 3\) RGB.*\(30, 40\)"):
+        FrameWriter(tmp_path).add(np.zeros((30, 40), np.uint8))
 
 
 def test_frame_writer_png_mp4_contact_sheet(tmp_path):

@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     from armp_nav.planning import RRTStar
     from armp_nav.sim import episodes as ep
     from armp_nav.sim.env import PointNavEnv
-    from armp_nav.sim.frames import FrameWriter
+    from armp_nav.sim.video import FrameWriter
     from armp_nav.topdown import plot_floors
 
     t0 = time.perf_counter()

@@ -5,6 +5,6 @@ Modules: :mod:`~armp_nav.sim.config` (``EnvConfig``), :mod:`~armp_nav.sim.action
 measures), :mod:`~armp_nav.sim.episodes` (generator, Habitat json.gz),
 :mod:`~armp_nav.sim.core` (n agents), :mod:`~armp_nav.sim.env` (gymnasium env),
 :mod:`~armp_nav.sim.vector` (batched vector env), :mod:`~armp_nav.sim.render`,
-:mod:`~armp_nav.sim.frames`, :mod:`~armp_nav.sim.registration`.
+:mod:`~armp_nav.sim.video`, :mod:`~armp_nav.sim.registration`.
 Importing this package loads none of them.
 """

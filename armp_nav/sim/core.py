@@ -347,7 +347,7 @@ class PointNavSim:
     def composite(self, i: int = 0, trajectory: np.ndarray | None = None, path: np.ndarray | None = None,
                   state: RobotState | None = None, height: int = 240) -> np.ndarray:
         """Egocentric | third-person | top-down side by side, (height, w, 3) uint8."""
-        from armp_nav.sim.frames import side_by_side
+        from armp_nav.sim.video import side_by_side
 
         st = state or self.backend.state
         r = self.renderer

@@ -1,6 +1,9 @@
-"""Frame dumps: side-by-side panels, PNG sequences, MP4 (opencv) and a contact sheet.
+"""Episode videos: side-by-side panels, an MP4 a browser plays, PNG sequences and a contact sheet.
 
-Frames are RGB ``(h, w, 3)`` uint8 arrays; opencv writes BGR, converted here.
+The MP4 is H.264 (``libx264``, ``yuv420p``, the ``moov`` index at the front for
+streaming: ``-movflags +faststart``), written by the ffmpeg binary that the
+``imageio-ffmpeg`` wheel ships.  Frames are RGB ``(h, w, 3)`` uint8 arrays; opencv
+(PNGs, resizing, captions) works in BGR, converted here.
 """
 
 from __future__ import annotations
@@ -9,6 +12,15 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from armp_nav.errors import ArmpNavError, InvalidConfigError
+
+#: libx264 constant rate factor of the episode videos (0 lossless .. 51 worst; 23 is x264's default)
+VIDEO_CRF = 20
+
+
+class VideoFrameError(ArmpNavError, ValueError):
+    """A frame given to :class:`FrameWriter` is not an ``(h, w, 3)`` RGB image."""
 
 
 def _cv2():
@@ -53,35 +65,67 @@ def caption(img: np.ndarray, text: str) -> np.ndarray:
     return out
 
 
-class FrameWriter:
-    """Collects an episode's frames; writes ``frames/frame_00000.png``..., an MP4 and a
-    contact sheet into ``out_dir``.
+def ffmpeg_exe() -> str:
+    """The ffmpeg binary inside the ``imageio-ffmpeg`` wheel."""
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        raise ImportError("writing videos needs imageio-ffmpeg: pip install imageio-ffmpeg") from exc
+    return imageio_ffmpeg.get_ffmpeg_exe()
 
-    png : also keep every frame as a PNG; fps : video frame rate.
+
+def _h264_writer(path: Path, size: tuple[int, int], fps: float):
+    """A started ``imageio_ffmpeg.write_frames`` generator: send it RGB24 frames of ``size``
+    (w, h), both even; close it to finish the file."""
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.write_frames(
+        str(path), size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+        quality=None, macro_block_size=2, ffmpeg_log_level="error",
+        output_params=["-crf", str(VIDEO_CRF), "-preset", "medium", "-movflags", "+faststart"],
+    )
+    gen.send(None)  # starts ffmpeg
+    return gen
+
+
+class FrameWriter:
+    """Collects an episode's frames; writes an H.264 MP4 (``<name>.mp4``), optionally
+    ``frames/frame_00000.png``..., and a contact sheet into ``out_dir``.
+
+    fps : video frame rate: frames per second of simulated time, so the video plays in
+        real time when each frame is ``1 / fps`` simulated seconds after the last.
+    png : also keep every frame as a PNG.
     """
 
     def __init__(self, out_dir: str | Path, fps: float = 30.0, png: bool = True, name: str = "episode") -> None:
         self.out = Path(out_dir)
         self.fps = float(fps)
+        if not (np.isfinite(self.fps) and self.fps > 0):
+            raise InvalidConfigError(f"FrameWriter fps must be a positive number, got {fps!r}")
         self.png = png
         self.name = name
         self.frames: list[np.ndarray] = []
         self._video = None
         self._size: tuple[int, int] | None = None
 
+    @property
+    def path(self) -> Path:
+        """The MP4's path."""
+        return self.out / f"{self.name}.mp4"
+
     def add(self, frame: np.ndarray) -> None:
         cv2 = _cv2()
         f = np.ascontiguousarray(frame, dtype=np.uint8)
+        if f.ndim != 3 or f.shape[2] != 3 or f.shape[0] < 2 or f.shape[1] < 2:
+            raise VideoFrameError(f"a frame must be an (h, w, 3) RGB array of at least 2 x 2 pixels, got shape {f.shape}")
         if self._size is None:
-            self._size = (f.shape[1] // 2 * 2, f.shape[0] // 2 * 2)  # mp4v wants even sizes
+            self._size = (f.shape[1] // 2 * 2, f.shape[0] // 2 * 2)  # yuv420p wants even sizes
             self.out.mkdir(parents=True, exist_ok=True)
-            path = self.out / f"{self.name}.mp4"
-            self._video = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, self._size)
-            if not self._video.isOpened():
-                raise OSError(f"opencv could not open {str(path)!r} for writing an MP4")
+            ffmpeg_exe()
+            self._video = _h264_writer(self.path, self._size, self.fps)
         if (f.shape[1], f.shape[0]) != self._size:
-            f = cv2.resize(f, self._size, interpolation=cv2.INTER_AREA)
-        self._video.write(f[:, :, ::-1])
+            f = np.ascontiguousarray(cv2.resize(f, self._size, interpolation=cv2.INTER_AREA))
+        self._video.send(f)
         if self.png:
             d = self.out / "frames"
             d.mkdir(parents=True, exist_ok=True)
@@ -114,9 +158,9 @@ class FrameWriter:
         """Finish the MP4 -> its path (None when no frame was added)."""
         if self._video is None:
             return None
-        self._video.release()
+        self._video.close()
         self._video = None
-        return self.out / f"{self.name}.mp4"
+        return self.path
 
 
-__all__ = ["FrameWriter", "side_by_side", "fit_height", "caption"]
+__all__ = ["FrameWriter", "VideoFrameError", "VIDEO_CRF", "ffmpeg_exe", "side_by_side", "fit_height", "caption"]
