@@ -152,6 +152,53 @@ def test_deterministic_per_seed(wall_map):
     assert not np.array_equal(a.tree_nodes, c.tree_nodes)
 
 
+class _Slowed:
+    """A planning space whose every segment check takes ``seconds`` longer (a slow or busy
+    machine); everything else is the wrapped space's."""
+
+    def __init__(self, space, seconds: float) -> None:
+        self._space, self._seconds = space, seconds
+
+    def __getattr__(self, name):
+        return getattr(self._space, name)
+
+    def segments_valid(self, a, b):
+        import time
+
+        time.sleep(self._seconds)
+        return self._space.segments_valid(a, b)
+
+
+def _slowed(space, seconds: float) -> _Slowed:
+    return _Slowed(space, seconds)
+
+
+def test_iteration_budget_gives_the_same_path_at_any_speed():
+    space, start, goal = three_wall_map()
+    fast = RRTStar(space, seed=4).plan(start, goal, max_iterations=600)
+    slow_space = _slowed(three_wall_map()[0], 0.01)
+    slow = RRTStar(slow_space, seed=4).plan(start, goal, max_iterations=600)
+    assert fast.success and slow.iterations == fast.iterations == 600
+    np.testing.assert_array_equal(slow.points, fast.points)
+    np.testing.assert_array_equal(slow.tree_nodes, fast.tree_nodes)
+    assert not fast.time_limited and not slow.time_limited
+    # a time cap that never binds changes nothing ...
+    loose = RRTStar(slow_space, seed=4).plan(start, goal, max_iterations=600, time_budget=600.0)
+    np.testing.assert_array_equal(loose.points, fast.points)
+    assert not loose.time_limited
+    # ... one that binds (>= 20 batches of 10 ms checks against 45 ms of search) says so
+    capped = RRTStar(slow_space, seed=4).plan(start, goal, max_iterations=600, time_budget=0.05)
+    assert capped.time_limited and capped.iterations < 600
+
+
+def test_iteration_budget_on_a_navmesh_is_reproducible(real_navmesh):
+    s, g = np.array([1.0, 1.0, 0.0]), np.array([9.0, 1.0, 0.0])
+    a = RRTStar(real_navmesh, seed=7).plan(s, g, max_iterations=400)
+    b = RRTStar(_slowed(NavMeshSpace(real_navmesh), 0.005), seed=7).plan(s, g, max_iterations=400)
+    assert a.success and not a.time_limited and not b.time_limited
+    np.testing.assert_array_equal(a.points, b.points)
+
+
 def test_segment_test_matches_golden_section(wall_map):
     space, _, _ = wall_map
     rng = np.random.default_rng(0)

@@ -8,9 +8,12 @@ take parents only among nodes that existed before it, and rewiring compares
 pre-batch costs with a strict inequality, so no cycle can form.
 
 Deterministic for a seed: every random draw comes from
-``numpy.random.default_rng(seed)``, created afresh on each :meth:`RRTStar.plan`
-(with a ``max_iterations`` budget the result is bit-for-bit repeatable; a
-``time_budget`` stops after however many batches fit in the time).
+``numpy.random.default_rng(seed)``, created afresh on each :meth:`RRTStar.plan`.
+The budget that keeps it so is ``max_iterations`` (samples): the same seed and
+iteration budget give the same path bit for bit on any machine at any speed.  A
+``time_budget`` is an optional cap on top (or the only budget); once it stops the
+search or the smoothing the result depends on the machine's speed, and
+:attr:`PlanResult.time_limited` says so.
 """
 
 from __future__ import annotations
@@ -128,6 +131,10 @@ class PlanResult:
         Every node of the final tree; node 0 is the start.
     tree_parents : (n,) int
         Parent index of each node; -1 for the root.
+    time_limited : bool
+        The ``time_budget`` ran out before the iteration budget (search) or before
+        smoothing finished: the result depends on the machine's speed.  False means it
+        is what the seed and ``max_iterations`` alone give.
     """
 
     points: np.ndarray
@@ -139,6 +146,7 @@ class PlanResult:
     elapsed: float
     tree_nodes: np.ndarray = field(repr=False)
     tree_parents: np.ndarray = field(repr=False)
+    time_limited: bool = False
 
 
 def path_cost(points: np.ndarray) -> float:
@@ -375,8 +383,11 @@ class RRTStar:
     ) -> PlanResult:
         """Plan a path from ``start`` to ``goal`` (each ``(dim,)``, world frame).
 
-        Stops when ``time_budget`` seconds or ``max_iterations`` samples are spent,
+        Stops when ``max_iterations`` samples or ``time_budget`` seconds are spent,
         whichever comes first (``config.default_max_iterations`` when neither is given).
+        ``max_iterations`` alone is the reproducible budget (same seed, same path on any
+        machine); a ``time_budget`` caps the wall time, and the result's
+        ``time_limited`` tells whether it cut the search or the smoothing.
 
         Raises
         ------
@@ -416,10 +427,12 @@ class RRTStar:
         best = math.inf
         t_first = math.inf
         iterations = 0
+        time_limited = False
         while True:
             if iter_cap is not None and iterations >= iter_cap:
                 break
             if time.perf_counter() >= deadline:
+                time_limited = True
                 break
             # small batches while the tree is small (they would all hang off the root), then full ones
             k = min(self.batch_size, max(8, tree.n // 2))
@@ -515,13 +528,17 @@ class RRTStar:
         parents[0] = -1
         if not len(goal_nodes):
             return PlanResult(np.zeros((0, sp.dim)), math.inf, math.inf, False, iterations, math.inf,
-                              time.perf_counter() - t0, nodes, parents)
+                              time.perf_counter() - t0, nodes, parents, time_limited)
         tree.refresh_costs()
         gi = int(np.argmin(tree.cost[goal_nodes] + goal_edges))
         raw = np.concatenate([tree.path_to(int(goal_nodes[gi])), goal[None]])
-        pts = self.smooth(raw, rng, smooth_deadline) if cfg.smooth else raw
+        pts = raw
+        if cfg.smooth:
+            pts = self.smooth(raw, rng, smooth_deadline)
+            # past the deadline after smoothing: a round may have been skipped for time
+            time_limited = time_limited or time.perf_counter() >= smooth_deadline
         return PlanResult(pts, path_cost(pts), path_cost(raw), True, iterations, t_first,
-                          time.perf_counter() - t0, nodes, parents)
+                          time.perf_counter() - t0, nodes, parents, time_limited)
 
     # ------------------------------------------------------------------ smoothing
 
