@@ -697,3 +697,15 @@ def test_build_all_bakes_plain_navmesh_name(tmp_path):
     info = scenes.load_info(out[0])
     d = nm.geodesic_distance(np.array(info["start"]["position"]), np.array(info["goals"]["far_end"]))
     assert d == pytest.approx(8.0, abs=0.3)  # straight over the 0.2 m obstacle
+
+
+def test_scenes_reachable_right_after_import_armp_nav():
+    """``armp_nav.scenes`` works after a bare ``import armp_nav`` and is imported on first use."""
+    code = (
+        "import sys, armp_nav\n"
+        "print('armp_nav.scenes' in sys.modules)\n"
+        "print(armp_nav.scenes.resolve('apartment').name, 'armp_nav.scenes' in sys.modules)\n"
+        "print('scenes' in dir(armp_nav) or 'scenes' in armp_nav.__all__)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.splitlines() == ["False", "apartment.glb True", "True"]
