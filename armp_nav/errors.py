@@ -85,3 +85,22 @@ class InvalidStartError(ArmpNavError, ValueError):
 
 
 __all__ += ["ModelFileError", "FeatureLayoutError", "InvalidStartError"]
+
+
+class PickleFileError(ModelFileError):
+    """A model or checkpoint in the old pickle-based format (``torch.save``). Unpickling
+    a file can run any code it carries, so it is read only with ``trust_pickle=True``;
+    ``armp-nav convert-model OLD NEW --trust-pickle`` converts it once to the safe format."""
+
+
+class TrainingInterrupted(ArmpNavError):
+    """``train`` stopped on SIGINT / SIGTERM; the last checkpoint is the last complete epoch.
+    ``signum`` : the signal; ``exit_code`` : 128 + signum (130 for Ctrl-C, 143 for SIGTERM)."""
+
+    def __init__(self, signum: int, message: str = ""):
+        super().__init__(message or f"training stopped by signal {signum}")
+        self.signum = int(signum)
+        self.exit_code = 128 + self.signum
+
+
+__all__ += ["PickleFileError", "TrainingInterrupted"]

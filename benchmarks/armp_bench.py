@@ -481,7 +481,7 @@ def main() -> int:
     ARMP.load(model)
     reload_s = time.perf_counter() - t_load
     man = probe.manifest
-    path = Path(model) if model else ROOT / "armp_nav" / "data" / "armp_model.pt"
+    path = Path(model) if model else ROOT / "armp_nav" / "data" / "armp_model.safetensors"
     if path.with_suffix(".json").exists():  # the sidecar manifest is the fuller record
         man = json.loads(path.with_suffix(".json").read_text())
     results_load = dict(load_s=load_s, reload_s=reload_s, file_mb=path.stat().st_size / 1e6)
@@ -527,7 +527,7 @@ def report(r: dict, man: dict, a, total: float) -> str:
          f" --random-minutes {a.random_minutes} --speed {a.speed}` ({total:.0f} s), {platform.processor() or platform.machine()}, "
          f"{os.cpu_count()} CPUs (shared), BLAS/torch threads {a.threads}.", "",
          "## Model", "",
-         f"- `{a.model or 'armp_nav/data/armp_model.pt'}`: {man.get('parameters', '?')} parameters, "
+         f"- `{a.model or 'armp_nav/data/armp_model.safetensors'}`: {man.get('parameters', '?')} parameters, "
          f"trained by `{man.get('command', '?')}`",
          f"- library: {lib.get('n_traj')} trajectories, {lib.get('motion_s', 0) / 60:.1f} min of motion "
          f"({', '.join(lib.get('kinds', []))}; gaits {', '.join(lib.get('gaits', []))}); "

@@ -133,7 +133,7 @@ def _armp_available(model) -> tuple[bool, str]:
         from armp_nav.motion.planner import ARMP
 
         ARMP.load(model)
-    except Exception as exc:  # noqa: BLE001 - any failure means "not available", said in the summary
+    except ImportError as exc:  # a missing dependency; a bad model file raises its typed error
         return False, f"{type(exc).__name__}: {exc}"
     return True, ""
 

@@ -45,14 +45,18 @@ def _oversample(items: list[str]) -> tuple[tuple[str, int], ...]:
 def _train(args: argparse.Namespace) -> int:
     import torch
 
-    from armp_nav.motion.train import TrainConfig, train
+    from armp_nav.motion.train import TrainConfig, TrainingInterrupted, train
 
     torch.set_num_threads(max(1, args.threads))
     cfg = TrainConfig(epochs=args.epochs, seed=args.seed, device=args.device, batch_size=args.batch_size,
                       lr=args.lr, dropout=args.dropout, mirror=not args.no_mirror,
                       oversample=_oversample(args.oversample), oversample_flight=args.oversample_flight)
     command = "armp-nav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
-    m = train(args.library, args.out, cfg, resume=args.resume, progress=not args.no_progress, command=command)
+    try:
+        m = train(args.library, args.out, cfg, resume=args.resume, progress=not args.no_progress, command=command)
+    except TrainingInterrupted as exc:  # Ctrl-C / SIGTERM: 130 / 143, the checkpoint is the last whole epoch
+        print(f"armp-nav train: {exc}", file=sys.stderr)
+        return exc.exit_code
     f = m["figures"]
     print(json.dumps({"out": args.out, "epochs": f["epochs"], "best_epoch": f["best_epoch"],
                       "best_val": round(f["best_val"], 5), "final_train": round(f["final_train"], 5),

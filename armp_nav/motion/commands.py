@@ -14,7 +14,19 @@ predicted future (:mod:`armp_nav.motion.blending`).
   ``NavMesh.find_path``) at ``speed``, slowing to a stop at its end.
 
 Commands validate on construction and raise :class:`InvalidCommandError` for
-NaN / inf, wrong shapes or negative speeds.
+NaN / inf, wrong shapes or negative speeds. Velocity and heading commands take real
+numbers only (``int`` / ``float`` / numpy scalars; not bool, complex or strings) within
+documented ranges (:mod:`armp_nav.motion.validate`), refused, never clipped, outside them:
+
+=====================================  ==========================================
+``VelocityCommand.vx``, ``vy``         ``hypot(vx, vy) <= MAX_SPEED`` (2 m/s)
+``VelocityCommand.yaw_rate``           ``|yaw_rate| <= MAX_YAW_RATE`` (pi rad/s)
+``HeadingCommand.heading``             ``|heading| <= MAX_ANGLE`` (1e6 rad)
+``HeadingCommand.speed``               ``0 <= speed <= MAX_SPEED`` (2 m/s)
+``HeadingCommand.max_turn_rate``       ``0 < max_turn_rate <= MAX_YAW_RATE`` (pi rad/s)
+=====================================  ==========================================
+
+(The motion library covers up to 0.8 m/s forward, 0.25 m/s sideways and 0.8 rad/s.)
 """
 
 from __future__ import annotations
@@ -25,6 +37,7 @@ import numpy as np
 
 from armp_nav.errors import InvalidCommandError
 from armp_nav.motion.features import DT, FPS
+from armp_nav.motion.validate import MAX_ANGLE, MAX_SPEED, MAX_YAW_RATE, real
 
 HORIZON = int(round(FPS))  # frames in the 1 s target horizon
 _Z = np.arange(1, HORIZON + 1) * DT  # (F,) s
@@ -42,33 +55,46 @@ def _finite_scalar(name: str, v) -> float:
 
 @dataclass(frozen=True)
 class VelocityCommand:
-    """Body-frame planar velocity ``vx`` (forward), ``vy`` (left), m/s, and ``yaw_rate``, rad/s."""
+    """Body-frame planar velocity ``vx`` (forward), ``vy`` (left), m/s, and ``yaw_rate``, rad/s.
+
+    Ranges: ``hypot(vx, vy) <= MAX_SPEED`` (2 m/s), ``|yaw_rate| <= MAX_YAW_RATE`` (pi rad/s);
+    outside them, or for NaN / inf / a non-real value, :class:`InvalidCommandError`."""
 
     vx: float = 0.0
     vy: float = 0.0
     yaw_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        for n in ("vx", "vy", "yaw_rate"):
-            object.__setattr__(self, n, _finite_scalar(f"VelocityCommand.{n}", getattr(self, n)))
+        for n in ("vx", "vy"):
+            object.__setattr__(self, n, real(f"VelocityCommand.{n}", getattr(self, n), -MAX_SPEED, MAX_SPEED,
+                                             unit="m/s"))
+        object.__setattr__(self, "yaw_rate", real("VelocityCommand.yaw_rate", self.yaw_rate, -MAX_YAW_RATE,
+                                                  MAX_YAW_RATE, unit="rad/s"))
+        if np.hypot(self.vx, self.vy) > MAX_SPEED:
+            raise InvalidCommandError(f"VelocityCommand planar speed hypot(vx, vy) must be <= {MAX_SPEED:g} m/s, "
+                                      f"got {np.hypot(self.vx, self.vy):g} (vx={self.vx}, vy={self.vy})")
 
 
 @dataclass(frozen=True)
 class HeadingCommand:
     """Turn to world ``heading`` (rad, 0 = +x) at up to ``max_turn_rate`` rad/s and walk
-    forward at ``speed`` m/s."""
+    forward at ``speed`` m/s.
+
+    Ranges: ``|heading| <= MAX_ANGLE`` (1e6 rad), ``0 <= speed <= MAX_SPEED`` (2 m/s),
+    ``0 < max_turn_rate <= MAX_YAW_RATE`` (pi rad/s); else :class:`InvalidCommandError`."""
 
     heading: float
     speed: float = 0.0
     max_turn_rate: float = 0.8
 
     def __post_init__(self) -> None:
-        for n in ("heading", "speed", "max_turn_rate"):
-            object.__setattr__(self, n, _finite_scalar(f"HeadingCommand.{n}", getattr(self, n)))
-        if self.speed < 0:
-            raise InvalidCommandError(f"HeadingCommand.speed must be >= 0 m/s, got {self.speed}")
-        if self.max_turn_rate <= 0:
-            raise InvalidCommandError(f"HeadingCommand.max_turn_rate must be > 0, got {self.max_turn_rate}")
+        object.__setattr__(self, "heading", real("HeadingCommand.heading", self.heading, -MAX_ANGLE, MAX_ANGLE,
+                                                 unit="rad"))
+        object.__setattr__(self, "speed", real("HeadingCommand.speed", self.speed, 0.0, MAX_SPEED, unit="m/s"))
+        rate = real("HeadingCommand.max_turn_rate", self.max_turn_rate, 0.0, MAX_YAW_RATE, unit="rad/s")
+        if rate <= 0:
+            raise InvalidCommandError(f"HeadingCommand.max_turn_rate must be > 0 rad/s, got {rate}")
+        object.__setattr__(self, "max_turn_rate", rate)
 
 
 @dataclass(frozen=True, eq=False)

@@ -55,6 +55,7 @@ from armp_nav.motion.commands import (
 )
 from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
 from armp_nav.motion.jump import MIN_RISE, JumpTemplate, plan_jumps
+from armp_nav.motion.validate import check_planner_config, check_reset
 from armp_nav.motion.features import (
     DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE,
     TERRAIN_LATERAL, input_layout,
@@ -62,7 +63,7 @@ from armp_nav.motion.features import (
 from armp_nav.robot import aliengo, leg_ik, leg_ik_reachable
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
-SHIPPED_MODEL = DATA_DIR / "armp_model.pt"
+SHIPPED_MODEL = DATA_DIR / "armp_model.safetensors"
 GUARD_KINDS = ("nan", "step", "height", "tilt", "reach", "recover", "restep")
 _SEVERE = ("nan", "step", "height", "tilt")  # kinds whose streak triggers a recovery
 _HIST = int(-SAMPLE_OFFSETS[0]) + SMOOTH_FRAMES // 2 + 1  # frames of history kept (35)
@@ -302,6 +303,7 @@ class ARMP:
     """Autoregressive motion planner over a trained :class:`~armp_nav.motion.model.MANN`."""
 
     def __init__(self, model, manifest: dict | None = None, config: ARMPConfig | None = None):
+        check_planner_config(config)
         self.model = model.eval()
         try:
             self.input_layout = input_layout(model.cfg.n_in)
@@ -332,11 +334,15 @@ class ARMP:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def load(cls, path: str | os.PathLike | None = None, config: ARMPConfig | None = None) -> "ARMP":
-        """Planner from a model file (None: the shipped model in ``armp_nav/data/``)."""
+    def load(cls, path: str | os.PathLike | None = None, config: ARMPConfig | None = None, *,
+             trust_pickle: bool = False) -> "ARMP":
+        """Planner from a model file (None: the shipped model in ``armp_nav/data/``), read
+        without running code (:func:`~armp_nav.motion.model.load_model`; ``trust_pickle``:
+        also unpickle an old ``torch.save`` file, which can run code — see there)."""
         from armp_nav.motion.model import load_model
 
-        model, manifest = load_model(str(SHIPPED_MODEL if path is None else path))
+        check_planner_config(config)
+        model, manifest = load_model(SHIPPED_MODEL if path is None else path, trust_pickle=trust_pickle)
         return cls(model, manifest, config)
 
     @property
@@ -357,6 +363,7 @@ class ARMP:
         index : re-stand only these robots of the current batch (``position (k, 3)``,
         ``yaw (k,)``) on the navmesh and scene already given; the others keep walking
         (a vector env's autoreset). Their guard counts restart from zero; ``t`` does not."""
+        check_reset(position, yaw, navmesh, scene, index)
         partial = index is not None
         if partial:
             if self._n == 0:

@@ -6,27 +6,47 @@ part, and trains with AdamW + cosine warm restarts (MANN's AdamWR). After every
 epoch it writes a resumable checkpoint ``<out>.ckpt`` (model, optimizer, scheduler,
 history, the torch RNG; shuffling is seeded by (seed, epoch)) and the loss curve
 ``<out>.loss.png``; the model file ``out`` holds the best-validation weights with
-a manifest of how they were made.
+a manifest of how they were made. Every file is written atomically (a temporary
+file, then ``os.replace``), and both the model and the checkpoint are safetensors
+files with JSON metadata (:mod:`armp_nav.motion.safefile`): reading one runs no code.
+
+SIGINT (Ctrl-C) and SIGTERM stop training at once with :class:`TrainingInterrupted`
+(``exit_code`` 130 / 143; a signal that arrives while a file is being written is
+held until the write is done), so the checkpoint on disk is always the last complete
+epoch, and ``resume=True`` continues from it to the same weights, bit for bit, as a
+run that was never interrupted (on the same device and thread count).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import platform
+import signal
+import threading
 import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
 
-from armp_nav.errors import InvalidConfigError, ModelFileError
+from armp_nav.errors import InvalidConfigError, ModelFileError, TrainingInterrupted
+from armp_nav.motion import safefile
 from armp_nav.motion.dataset import build_dataset, split_by_trajectory
 from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
-from armp_nav.motion.model import MANN, ModelConfig, check_layout, layout_record, save_model
+from armp_nav.motion.model import (
+    MANN, ModelConfig, check_layout, check_state, config_from_record, layout_record, save_model,
+)
 
-CHECKPOINT_FORMAT = "armp-checkpoint-v1"
+CHECKPOINT_FORMAT = "armp-checkpoint-v2"
+"""A safetensors file: tensors ``model/<name>``, ``best/<name>`` (best-validation weights),
+``optimizer/<param index>/<name>`` and ``torch_rng``; JSON metadata ``config``, ``layout``,
+``optimizer`` (param groups, and which state entries are tensors), ``scheduler``
+(its state dict) and ``progress`` (epoch, history, best, library sha256, settings, commands)."""
+LEGACY_CHECKPOINT_FORMAT = "armp-checkpoint-v1"
+"""The old ``torch.save`` pickle checkpoint (convert with ``armp-nav convert-model``)."""
 
 
 @dataclass(frozen=True)
@@ -125,13 +145,72 @@ def plot_losses(history: list[dict], png: str, title: str = "") -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
+    tmp = f"{png}.{os.getpid()}.tmp"
+    fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
+    os.replace(tmp, png)
+
+
+class _Interrupts:
+    """SIGINT / SIGTERM handlers for one training run (installed only in the main thread,
+    restored after): a signal raises :class:`TrainingInterrupted` at once, or, while a
+    file is being written (:meth:`writing`), as soon as the write is complete."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.pending: int | None = None
+        self.depth = 0
+        self.epochs_done = 0
+        self._old: dict = {}
+
+    def __enter__(self) -> "_Interrupts":
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+    def _handle(self, signum, frame) -> None:
+        if self.depth:
+            self.pending = signum
+            return
+        raise TrainingInterrupted(signum)
+
+    @contextlib.contextmanager
+    def writing(self):
+        self.depth += 1
+        try:
+            yield
+        finally:
+            self.depth -= 1
+            if self.depth == 0 and self.pending is not None:
+                signum, self.pending = self.pending, None
+                raise TrainingInterrupted(signum)
 
 
 def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, progress: bool = True,
           command: str = "") -> dict:
-    """Train and write ``out`` (best-validation model + manifest). Returns the manifest."""
+    """Train and write ``out`` (best-validation model + manifest). Returns the manifest.
+
+    Raises :class:`TrainingInterrupted` on SIGINT / SIGTERM (the checkpoint ``<out>.ckpt``
+    then holds the last complete epoch; ``resume=True`` continues it exactly)."""
+    with _Interrupts() as stop:
+        try:
+            return _train(library_path, out, cfg, resume, progress, command, stop)
+        except TrainingInterrupted as exc:
+            name = signal.Signals(exc.signum).name if exc.signum in signal.valid_signals() else str(exc.signum)
+            ck = out + ".ckpt"
+            where = (f"the checkpoint {ck!r} holds the {stop.epochs_done} complete epoch(s); continue with "
+                     "--resume (resume=True)" if stop.epochs_done else "no epoch was complete, no checkpoint written")
+            raise TrainingInterrupted(exc.signum, f"training stopped by {name}: {where}") from None
+
+
+def _train(library_path: str, out: str, cfg: TrainConfig, resume: bool, progress: bool, command: str,
+           stop: _Interrupts) -> dict:
     from tqdm import tqdm
 
     from armp_nav.trajopt.library import load_library
@@ -180,7 +259,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     start_epoch = 0
     commands: list[str] = []
     if resume and os.path.exists(ckpt_path):
-        ck = _load_checkpoint(ckpt_path)
+        ck = _load_checkpoint(ckpt_path, mcfg)
         if ck["library_sha256"] != lib_sha:
             raise ModelFileError(f"checkpoint {ckpt_path!r} was trained on another library "
                                  f"(sha256 {ck['library_sha256'][:12]}, this one {lib_sha[:12]}); "
@@ -189,8 +268,8 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
             raise ModelFileError(f"checkpoint {ckpt_path!r} used settings {ck['train_config']}; "
                                  f"now {_cfg_dict(cfg, ignore=('epochs', 'device'))}: they must match to resume")
         model.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optimizer"])
-        sched.load_state_dict(ck["scheduler"])
+        opt.load_state_dict(_check_optimizer(ck["optimizer"], opt, model, ckpt_path))
+        sched.load_state_dict(_check_plain_state(ck["scheduler"], sched.state_dict(), ckpt_path, "scheduler"))
         history, start_epoch = ck["history"], ck["epoch"] + 1
         commands = list(ck.get("commands", []))
         torch.set_rng_state(ck["torch_rng"])  # dropout masks continue as in an uninterrupted run
@@ -231,8 +310,10 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
         if val_loss < best["val"]:
             best = {"val": val_loss, "epoch": epoch + 1,
                     "state": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}}
-        _save_checkpoint(ckpt_path, model, opt, sched, epoch, history, best, lib_sha, cfg, commands)
-        plot_losses(history, png, f"ARMP: {os.path.basename(library_path)}, {len(tr)} train / {len(va)} val pairs")
+        with stop.writing():
+            _save_checkpoint(ckpt_path, model, opt, sched, epoch, history, best, lib_sha, cfg, commands)
+            stop.epochs_done = epoch + 1
+            plot_losses(history, png, f"ARMP: {os.path.basename(library_path)}, {len(tr)} train / {len(va)} val pairs")
     bar.close()
 
     if best["state"] is not None:
@@ -266,7 +347,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
                     "final_val": history[-1]["val"] if history else None,
                     "val_per_block": per_block, "train_seconds": train_time,
                     "wall_seconds_this_run": time.perf_counter() - t_start},
-        "environment": {"torch": torch.__version__, "threads": torch.get_num_threads(), "device": str(device),
+        "environment": {"torch": str(torch.__version__), "threads": torch.get_num_threads(), "device": str(device),
                         "python": platform.python_version(), "machine": platform.machine()},
         "history": history,
     }
@@ -275,10 +356,13 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
     tpl = jump_template(lib)
     if tpl is not None:
         manifest["jump"] = tpl.to_dict()  # the planner's jump target (armp_nav.motion.jump)
-    save_model(out, model.cpu(), manifest)
-    manifest["file_bytes"] = os.path.getsize(out)
-    with open(os.path.splitext(out)[0] + ".json", "w") as f:
-        json.dump(manifest, f, indent=1)
+    with stop.writing():
+        save_model(out, model.cpu(), manifest)
+        manifest["file_bytes"] = os.path.getsize(out)
+        side = os.path.splitext(out)[0] + ".json"
+        with open(side + ".tmp", "w") as f:
+            json.dump(manifest, f, indent=1)
+        os.replace(side + ".tmp", side)
     return manifest
 
 
@@ -309,36 +393,154 @@ def _git_commit() -> str | None:
 
 
 def _cfg_dict(cfg: TrainConfig, ignore=()) -> dict:
-    d = asdict(cfg)
-    d["hidden"] = list(d["hidden"])
+    """The settings a resume must match, as plain JSON values (what a checkpoint stores)."""
+    d = json.loads(json.dumps(safefile.plain(asdict(cfg), "TrainConfig")))
     return {k: v for k, v in d.items() if k not in ignore}
 
 
 def _save_checkpoint(path, model, opt, sched, epoch, history, best, lib_sha, cfg, commands) -> None:
-    payload = {"format": CHECKPOINT_FORMAT, "layout": layout_record(), "config": model.cfg.to_dict(),
-               "model": model.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-               "epoch": epoch, "history": history, "best_val": best["val"], "best_epoch": best["epoch"],
-               "best_state": best["state"], "library_sha256": lib_sha,
-               "train_config": _cfg_dict(cfg, ignore=("epochs", "device")), "torch_rng": torch.get_rng_state(), "commands": commands}
-    tmp = path + ".tmp"
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    write_checkpoint(path, config=model.cfg.to_dict(), model_state=model.state_dict(),
+                     optimizer_state=opt.state_dict(), scheduler_state=sched.state_dict(),
+                     torch_rng=torch.get_rng_state(), best_state=best["state"],
+                     progress={"epoch": epoch, "history": history, "best_val": best["val"],
+                               "best_epoch": best["epoch"], "library_sha256": lib_sha,
+                               "train_config": _cfg_dict(cfg, ignore=("epochs", "device")), "commands": commands})
 
 
-def _load_checkpoint(path: str) -> dict:
-    try:
-        ck = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:
-        raise ModelFileError(f"checkpoint {path!r} is unreadable: {exc}") from exc
-    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-        raise ModelFileError(f"{path!r} is not an ARMP training checkpoint (expected {CHECKPOINT_FORMAT!r})")
-    if check_layout(ck.get("layout"), path) is not INPUT:
-        from armp_nav.errors import FeatureLayoutError
+def write_checkpoint(path: str, *, config: dict, model_state: dict, optimizer_state: dict, scheduler_state: dict,
+                     torch_rng: torch.Tensor, progress: dict, best_state: dict | None = None) -> None:
+    """A :data:`CHECKPOINT_FORMAT` file from plain parts (``progress``: epoch, history,
+    best_val, best_epoch, library_sha256, train_config, commands), written atomically."""
+    tensors = {f"model/{k}": v for k, v in model_state.items()}
+    if best_state is not None:
+        tensors.update({f"best/{k}": v for k, v in best_state.items()})
+    opt_state = {}
+    for idx, entries in optimizer_state["state"].items():
+        rec = {}
+        for name, v in entries.items():
+            if isinstance(v, torch.Tensor):
+                tensors[f"optimizer/{int(idx)}/{name}"] = v
+                rec[name] = {"tensor": True}
+            else:
+                rec[name] = {"value": v}
+        opt_state[str(int(idx))] = rec
+    tensors["torch_rng"] = torch_rng
+    safefile.write(path, CHECKPOINT_FORMAT, tensors, {
+        "config": config, "layout": layout_record(),
+        "optimizer": {"param_groups": optimizer_state["param_groups"], "state": opt_state},
+        "scheduler": scheduler_state, "progress": dict(progress, has_best=best_state is not None)})
 
-        raise FeatureLayoutError(f"checkpoint {path!r} was saved with input layout {ck['layout'].get('input_name')}; "
+
+def _load_checkpoint(path: str, expect: ModelConfig | None = None) -> dict:
+    """A checkpoint's parts, every one checked (tensor names, shapes, finite values, the
+    types of the plain entries); :class:`ModelFileError` naming the file. ``expect``:
+    the network config the resuming run builds (it must match)."""
+    from armp_nav.errors import FeatureLayoutError
+
+    fmt, tensors, meta = safefile.read(path, "training checkpoint", (CHECKPOINT_FORMAT,))
+    lay = check_layout(meta.get("layout"), path)
+    if lay is not INPUT:
+        raise FeatureLayoutError(f"checkpoint {path!r} was saved with input layout {lay.name}; "
                                  f"training resumes only in this code's {INPUT.describe()}")
+    cfg = config_from_record(meta.get("config"), path)
+    if expect is not None and cfg != expect:
+        raise ModelFileError(f"checkpoint {path!r} holds a network {cfg.to_dict()}; this run builds "
+                             f"{expect.to_dict()}: they must match to resume")
+    prog = meta.get("progress")
+    kinds = {"epoch": int, "history": list, "best_val": (int, float), "best_epoch": int, "library_sha256": str,
+             "train_config": dict, "commands": list, "has_best": bool}
+    if not isinstance(prog, dict) or any(not isinstance(prog.get(k), t) for k, t in kinds.items()):
+        raise ModelFileError(f"checkpoint {path!r}: its progress record is missing or mistyped "
+                             f"(expected {sorted(kinds)})")
+    if prog["epoch"] < 0 or not all(isinstance(h, dict) for h in prog["history"]):
+        raise ModelFileError(f"checkpoint {path!r}: bad epoch {prog['epoch']!r} or history")
+
+    def part(prefix):
+        return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+
+    ck = dict(prog, config=cfg, model=check_state(part("model/"), cfg, path, "model tensor"),
+              best_state=check_state(part("best/"), cfg, path, "best-model tensor") if prog["has_best"] else None)
+    opt = meta.get("optimizer")
+    if not isinstance(opt, dict) or not isinstance(opt.get("param_groups"), list) or not isinstance(
+            opt.get("state"), dict):
+        raise ModelFileError(f"checkpoint {path!r}: its optimizer record is missing or mistyped")
+    state = {}
+    for idx, rec in opt["state"].items():
+        if not idx.isdigit() or not isinstance(rec, dict):
+            raise ModelFileError(f"checkpoint {path!r}: bad optimizer state entry {idx!r}")
+        entry = {}
+        for name, v in rec.items():
+            if isinstance(v, dict) and v.get("tensor") is True:
+                key = f"optimizer/{idx}/{name}"
+                if key not in tensors:
+                    raise ModelFileError(f"checkpoint {path!r}: optimizer tensor {key!r} is missing")
+                entry[name] = tensors[key]
+            elif isinstance(v, dict) and "value" in v:
+                entry[name] = v["value"]
+            else:
+                raise ModelFileError(f"checkpoint {path!r}: bad optimizer state {idx}/{name}")
+        state[int(idx)] = entry
+    ck["optimizer"] = {"state": state, "param_groups": opt["param_groups"]}
+    ck["scheduler"] = meta.get("scheduler")
+    rng = tensors.get("torch_rng")
+    fresh = torch.get_rng_state()
+    if rng is None or rng.dtype != fresh.dtype or rng.shape != fresh.shape:
+        raise ModelFileError(f"checkpoint {path!r}: 'torch_rng' is missing or not a {tuple(fresh.shape)} "
+                             f"{fresh.dtype} tensor")
+    ck["torch_rng"] = rng
     return ck
 
 
+def _same_kind(fresh, stored) -> bool:
+    """``stored`` (from JSON) has the kind of value ``fresh`` (a live state entry) has."""
+    if fresh is None or isinstance(fresh, bool):
+        return type(stored) is type(fresh)
+    if isinstance(fresh, (int, float)):
+        return isinstance(stored, (int, float)) and not isinstance(stored, bool)
+    if isinstance(fresh, (list, tuple)):
+        return isinstance(stored, list) and len(stored) == len(fresh) and all(
+            _same_kind(a, b) for a, b in zip(fresh, stored))
+    return isinstance(stored, type(fresh))
+
+
+def _check_plain_state(stored, fresh: dict, path: str, what: str) -> dict:
+    """``stored`` with the keys and value kinds of ``fresh`` (tuples restored); ModelFileError otherwise."""
+    if not isinstance(stored, dict) or set(stored) != set(fresh):
+        got = sorted(stored) if isinstance(stored, dict) else type(stored).__name__
+        raise ModelFileError(f"checkpoint {path!r}: {what} state has entries {got}, expected {sorted(fresh)}")
+    for k, v in fresh.items():
+        if not _same_kind(v, stored[k]):
+            raise ModelFileError(f"checkpoint {path!r}: {what} entry {k!r} is {stored[k]!r:.80}, expected a value "
+                                 f"like {v!r:.80}")
+    return {k: tuple(stored[k]) if isinstance(v, tuple) else stored[k] for k, v in fresh.items()}
+
+
+def _check_optimizer(stored: dict, opt, model: MANN, path: str) -> dict:
+    """The optimizer state dict of a checkpoint, checked against this run's optimizer:
+    the same groups and settings, per-parameter tensors of the parameter's shape, finite."""
+    fresh = opt.state_dict()
+    groups = stored["param_groups"]
+    if len(groups) != len(fresh["param_groups"]):
+        raise ModelFileError(f"checkpoint {path!r}: {len(groups)} optimizer groups, expected "
+                             f"{len(fresh['param_groups'])}")
+    groups = [_check_plain_state(g, f, path, "optimizer group") for g, f in zip(groups, fresh["param_groups"])]
+    for g, f in zip(groups, fresh["param_groups"]):
+        if g["params"] != f["params"]:
+            raise ModelFileError(f"checkpoint {path!r}: optimizer group parameters {g['params']!r:.80} are not "
+                                 f"this network's {f['params']!r:.80}")
+    params = list(model.parameters())
+    for idx, entry in stored["state"].items():
+        if not 0 <= idx < len(params):
+            raise ModelFileError(f"checkpoint {path!r}: optimizer state for parameter {idx} of {len(params)}")
+        for name, v in entry.items():
+            if not isinstance(v, torch.Tensor):
+                continue
+            shape = () if name == "step" else tuple(params[idx].shape)
+            if tuple(v.shape) != shape or v.dtype != torch.float32 or not bool(torch.isfinite(v).all()):
+                raise ModelFileError(f"checkpoint {path!r}: optimizer tensor {idx}/{name} is {v.dtype} "
+                                     f"{tuple(v.shape)} (finite float32 {shape} expected)")
+    return {"state": stored["state"], "param_groups": groups}
+
+
 __all__ = ["TrainConfig", "train", "evaluate", "block_normalization", "plot_losses", "file_sha256",
-           "CHECKPOINT_FORMAT"]
+           "CHECKPOINT_FORMAT", "LEGACY_CHECKPOINT_FORMAT", "write_checkpoint", "TrainingInterrupted"]

@@ -3,7 +3,7 @@ mixed batch of 6 robots, the house stairs with the scene surface, the corridor j
 
 ``planner_golden.npz`` beside this file was written by the numpy implementation of
 ``ARMP.step`` (commit 456a977, the shipped model of that commit, kept beside this file
-as ``armp_model_v1.pt``: its input layout is armp-input-v1, without the forward probes) with
+as ``armp_model_v1.safetensors``: its input layout is armp-input-v1, without the forward probes) with
 
     python tests/data/make_planner_golden.py OUT.npz
 
@@ -24,7 +24,7 @@ KEEP = ("base_pos", "base_quat", "feet_pos", "contacts", "joint_angles", "target
 FIELDS = ("base_pos", "base_quat", "base_vel", "feet_pos", "contacts", "joint_angles", "trajectory", "target",
           "guard_events", "reach_guarded", "locked")
 
-MODEL = Path(__file__).resolve().parent / "armp_model_v1.pt"
+MODEL = Path(__file__).resolve().parent / "armp_model_v1.safetensors"
 
 def nmload(name):
     return navmesh.NavMesh.load(scenes.SCENES_DIR / f"{name}.navmesh")
