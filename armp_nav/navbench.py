@@ -25,8 +25,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError
+from armp_nav.motion.features import FPS
 
-FPS = 30.0
 EXECUTORS = ("local", "ray")
 COLLISION_STRIDE = 3  # body collisions are checked every 3rd frame (10 Hz)
 BODY_COLLISION_DEPTH = 0.01  # m: a frame whose trunk or legs go deeper into the scene counts as a collision
@@ -76,7 +76,7 @@ def oracle_agent(env, episode, cfg: NavBenchConfig) -> Callable[[Any, dict], np.
     reach = max(conf.min_waypoint_distance * 1.5, 1e-3)
 
     def act(obs, info) -> np.ndarray:
-        st = sim.backend.state
+        st = sim.state
         p = np.asarray(st.position[0], float)
         path = nm.find_path(p, goal)
         if not path.found or path.geodesic_distance < conf.success_distance:
@@ -143,9 +143,9 @@ def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, col
     t0 = time.perf_counter()
     obs, info = env.reset(options={"episode": episode})
     sim = env.unwrapped.sim
-    sim.backend.record = cfg.feasibility
+    sim.record = cfg.feasibility
     act = (agent or oracle_agent)(env, episode, cfg)
-    states = [sim.backend.state.copy()]
+    states = [sim.state.copy()]
     steps = 0
     terminated = truncated = False
     while not (terminated or truncated) and steps < cfg.max_steps:
@@ -153,7 +153,7 @@ def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, col
         steps += 1
         out = sim.last_outcome
         if cfg.feasibility:
-            states += out.trajectory if out is not None and out.trajectory else [sim.backend.state.copy()]
+            states += out.trajectory if out is not None and out.trajectory else [sim.state.copy()]
     geo = float(episode.geodesic_distance)
     res = {
         "episode_id": episode.episode_id,

@@ -1,4 +1,6 @@
-"""Top-down pictures of a navmesh, one panel per floor, with paths and points on it."""
+"""Top-down pictures of a navmesh, one panel per storey, with paths and points on it;
+and what a storey is (:func:`storeys`, :func:`floor_index`), which the environment's
+``info["floor"]`` and the benchmarks use too."""
 
 from __future__ import annotations
 
@@ -18,16 +20,47 @@ def pyplot():
     return plt
 
 
-def floors_of(nm, info: dict | None = None) -> list[tuple[str, float]]:
-    """``[(name, height)]`` sorted by height: a scene sidecar's floors, else the
-    navmesh's flat levels (see :func:`armp_nav.planning.loading.scene_floors`)."""
-    from armp_nav.planning.loading import scene_floors
+#: two flat levels less than this far apart (m) are one storey: a platform, a raised
+#: room or a landing belongs to the storey below it; a level at least this high above
+#: the storey's lowest level starts the next storey
+MIN_STOREY_HEIGHT = 1.0
+#: flat levels smaller than this (m^2) are stair treads and ramps' steps, not floors
+MIN_FLOOR_AREA = 4.0
 
-    return scene_floors(nm, info)
+
+def storey_heights(levels: Sequence[float], min_storey_height: float = MIN_STOREY_HEIGHT) -> np.ndarray:
+    """Storeys of sorted flat-level heights ``levels`` (m): levels are grouped from the
+    lowest up, a level at least ``min_storey_height`` above its group's lowest starts a
+    new group; each storey is its group's lowest level.  (k,) float, ascending."""
+    out: list[float] = []
+    for h in sorted(float(x) for x in levels):
+        if not out or h - out[-1] >= min_storey_height:
+            out.append(h)
+    return np.array(out, float)
+
+
+def storeys(nm, info: dict | None = None, min_storey_height: float = MIN_STOREY_HEIGHT) -> list[tuple[str, float]]:
+    """``[(name, height)]`` sorted by height: the storeys of a scene.  A scene sidecar's
+    ``floors`` when it names them; else the navmesh's flat levels of at least
+    :data:`MIN_FLOOR_AREA` m^2 grouped into storeys (:func:`storey_heights`), named
+    ``z<height>``; a navmesh without flat levels is one storey at its lowest point."""
+    floors = [(str(f.get("name", f"floor{i}")), float(f["height"])) for i, f in enumerate((info or {}).get("floors", []))]
+    if not floors and hasattr(nm, "floor_heights"):
+        levels = np.asarray(nm.floor_heights(min_area=MIN_FLOOR_AREA), float)
+        floors = [(f"z{h:.2f}", float(h)) for h in storey_heights(levels, min_storey_height)]
+    if not floors:
+        floors = [("floor", float(np.asarray(nm.bounds)[0, 2]))]
+    return sorted(floors, key=lambda f: f[1])
+
+
+def floors_of(nm, info: dict | None = None) -> list[tuple[str, float]]:
+    """The scene's storeys (:func:`storeys`)."""
+    return storeys(nm, info)
 
 
 def floor_index(z: np.ndarray, heights: Sequence[float], margin: float = 0.3) -> np.ndarray:
-    """(n,) floor of each height: the highest floor at or below ``z + margin``."""
+    """(n,) storey of each ground height ``z``: the highest storey at or below ``z + margin``
+    (``heights`` ascending, as :func:`storeys` gives them)."""
     h = np.asarray(heights, float)
     return np.clip(np.searchsorted(h, np.asarray(z, float) + margin, side="right") - 1, 0, len(h) - 1)
 

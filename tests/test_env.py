@@ -158,18 +158,18 @@ def test_observations_match_their_space_and_hold_no_nan():
 def test_discrete_actions_move_and_turn_as_habitat(room):
     env = make_room_env(room, action_mode="discrete")
     env.reset(seed=0, options={"episode": room_episode((1.0, 1.5, 0.0), 0.0, (3.0, 1.5, 0.0), scene=room)})
-    p0 = env.sim.backend.state.position[0].copy()
+    p0 = env.sim.state.position[0].copy()
     _, r, *_ , info = env.step(MOVE_FORWARD)
-    p1 = env.sim.backend.state.position[0]
+    p1 = env.sim.state.position[0]
     np.testing.assert_allclose(p1 - p0, [0.25, 0.0, 0.0], atol=1e-9)
     # straight toward the goal: reward = slack + 0.25 m of progress
     assert r == pytest.approx(-0.01 + 0.25, abs=1e-6)
     assert info["distance_to_goal"] == pytest.approx(2.0 - 0.25, abs=1e-6)
     env.step(TURN_LEFT)
-    assert env.sim.backend.state.yaw[0] == pytest.approx(math.radians(10))
+    assert env.sim.state.yaw[0] == pytest.approx(math.radians(10))
     env.step(TURN_RIGHT)
     env.step(TURN_RIGHT)
-    assert env.sim.backend.state.yaw[0] == pytest.approx(math.radians(-10))
+    assert env.sim.state.yaw[0] == pytest.approx(math.radians(-10))
     assert info["collisions"] == 0
 
 
@@ -182,7 +182,7 @@ def test_wall_collisions_counted_and_sliding(room):
         env.reset(seed=0, options={"episode": room_episode(start, math.pi / 4, (1.0, 1.5, 0.0), scene=room)})
         for _ in range(4):
             _, _, _, _, info = env.step(MOVE_FORWARD)
-        p = env.sim.backend.state.position[0]
+        p = env.sim.state.position[0]
         assert p[0] <= ROOM_X - 0.3 + 1e-6  # agent_radius from the wall
         assert info["collisions"] >= 1
         if sliding:
@@ -198,7 +198,7 @@ def test_velocity_action_rescaling_and_stop_threshold(room):
     # input 1 -> top of lin_vel_range (1.0 m/s) for 0.5 s; 0 -> the middle of the symmetric
     # lateral (-0.4, 0.4) and yaw-rate (-1, 1) ranges = no motion
     env.step(np.array([1.0, 0.0, 0.0], np.float32))
-    np.testing.assert_allclose(env.sim.backend.state.position[0, :2], [1.5, 1.5], atol=1e-9)
+    np.testing.assert_allclose(env.sim.state.position[0, :2], [1.5, 1.5], atol=1e-9)
     # the input that maps to 0 m/s forward (range -0.5 .. 1.0): u = -1 + 2 * 0.5 / 1.5
     u0 = -1 + 2 * 0.5 / 1.5
     _, _, terminated, _, info = env.step(np.array([u0, 0.0, 0.0], np.float32))
@@ -224,11 +224,11 @@ def test_waypoint_mode_walks_toward_the_target(room):
     env = make_room_env(room, action_mode="waypoint", waypoint_range=1.0, waypoint_speed=1.0, time_step=0.5)
     env.reset(seed=0, options={"episode": room_episode((1.0, 1.0, 0.0), 0.0, (3.0, 2.0, 0.0), scene=room)})
     env.step(np.array([0.0, 0.4], np.float32))  # 0.4 m to the left: reachable at 1 m/s in 0.5 s
-    st = env.sim.backend.state
+    st = env.sim.state
     np.testing.assert_allclose(st.position[0, :2], [1.0, 1.4], atol=1e-9)
     assert st.yaw[0] == pytest.approx(math.pi / 2)
     env.step(np.array([0.9, 0.0], np.float32))  # 0.9 m ahead: only 0.5 m in one step
-    np.testing.assert_allclose(env.sim.backend.state.position[0, :2], [1.0, 1.9], atol=1e-9)
+    np.testing.assert_allclose(env.sim.state.position[0, :2], [1.0, 1.9], atol=1e-9)
 
 
 def test_metric_functions_against_hand_values():
@@ -309,9 +309,9 @@ def test_gymnasium_async_vector_env():
 @pytest.mark.parametrize("mode", ["velocity", "discrete", "waypoint"])
 def test_own_vector_env_matches_single_envs_bit_for_bit(mode):
     """Sub-env i of the batched vector env seeded s behaves as a single env seeded s + i,
-    to the bit: the single env steps one agent in plain floats (``PointNavSim.step_one``),
-    the vector env in numpy arrays, and both must do the same arithmetic.  STOPs end
-    episodes, so autoresets (vector) and resets (single) are compared too."""
+    to the bit: the single env is the batch of one, and a row of a batch must not depend
+    on the other rows.  STOPs end episodes, so autoresets (vector) and resets (single)
+    are compared too."""
     n, seed = 3, 5
     kw = dict(scene="two_story_house", motion="teleport", action_mode=mode, **NO_CAMERA)
     envs = gym.make_vec(ENV_ID, num_envs=n, **kw)
@@ -355,28 +355,40 @@ def test_own_vector_env_matches_single_envs_bit_for_bit(mode):
     envs.close()
 
 
-def test_single_agent_observations_match_the_batched_ones_when_clipped():
-    """observations_one (plain floats) against observations() (arrays) on states whose
-    proprio needs np.clip: out-of-range base height, a non-unit quaternion, NaN and
-    out-of-range joints."""
+def _quat_to_6d(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w),
+                     2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)])
+
+
+def test_observations_match_a_numpy_reference_when_clipped():
+    """The compiled observations against numpy (np.clip, np.arctan2, astype) on states
+    whose proprio needs clipping: out-of-range base height, a non-unit quaternion, NaN
+    and out-of-range joints."""
     env = PointNavEnv(scene="obstacle_corridor", motion="teleport", **NO_CAMERA)
     env.reset(seed=0)
     sim = env.sim
+    box = sim.observation_space["proprio"]
     states = []
     for dz, quat, joint in [(5.0, (0.9, 0.9, 0.0, 0.9), np.nan), (-5.0, (0.0, 0.0, -0.0, -1.0), 100.0),
                             (0.5, (0.0, 0.0, 0.3, 0.95), -0.0)]:
-        st = sim.backend.state.copy()
+        st = sim.state.copy()
         st.base_pos[0, 2] += dz
         st.base_quat[0] = quat
         st.joint_angles[0, 3] = joint
         st.contacts[0, 1] = False
         states.append(st)
     for st in states:
-        sim.backend.state = st
-        one, rows = sim.observations_one(), {k: v[0] for k, v in sim.observations().items()}
-        assert one.keys() == rows.keys()
-        for k in rows:
-            assert one[k].dtype == rows[k].dtype and one[k].tobytes() == rows[k].tobytes(), (k, one[k], rows[k])
+        sim.state = st
+        obs = {k: v[0] for k, v in sim.observations().items()}
+        p = np.concatenate([[st.base_pos[0, 2] - st.position[0, 2]], _quat_to_6d(st.base_quat[0]),
+                            st.joint_angles[0], st.contacts[0].astype(float)])
+        want = np.clip(p, box.low.astype(np.float64), box.high.astype(np.float64)).astype(np.float32)
+        assert obs["proprio"].dtype == np.float32 and obs["proprio"].tobytes() == want.tobytes(), (obs["proprio"], want)
+        d = sim.task.goal[0, :2] - st.position[0, :2]
+        phi = (np.arctan2(d[1], d[0]) - st.yaw[0] + np.pi) % (2 * np.pi) - np.pi
+        want = np.array([np.linalg.norm(d), phi]).astype(np.float32)
+        assert obs["pointgoal_with_gps_compass"].tobytes() == want.tobytes()
 
 
 def test_own_vector_env_autoresets_next_step():

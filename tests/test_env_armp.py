@@ -51,7 +51,7 @@ def test_armp_step_runs_30hz_frames_and_reports_guards(model):
     joints = obs["proprio"][7:19]
     assert np.all(joints >= r.joint_lower - 1e-5) and np.all(joints <= r.joint_upper + 1e-5)
     assert 0.15 < obs["proprio"][0] < 0.7  # base height above the ground
-    st = env.sim.backend.state
+    st = env.sim.state
     assert env.sim.navmesh.is_navigable(st.position[0])
     assert info["path_length"] > 0.1  # it walked (no teleport: many small frames)
 
@@ -75,9 +75,9 @@ def test_armp_same_seed_same_rollout(model):
 def test_armp_vector_env_is_one_batch_and_matches_single_envs(model):
     n, seed = 3, 4
     envs = gym.make_vec(ENV_ID, num_envs=n, scene="obstacle_corridor", motion="armp", armp_model=model, **NO_CAMERA)
-    assert envs.unwrapped.sim.backend.adapter.planner.batch_size == 0
+    assert envs.unwrapped.sim.params.planner.batch_size == 0
     vo, _ = envs.reset(seed=seed)
-    assert envs.unwrapped.sim.backend.adapter.planner.batch_size == n  # one planner, n robots
+    assert envs.unwrapped.sim.params.planner.batch_size == n  # one planner, n robots
     singles = [PointNavEnv(scene="obstacle_corridor", motion="armp", armp_model=model, **NO_CAMERA) for _ in range(n)]
     for i, e in enumerate(singles):
         o, _ = e.reset(seed=seed + i)
@@ -96,12 +96,12 @@ def test_armp_vector_autoreset_keeps_the_others_in_place(model):
                         action_mode="discrete", **NO_CAMERA)
     envs.reset(seed=0)
     envs.step(np.array([1, 1]))
-    before = envs.unwrapped.sim.backend.state.position[1].copy()
+    before = envs.unwrapped.sim.state.position[1].copy()
     _, _, te, _, _ = envs.step(np.array([0, 2]))  # env 0 STOPs; env 1 turns in place
     assert te.tolist() == [True, False]
-    mid = envs.unwrapped.sim.backend.state.position[1].copy()
+    mid = envs.unwrapped.sim.state.position[1].copy()
     envs.step(np.array([1, 0]))  # env 0 resets now; env 1 STOPs
-    after = envs.unwrapped.sim.backend.state.position[1]
+    after = envs.unwrapped.sim.state.position[1]
     assert np.linalg.norm(after[:2] - mid[:2]) < 0.3 and np.linalg.norm(mid[:2] - before[:2]) < 0.3
     # env 0's reset re-stood only robot 0: robot 1 moved exactly as a lone env given its actions
     single = PointNavEnv(scene="obstacle_corridor", motion="armp", armp_model=model, action_mode="discrete",
@@ -109,9 +109,9 @@ def test_armp_vector_autoreset_keeps_the_others_in_place(model):
     single.reset(seed=1)
     for a in (1, 2, 0):
         single.step(a)
-    st = envs.unwrapped.sim.backend.state
-    np.testing.assert_allclose(st.base_pos[1], single.sim.backend.state.base_pos[0], atol=1e-6)
-    np.testing.assert_allclose(st.joint_angles[1], single.sim.backend.state.joint_angles[0], atol=1e-5)
+    st = envs.unwrapped.sim.state
+    np.testing.assert_allclose(st.base_pos[1], single.sim.state.base_pos[0], atol=1e-6)
+    np.testing.assert_allclose(st.joint_angles[1], single.sim.state.joint_angles[0], atol=1e-5)
     envs.close()
 
 
@@ -119,7 +119,7 @@ def test_armp_frames_render_the_posed_robot(model):
     env = PointNavEnv(scene="obstacle_corridor", motion="armp", armp_model=model, width=32, height=32,
                       render_mode="rgb_array")
     env.reset(seed=0)
-    env.sim.backend.record = True
+    env.sim.record = True
     env.step(np.array([0.6, 0.0, 0.0], np.float32))
     traj = env.sim.last_outcome.trajectory
     assert len(traj) == 15

@@ -195,12 +195,12 @@ def run(args: argparse.Namespace) -> int:
     geodesic = nm.geodesic_distance(start, goal)
     episode = ep.Episode("demo", args.scene, tuple(start), yaw, tuple(goal), geodesic)
     env.reset(seed=args.seed, options={"episode": episode})
-    sim.backend.record = True
+    sim.record = True
     follower = PathFollower(path, args.lookahead, nm)
     out = Path(args.out)
     writer = None if args.no_video else FrameWriter(
         out, fps=(30.0 / args.every) if motion == "armp" else 1.0 / args.time_step, name="demo")
-    traj = [sim.backend.state.position[0].copy()]
+    traj = [sim.state.position[0].copy()]
     if writer is not None:
         writer.add(sim.composite(0, trajectory=np.array(traj), path=path))
     frame_count = 0
@@ -211,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
     bar = tqdm(total=round(follower.length, 1), unit="m", desc=f"demo ({motion})", leave=False,
                mininterval=0.5)
     for _ in range(max_steps):
-        st = sim.backend.state
+        st = sim.state
         near = sim.task.distance[0] < success_radius
         if near:
             action = np.zeros(2, np.float32)  # a waypoint under min_waypoint_distance is STOP
@@ -220,13 +220,13 @@ def run(args: argparse.Namespace) -> int:
             action = np.clip(w / env.config.waypoint_range, -1.0, 1.0).astype(np.float32)
         _, _, terminated, truncated, info_step = env.step(action)
         outcome = sim.last_outcome
-        states = outcome.trajectory if outcome.trajectory else [sim.backend.state]
+        states = outcome.trajectory if outcome.trajectory else [sim.state]
         for s in states:
             traj.append(s.position[0].copy())
             frame_count += 1
             if writer is not None and (motion != "armp" or frame_count % args.every == 0):
                 writer.add(sim.composite(0, trajectory=np.array(traj), path=path, state=s))
-        bar.n = round(min(follower.progress(sim.backend.state.position[0]), follower.length), 1)
+        bar.n = round(min(follower.progress(sim.state.position[0]), follower.length), 1)
         bar.refresh()
         if terminated or truncated:
             break

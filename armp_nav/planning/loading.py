@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 __all__ = ["load_navmesh", "scene_floors"]
 
 
@@ -37,10 +35,7 @@ def load_navmesh(scene: str | Path) -> tuple[Any, dict]:
 
 
 def scene_floors(nm: Any, info: dict | None = None) -> list[tuple[str, float]]:
-    """``[(name, height)]`` sorted by height: the sidecar's floors, else the navmesh's flat levels."""
-    floors = [(str(f.get("name", f"floor{i}")), float(f["height"])) for i, f in enumerate((info or {}).get("floors", []))]
-    if not floors and hasattr(nm, "floor_heights"):
-        floors = [(f"z{h:.2f}", float(h)) for h in np.asarray(nm.floor_heights(min_area=4.0), float)]
-    if not floors:
-        floors = [("floor", float(np.asarray(nm.bounds)[0, 2]))]
-    return sorted(floors, key=lambda f: f[1])
+    """``[(name, height)]`` sorted by height: the scene's storeys (:func:`armp_nav.topdown.storeys`)."""
+    from armp_nav.topdown import storeys
+
+    return storeys(nm, info)

@@ -1,26 +1,39 @@
 """Action modes: a gymnasium space each, and the batched :class:`BodyCommand` an action becomes.
 
 Every backend receives the same :class:`BodyCommand`, so a mode means the same thing
-whether the robot teleports or walks:
+whether the robot teleports or walks.  An action is checked before anything moves:
+a wrong shape, a non-numeric, boolean or complex array, NaN or inf raises
+:class:`~armp_nav.errors.InvalidCommandError` naming the action and the space.
 
-* ``velocity`` — Habitat's ``VelocityAction``: inputs in [-1, 1] are rescaled to the
-  linear / lateral / angular ranges; when every speed is below its threshold the action
-  is STOP.  Motion lasts ``time_step`` seconds.
-* ``discrete`` — STOP, MOVE_FORWARD (``forward_step_size``), TURN_LEFT, TURN_RIGHT
-  (``turn_angle``), expressed as the body velocity that covers them in ``time_step``.
-* ``waypoint`` — a target ``(dx, dy)`` in the robot frame (inputs in [-1, 1] times
-  ``waypoint_range`` metres); within ``min_waypoint_distance`` it is STOP.
+* ``velocity`` — Habitat's ``VelocityAction``: a ``Box(-1, 1, (3,), float32)`` of
+  (forward, lateral, yaw rate).  Each input ``u`` is first clipped to [-1, 1] (finite
+  values outside the box are clipped, as Habitat does) and then mapped as
+  ``v = lo + (u + 1) / 2 * (hi - lo)`` onto ``EnvConfig.lin_vel_range``,
+  ``lat_vel_range`` and ``ang_vel_range``.  So ``u = -1`` is the range's low end and
+  ``u = 0`` its middle: with the defaults ``[0, 0, 0]`` walks forward at 0.25 m/s and
+  does not turn.  When every ``|v|`` is below its threshold (``min_abs_lin_speed``,
+  ``min_abs_ang_speed``) the action is STOP, which ends the episode.  With the default
+  ranges ((-0.5, 1.0) m/s, (-0.4, 0.4) m/s, (-1, 1) rad/s; thresholds 0.025 m/s and
+  1 degree/s) STOP is ``u = (-1/3, 0, 0)`` (v = 0) and every input with
+  ``|u0 + 1/3| < 1/30``, ``|u1| < 1/16`` and ``|u2| < pi/180``.  Motion lasts
+  ``time_step`` seconds.
+* ``discrete`` — ``Discrete(4)``: 0 STOP, 1 MOVE_FORWARD (``forward_step_size``),
+  2 TURN_LEFT, 3 TURN_RIGHT (``turn_angle``), expressed as the body velocity that
+  covers them in ``time_step``.  Integers (or integral floats) only.
+* ``waypoint`` — a ``Box(-1, 1, (2,), float32)``: a target ``(dx, dy)`` in the robot
+  frame (x forward, y left), each input clipped to [-1, 1] and multiplied by
+  ``waypoint_range`` metres; a target within ``min_waypoint_distance`` is STOP.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
 
 from armp_nav.errors import InvalidCommandError
+from armp_nav.sim import _kernels as K
 from armp_nav.sim.config import EnvConfig
 
 STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT = 0, 1, 2, 3
@@ -50,26 +63,6 @@ class BodyCommand:
     @property
     def uses_waypoint(self) -> np.ndarray:
         return ~np.isnan(self.waypoint[:, 0])
-
-
-class AgentCommand:
-    """:class:`BodyCommand` for one robot in plain floats (the single env's fast path).
-
-    vx, vy, wz : robot frame m/s, m/s, rad/s (zero where ``waypoint`` is used or on STOP);
-    waypoint : (dx, dy) robot frame metres, or None; stop : bool; duration : seconds.
-    """
-
-    __slots__ = ("vx", "vy", "wz", "waypoint", "stop", "duration")
-
-    def __init__(self, vx: float, vy: float, wz: float, waypoint: tuple[float, float] | None, stop: bool,
-                 duration: float) -> None:
-        self.vx, self.vy, self.wz, self.waypoint, self.stop, self.duration = vx, vy, wz, waypoint, stop, duration
-
-    def batched(self) -> BodyCommand:
-        """The same command as a one-robot :class:`BodyCommand`."""
-        wp = (math.nan, math.nan) if self.waypoint is None else self.waypoint
-        return BodyCommand(np.array([[self.vx, self.vy, self.wz]]), np.array([wp], float),
-                           np.array([self.stop]), self.duration)
 
 
 class ActionBox(spaces.Box):
@@ -103,12 +96,21 @@ class ActionBox(spaces.Box):
                    seed=deepcopy(space.np_random))
 
 
-def _rescale(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    return lo + (u + 1.0) * 0.5 * (hi - lo)
+def _numeric(action, what: str, bad) -> np.ndarray:
+    """``action`` as an array of real numbers (ints or floats, not bool / complex / str)."""
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError) as exc:
+        raise bad(f"must be numbers, could not convert {action!r}") from exc
+    if a.dtype.kind not in "fiu":
+        kind = {"b": "booleans", "c": "complex numbers", "O": "Python objects", "U": "strings", "S": "bytes"}
+        raise bad(f"must be real numbers ({what}), got {kind.get(a.dtype.kind, a.dtype.name)}: {action!r}")
+    return a
 
 
 class ActionMode:
-    """One action mode: its space and the batched conversion ``actions -> BodyCommand``."""
+    """One action mode: its space and ``validate`` (action(s) -> checked (n, d) array)
+    then ``to_command`` (checked array -> :class:`BodyCommand`)."""
 
     name = ""
 
@@ -120,20 +122,11 @@ class ActionMode:
         raise NotImplementedError
 
     def validate(self, action, n: int | None = None) -> np.ndarray:
-        """One action (``n`` None) or a batch of ``n`` -> array; bad input raises
-        :class:`InvalidCommandError` naming the action space."""
+        """One action (``n`` None) or a batch of ``n`` -> (n or 1, ...) array; bad input
+        raises :class:`InvalidCommandError` naming the action space."""
         raise NotImplementedError
 
     def to_command(self, actions: np.ndarray) -> BodyCommand:
-        raise NotImplementedError
-
-    def validate_one(self, action):
-        """One action -> plain Python values (a tuple of floats, or an int), exactly the
-        row :meth:`validate` gives; bad input raises as :meth:`validate` does."""
-        raise NotImplementedError
-
-    def command_one(self, a) -> AgentCommand:
-        """:meth:`to_command` of one :meth:`validate_one` value, in plain floats (the same numbers)."""
         raise NotImplementedError
 
     def _bad(self, what: str) -> InvalidCommandError:
@@ -146,30 +139,16 @@ class _BoxMode(ActionMode):
     def _space(self) -> spaces.Box:
         return ActionBox(-1.0, 1.0, shape=(self.dims,), dtype=np.float32)
 
-    def _as_array(self, action, n: int | None) -> np.ndarray:
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise self._bad(f"must be numbers, could not convert {action!r}") from exc
+    def validate(self, action, n: int | None = None) -> np.ndarray:
+        a = _numeric(action, f"{self.dims} per action", self._bad)
         want = (self.dims,) if n is None else (n, self.dims)
         if a.shape != want:
             raise self._bad(f"must have shape {want}, got {a.shape}")
-        return a
-
-    def validate(self, action, n: int | None = None) -> np.ndarray:
-        a = self._as_array(action, n)
-        if not np.isfinite(a).all():
+        a = a.reshape(-1, self.dims).astype(np.float64)
+        out = np.empty_like(a)
+        if K.clip_unit(a, out) >= 0:
             raise self._bad(f"holds NaN or inf: {np.round(a, 4).tolist()}")
-        # np.clip's values (the input is finite), without its Python-level dispatch
-        return np.minimum(np.maximum(a, -1.0), 1.0).reshape(-1, self.dims)
-
-    def validate_one(self, action) -> tuple[float, ...]:
-        a = self._as_array(action, None)
-        u = a.tolist()
-        for x in u:
-            if not math.isfinite(x):
-                raise self._bad(f"holds NaN or inf: {np.round(a, 4).tolist()}")
-        return tuple([min(max(x, -1.0), 1.0) for x in u])
+        return out
 
 
 class VelocityMode(_BoxMode):
@@ -179,26 +158,15 @@ class VelocityMode(_BoxMode):
     def __init__(self, cfg: EnvConfig) -> None:
         super().__init__(cfg)
         ranges = (cfg.lin_vel_range, cfg.lat_vel_range, cfg.ang_vel_range)
-        # _rescale's lo + (u + 1) * 0.5 * (hi - lo) per column, in one broadcast
         self._lo = np.array([lo for lo, _ in ranges])
         self._span = np.array([hi - lo for lo, hi in ranges])
         self._min_speed = np.array([cfg.min_abs_lin_speed, cfg.min_abs_lin_speed, cfg.min_abs_ang_speed])
-        self._one = tuple(zip(self._lo.tolist(), self._span.tolist(), self._min_speed.tolist()))
 
     def to_command(self, actions: np.ndarray) -> BodyCommand:
-        c = self.cfg
-        v = self._lo + (actions[:, :3] + 1.0) * 0.5 * self._span
-        stop = (np.abs(v) < self._min_speed).all(axis=1)
-        v[stop] = 0.0
         n = len(actions)
-        return BodyCommand(v, np.full((n, 2), np.nan), stop, c.time_step)
-
-    def command_one(self, a: tuple[float, ...]) -> AgentCommand:
-        v = [lo + (u + 1.0) * 0.5 * span for u, (lo, span, _) in zip(a, self._one)]
-        stop = abs(v[0]) < self._one[0][2] and abs(v[1]) < self._one[1][2] and abs(v[2]) < self._one[2][2]
-        if stop:
-            return AgentCommand(0.0, 0.0, 0.0, None, True, self.cfg.time_step)
-        return AgentCommand(v[0], v[1], v[2], None, False, self.cfg.time_step)
+        v, stop = np.empty((n, 3)), np.empty(n, np.bool_)
+        K.velocity_command(actions, self._lo, self._span, self._min_speed, v, stop)
+        return BodyCommand(v, np.full((n, 2), np.nan), stop, self.cfg.time_step)
 
 
 class WaypointMode(_BoxMode):
@@ -207,16 +175,10 @@ class WaypointMode(_BoxMode):
 
     def to_command(self, actions: np.ndarray) -> BodyCommand:
         c = self.cfg
-        w = actions * c.waypoint_range
-        stop = np.linalg.norm(w, axis=1) < c.min_waypoint_distance
-        w = np.where(stop[:, None], np.nan, w)
-        return BodyCommand(np.zeros((len(actions), 3)), w, stop, c.time_step)
-
-    def command_one(self, a: tuple[float, ...]) -> AgentCommand:
-        c = self.cfg
-        x, y = a[0] * c.waypoint_range, a[1] * c.waypoint_range
-        stop = math.sqrt(x * x + y * y) < c.min_waypoint_distance  # np.linalg.norm's sum of squares
-        return AgentCommand(0.0, 0.0, 0.0, None if stop else (x, y), stop, c.time_step)
+        n = len(actions)
+        w, stop = np.empty((n, 2)), np.empty(n, np.bool_)
+        K.waypoint_command(actions, c.waypoint_range, c.min_waypoint_distance, w, stop)
+        return BodyCommand(np.zeros((n, 3)), w, stop, c.time_step)
 
 
 class DiscreteMode(ActionMode):
@@ -225,24 +187,8 @@ class DiscreteMode(ActionMode):
     def _space(self) -> spaces.Discrete:
         return spaces.Discrete(len(DISCRETE_ACTIONS))
 
-    def __init__(self, cfg: EnvConfig) -> None:
-        super().__init__(cfg)
-        t = cfg.time_step
-        # (vx, wz) per action, the numbers to_command writes
-        self._one = ((0.0, 0.0), (cfg.forward_step_size / t, 0.0), (0.0, cfg.turn_angle / t), (0.0, -cfg.turn_angle / t))
-
-    def validate_one(self, action) -> int:
-        if type(action) is int or type(action) is np.int64:  # the common valid inputs, as validate() takes them
-            if 0 <= action < len(DISCRETE_ACTIONS):
-                return int(action)
-        return int(self.validate(action)[0])
-
-    def command_one(self, a: int) -> AgentCommand:
-        vx, wz = self._one[a]
-        return AgentCommand(vx, 0.0, wz, None, a == STOP, self.cfg.time_step)
-
     def validate(self, action, n: int | None = None) -> np.ndarray:
-        a = np.asarray(action)
+        a = _numeric(action, f"an int in 0..3: {', '.join(DISCRETE_ACTIONS)}", self._bad)
         want = () if n is None else (n,)
         if a.shape != want:
             raise self._bad(f"must have shape {want} (an int in 0..3: {', '.join(DISCRETE_ACTIONS)}), got {a.shape}")
@@ -251,21 +197,16 @@ class DiscreteMode(ActionMode):
                 raise self._bad(f"holds NaN or inf: {a.tolist()}")
             if not np.all(a == np.round(a)):
                 raise self._bad(f"must be integers, got {a.tolist()}")
-        elif a.dtype.kind not in "iub":
-            raise self._bad(f"must be integers, got {action!r}")
-        a = a.astype(np.int64).reshape(-1)
         if ((a < 0) | (a >= len(DISCRETE_ACTIONS))).any():
             raise self._bad(f"must be in 0..3 ({', '.join(DISCRETE_ACTIONS)}), got {a.tolist()}")
-        return a
+        return a.astype(np.int64).reshape(-1)
 
     def to_command(self, actions: np.ndarray) -> BodyCommand:
         c = self.cfg
         n = len(actions)
-        v = np.zeros((n, 3))
-        v[actions == MOVE_FORWARD, 0] = c.forward_step_size / c.time_step
-        v[actions == TURN_LEFT, 2] = c.turn_angle / c.time_step
-        v[actions == TURN_RIGHT, 2] = -c.turn_angle / c.time_step
-        return BodyCommand(v, np.full((n, 2), np.nan), actions == STOP, c.time_step)
+        v, stop = np.empty((n, 3)), np.empty(n, np.bool_)
+        K.discrete_command(actions, c.forward_step_size / c.time_step, c.turn_angle / c.time_step, v, stop)
+        return BodyCommand(v, np.full((n, 2), np.nan), stop, c.time_step)
 
 
 ACTION_MODE_CLASSES: dict[str, type[ActionMode]] = {

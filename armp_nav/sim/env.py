@@ -20,9 +20,28 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from armp_nav.errors import EnvStateError
-from armp_nav.sim.config import EnvConfig
+from armp_nav.errors import EnvStateError, InvalidConfigError
+from armp_nav.sim.config import EnvConfig, did_you_mean
 from armp_nav.sim.core import PointNavSim
+
+
+RESET_OPTIONS: tuple[str, ...] = ("episode",)
+
+
+def check_reset_options(options: Any) -> dict[str, Any]:
+    """``reset(options=...)`` as a dict: None or a dict whose keys are among
+    :data:`RESET_OPTIONS`; anything else raises InvalidConfigError naming the key."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise InvalidConfigError(f"reset(options=...) must be a dict or None, got {type(options).__name__}")
+    unknown = [k for k in options if k not in RESET_OPTIONS]
+    if unknown:
+        raise InvalidConfigError(
+            f"reset options {sorted(map(repr, unknown))} are unknown{did_you_mean(unknown[0], RESET_OPTIONS)}; "
+            f"the only option is 'episode'"
+        )
+    return options
 
 
 class PointNavEnv(gym.Env):
@@ -42,14 +61,11 @@ class PointNavEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        options = options or {}
-        unknown = sorted(set(options) - {"episode"})
-        if unknown:
-            raise EnvStateError(f"reset options {unknown} are unknown; the only option is 'episode'")
+        options = check_reset_options(options)
         episode = self.sim.pick_episode(self.np_random, options.get("episode"))
         self.sim.reset_agents(np.array([0]), [episode])
         self._needs_reset = False
-        self._trajectory = [self.sim.backend.state.position[0].copy()]
+        self._trajectory = [self.sim.state.position[0].copy()]
         return self._obs(), self.sim.agent_info(0)
 
     def step(self, action):
@@ -58,15 +74,16 @@ class PointNavEnv(gym.Env):
                 "step() called before reset() (or after the episode ended); call env.reset() first"
             )
         sim = self.sim
-        reward, done = sim.step_one(sim.actions.validate_one(action))
+        reward, done = sim.step(sim.actions.validate(action))
         recorded = sim.last_trajectory
         if recorded:
             self._trajectory += [s.position[0].copy() for s in recorded]
         else:
-            self._trajectory.append(sim.backend.state.position[0].copy())
+            self._trajectory.append(sim.state.position[0].copy())
+        done = bool(done[0])
         if done:
             self._needs_reset = True
-        return sim.observations_one(), reward, done, False, sim.agent_info(0)
+        return self._obs(), reward.item(0), done, False, sim.agent_info(0)
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -80,7 +97,7 @@ class PointNavEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _obs(self) -> dict[str, np.ndarray]:
-        return self.sim.observations_one()
+        return {k: v[0] for k, v in self.sim.observations().items()}
 
     @property
     def episode(self):

@@ -73,10 +73,7 @@ class Episode:
         """Parse one Habitat episode dict; a malformed one raises EpisodeFileError."""
         eid = str(d.get("episode_id", "?")) if isinstance(d, dict) else "?"
         try:
-            q = [float(v) for v in d["start_rotation"]]
-            if len(q) != 4:
-                raise ValueError("start_rotation needs 4 numbers (x, y, z, w)")
-            yaw = float(2 * np.arctan2(q[2], q[3]))
+            yaw = rotation_yaw(d["start_rotation"])
             start = tuple(float(v) for v in d["start_position"])
             goal = tuple(float(v) for v in d["goals"][0]["position"])
             if len(start) != 3 or len(goal) != 3:
@@ -92,6 +89,63 @@ class Episode:
             )
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise EpisodeFileError(f"episode {eid!r} is malformed: {exc}") from exc
+
+
+#: how far from 1 a start_rotation's norm, and from 0 its x and y, may be
+QUAT_TOLERANCE = 1e-3
+
+
+def rotation_yaw(q: Any) -> float:
+    """The yaw (rad) of a ``start_rotation`` quaternion (x, y, z, w) about +z.  It must be
+    four finite numbers of norm 1 and a rotation about +z (x, y = 0), each within
+    :data:`QUAT_TOLERANCE`; anything else raises ValueError saying which."""
+    if isinstance(q, (str, bytes)) or not hasattr(q, "__len__"):
+        raise ValueError(f"start_rotation must be 4 numbers (x, y, z, w), got {q!r}")
+    vals = []
+    for v in q:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ValueError(f"start_rotation must be 4 real numbers (x, y, z, w), got {q!r}")
+        vals.append(float(v))
+    if len(vals) != 4:
+        raise ValueError(f"start_rotation needs 4 numbers (x, y, z, w), got {len(vals)}")
+    x, y, z, w = vals
+    if not np.isfinite(vals).all():
+        raise ValueError(f"start_rotation holds NaN or inf: {vals}")
+    norm = float(np.sqrt(x * x + y * y + z * z + w * w))
+    if abs(norm - 1.0) > QUAT_TOLERANCE:
+        raise ValueError(f"start_rotation {vals} is not a unit quaternion (norm {norm:.6g}; expected 1 within "
+                         f"{QUAT_TOLERANCE})")
+    if abs(x) > QUAT_TOLERANCE or abs(y) > QUAT_TOLERANCE:
+        raise ValueError(f"start_rotation {vals} is not a rotation about +z (x and y must be 0 within "
+                         f"{QUAT_TOLERANCE}; z-up world)")
+    return float(2 * np.arctan2(z, w))
+
+
+def check_episode(e: Any, source: str = "episode") -> None:
+    """An :class:`Episode` given directly must hold finite numbers of the right shapes;
+    raises EpisodeFileError naming ``source`` and the field."""
+    eid = getattr(e, "episode_id", "?")
+    for name, want in (("start_position", 3), ("goal", 3)):
+        v = getattr(e, name)
+        try:
+            a = np.asarray(v)
+            ok = a.dtype.kind in "fiu" and a.shape == (want,) and bool(np.isfinite(a).all())
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise EpisodeFileError(f"{source}: episode {eid!r} {name} must be {want} finite numbers, got {v!r}")
+    y = e.start_yaw
+    if isinstance(y, (bool, np.bool_)) or not isinstance(y, (int, float, np.integer, np.floating)) or not np.isfinite(y):
+        raise EpisodeFileError(f"{source}: episode {eid!r} start_yaw must be a finite number (rad), got {y!r}")
+
+
+def content_id(e: Episode) -> str:
+    """A generated episode's id from its content (scene, split, start, yaw, goal): the
+    same episode always gets the same id, different ones (almost surely) different ids."""
+    import hashlib
+
+    key = json.dumps([e.scene_id, e.split, [round(float(v), 6) for v in (*e.start_position, e.start_yaw, *e.goal)]])
+    return "gen-" + hashlib.sha1(key.encode()).hexdigest()[:12]
 
 
 def _ratio_sample_rate(ratio: float) -> float:
@@ -245,5 +299,5 @@ def shipped_path(scene: str, split: str) -> Path:
     return scenes.SCENES_DIR / "episodes" / scene / f"{split}.json.gz"
 
 
-__all__ = ["Episode", "generate", "save", "read", "load", "validate", "shipped_path",
-           "ISLAND_RADIUS_LIMIT"]
+__all__ = ["Episode", "generate", "save", "read", "load", "validate", "shipped_path", "check_episode", "content_id",
+           "rotation_yaw", "ISLAND_RADIUS_LIMIT", "QUAT_TOLERANCE"]

@@ -20,41 +20,51 @@ import math
 
 import numpy as np
 
-
-def _np_max(a: float, b: float) -> float:
-    """``np.maximum`` of two floats (NaN from either side propagates), without numpy."""
-    return a if (a >= b or a != a) else b
+from armp_nav.sim import _kernels as K
 
 
 def spl(success: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
-    """Success weighted by path length (Anderson et al. 2018); arrays broadcast."""
-    l = np.asarray(start_distance, float)
-    p = np.asarray(path_length, float)
-    return np.asarray(success, float) * l / np.maximum(np.maximum(p, l), 1e-12)
+    """Success weighted by path length (Anderson et al. 2018): ``success * l / max(p, l)``
+    (``l`` floored at 1e-12); arrays broadcast."""
+    s, l, p = np.broadcast_arrays(np.asarray(success, float), np.asarray(start_distance, float),
+                                  np.asarray(path_length, float))
+    out = np.empty(s.shape)
+    K.spl(s.ravel(), l.ravel(), p.ravel(), out.reshape(-1))
+    return out
 
 
 def soft_spl(distance: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
-    """Habitat's SoftSPL: ``max(0, 1 - d / l) * l / max(l, p)``."""
-    l = np.maximum(np.asarray(start_distance, float), 1e-12)
-    soft = np.maximum(0.0, 1.0 - np.asarray(distance, float) / l)
-    return soft * l / np.maximum(l, np.asarray(path_length, float))
+    """Habitat's SoftSPL: ``max(0, 1 - d / l) * l / max(l, p)`` (``l`` floored at 1e-12)."""
+    d, l, p = np.broadcast_arrays(np.asarray(distance, float), np.asarray(start_distance, float),
+                                  np.asarray(path_length, float))
+    out = np.empty(d.shape)
+    K.soft_spl(d.ravel(), l.ravel(), p.ravel(), out.reshape(-1))
+    return out
 
 
 def pointgoal_polar(position: np.ndarray, yaw: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """Habitat's ``pointgoal_with_gps_compass`` in z-up: (n, 2) float32 ``(rho, phi)`` with
     ``rho`` the horizontal distance to the goal and ``phi`` its bearing from the robot's
-    heading, counter-clockwise positive (goal to the left is phi > 0), in (-pi, pi]."""
-    d = np.asarray(goal, float)[..., :2] - np.asarray(position, float)[..., :2]
-    phi = np.arctan2(d[..., 1], d[..., 0]) - np.asarray(yaw, float)
-    out = np.empty(phi.shape + (2,), np.float32)  # float64 -> float32 on assignment, as astype
-    out[..., 0] = np.sqrt((d * d).sum(-1))  # np.linalg.norm(d, axis=-1)'s sum of squares
-    out[..., 1] = (phi + np.pi) % (2 * np.pi) - np.pi
+    heading, counter-clockwise positive (goal to the left is phi > 0), in [-pi, pi).
+    position, goal : (n, 3) world; yaw : (n,) rad."""
+    p, g = np.asarray(position, float), np.asarray(goal, float)
+    lead = np.broadcast_shapes(p.shape[:-1], np.shape(yaw), g.shape[:-1])
+    p, g = np.broadcast_to(p, lead + (3,)).reshape(-1, 3), np.broadcast_to(g, lead + (3,)).reshape(-1, 3)
+    y = np.broadcast_to(np.asarray(yaw, float), lead).reshape(-1)
+    out = np.empty((len(p), 2), np.float32)
+    K.pointgoal(np.ascontiguousarray(p), np.ascontiguousarray(y), np.ascontiguousarray(g), out)
+    return out.reshape(lead + (2,))
+
+
+def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray, slack: float,
+           success_reward: float) -> np.ndarray:
+    """habitat-baselines' PointNav reward for one step (:func:`armp_nav.sim._kernels.step_reward`,
+    the formula's one home): ``slack + (prev_distance - distance) + success_reward * success``."""
+    a, b, c = np.broadcast_arrays(np.asarray(prev_distance, float), np.asarray(distance, float),
+                                  np.asarray(success, bool))
+    out = np.empty(a.shape)
+    K.rewards(a.ravel(), b.ravel(), c.ravel(), float(slack), float(success_reward), out.reshape(-1))
     return out
-
-
-def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray, slack: float, success_reward: float) -> np.ndarray:
-    """habitat-baselines' PointNav reward for one step."""
-    return slack + (np.asarray(prev_distance) - np.asarray(distance)) + success_reward * np.asarray(success, float)
 
 
 class PointNavTask:
@@ -146,64 +156,28 @@ class PointNavTask:
         """Advance every episode one step -> (n,) reward.  ``walked`` (n,) is the
         distance the body moved during the step (default: the straight displacement)."""
         positions = np.asarray(positions, float)
-        moved = np.any(positions != self._last, axis=1)
         d = self.distance.copy()
-        if moved.any():
-            idx = np.nonzero(moved)[0]
-            # as geodesic(positions[idx], self.goal[idx]), with the goal keys kept from reset
-            field = self._agent_field
-            new = np.array([field(i)(p) for i, p in zip(idx.tolist(), positions[idx])], float)
-            # a point the navmesh cannot connect to the goal (a robot pushed off its island)
-            # keeps the last distance, and the event is counted
-            bad = ~np.isfinite(new)
-            if bad.any():
-                self.unreachable[idx[bad]] += 1
-                d[idx[~bad]] = new[~bad]
-            else:
-                d[idx] = new
+        last = self._last
+        field = self._agent_field
+        for i in range(self.n):
+            p = positions[i]
+            if p[0] != last[i, 0] or p[1] != last[i, 1] or p[2] != last[i, 2]:
+                new = field(i)(p)
+                # a point the navmesh cannot connect to the goal (a robot pushed off its
+                # island) keeps the last distance, and the event is counted
+                if math.isfinite(new):
+                    d[i] = new
+                else:
+                    self.unreachable[i] += 1
         if walked is None:
-            walked = np.linalg.norm(positions - self._last, axis=1)
-        self.path_length += walked
-        self._last = positions.copy()
-        self.collisions += np.asarray(collided, np.int64)
-        self.steps += 1
-        self.motion_frames += np.asarray(frames, np.int64)
-        self.stopped = np.asarray(stop, bool).copy()
-        self.success = self.stopped & (d < self.success_distance)
-        r = reward(self.distance, d, self.success, self.slack_reward, self.success_reward)
-        self.distance = d
-        return r
-
-    def update_one(self, positions: np.ndarray, stop: bool, collided: bool, frames: int, walked: float) -> float:
-        """:meth:`update` of a one-agent task (``positions`` (1, 3)) in plain floats ->
-        the reward (the same operations, so the same numbers)."""
-        p = positions[0]
-        prev = d = self.distance.item(0)
-        if p.tolist() != self._last[0].tolist():
-            new = float(self._agent_field(0)(p))
-            if math.isfinite(new):
-                d = new
-            else:
-                self.unreachable[0] += 1
-        self.path_length[0] += walked
-        self._last[0] = p
-        self.collisions[0] += collided
-        self.steps[0] += 1
-        self.motion_frames[0] += frames
-        self.stopped[0] = stop
-        success = bool(stop) and d < self.success_distance
-        self.success[0] = success
-        self.distance[0] = d
-        return self.slack_reward + (prev - d) + self.success_reward * (1.0 if success else 0.0)
-
-    def measures_one(self, i: int) -> tuple[float, float]:
-        """(spl, soft_spl) of agent ``i`` as floats: :func:`spl` / :func:`soft_spl` of its entries."""
-        l, p = self.start_distance.item(i), self.path_length.item(i)
-        s = 1.0 if self.success.item(i) else 0.0
-        spl_i = s * l / _np_max(_np_max(p, l), 1e-12)
-        l = _np_max(l, 1e-12)
-        soft = _np_max(0.0, 1.0 - self.distance.item(i) / l)
-        return spl_i, soft * l / _np_max(l, p)
+            walked = np.empty(self.n)
+            K.distances(positions, last, walked)
+        out = np.empty(self.n)
+        K.task_update(d, np.asarray(stop, np.bool_), np.asarray(collided, np.bool_), np.asarray(frames, np.int64),
+                      np.asarray(walked, float), positions, self.success_distance, self.slack_reward,
+                      self.success_reward, self.distance, self.path_length, self._last, self.collisions, self.steps,
+                      self.motion_frames, self.stopped, self.success, out)
+        return out
 
     @property
     def spl(self) -> np.ndarray:

@@ -27,6 +27,7 @@ from armp_nav.errors import EnvStateError, InvalidConfigError
 from armp_nav.sim.actions import ActionBox
 from armp_nav.sim.config import EnvConfig
 from armp_nav.sim.core import PointNavSim
+from armp_nav.sim.env import check_reset_options
 
 
 class PointNavVectorEnv(VectorEnv):
@@ -71,15 +72,12 @@ class PointNavVectorEnv(VectorEnv):
         for i, s in enumerate(seeds):
             if s is not None or not self._started:
                 self._rngs[i] = np.random.default_rng(s)
-        options = options or {}
-        unknown = sorted(set(options) - {"episode"})
-        if unknown:
-            raise EnvStateError(f"reset options {unknown} are unknown; the only option is 'episode'")
+        options = check_reset_options(options)
         choices = options.get("episode")
         if choices is None:
             choices = [None] * self.num_envs
         elif not isinstance(choices, (list, tuple)) or len(choices) != self.num_envs:
-            raise EnvStateError(f"options['episode'] must be a list of {self.num_envs} choices (one per sub-env)")
+            raise InvalidConfigError(f"options['episode'] must be a list of {self.num_envs} choices (one per sub-env)")
         eps = [self.sim.pick_episode(self._rngs[i], c) for i, c in enumerate(choices)]
         self.sim.reset_agents(np.arange(self.num_envs), eps)
         self._autoreset[:] = False

@@ -1,0 +1,96 @@
+"""The ``teleport`` motion backend: Habitat's behaviour.
+
+The body velocity is integrated over the step (translation in the current heading,
+then the turn, as habitat-sim's ``VelocityControl``; a waypoint is approached at
+``waypoint_speed`` and faced), and the end point is filtered by the navmesh's
+``try_step`` (sliding) or ``try_step_no_sliding``.  The pose jumps; the joints stay
+at the nominal stance.  Collisions use Habitat's rule on the commanded step
+(``step_filter`` in habitat-sim), measured horizontally (the navmesh moves the point
+onto stairs vertically, which is no collision).
+
+``init(navmesh, n, cfg) -> params``, ``reset(params, positions, yaws, state, index)
+-> state`` and ``step(params, state, command, record) -> (state, outcome)``: the
+backend interface of :mod:`armp_nav.sim.backends`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+
+from armp_nav.sim import _kernels as K
+from armp_nav.sim.actions import BodyCommand
+from armp_nav.sim.state import COLLISION_EPS, RobotState, StepOutcome
+
+
+class TeleportParams(NamedTuple):
+    """What a teleport step needs besides the state: the navmesh filter
+    (``try_step`` or ``try_step_no_sliding``), the trunk height over the ground at the
+    nominal stance, the nominal joints (12,) and the waypoint speed (m/s)."""
+
+    step_fn: Callable[[np.ndarray, np.ndarray], Any]
+    base_height: float
+    nominal_joints: np.ndarray
+    waypoint_speed: float
+
+
+def init(navmesh, n: int, cfg) -> TeleportParams:
+    from armp_nav.robot import aliengo
+
+    r = aliengo()
+    return TeleportParams(navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding,
+                          float(r.standing_height + r.foot_radius), np.asarray(r.nominal_joints, float),
+                          float(cfg.waypoint_speed))
+
+
+def stance(params: TeleportParams, position: np.ndarray, yaw: np.ndarray) -> RobotState:
+    """Robots standing at the nominal stance on ground points ``position`` (n, 3) facing ``yaw`` (n,)."""
+    n = len(position)
+    base_pos, base_quat = np.empty((n, 3)), np.empty((n, 4))
+    K.stance_pose(position, yaw, params.base_height, base_pos, base_quat)
+    return RobotState(position=position, yaw=yaw, base_pos=base_pos, base_quat=base_quat,
+                      joint_angles=np.tile(params.nominal_joints, (n, 1)), contacts=np.ones((n, 4), np.bool_))
+
+
+def reset(params: TeleportParams, positions: np.ndarray, yaws: np.ndarray, state: RobotState | None = None,
+          index: np.ndarray | None = None) -> RobotState:
+    """Stand robots at ``positions (k, 3)`` / ``yaws (k,)``: every robot (``state`` None),
+    else rows ``index`` of ``state``."""
+    new = stance(params, np.array(positions, float).reshape(-1, 3), np.array(yaws, float).reshape(-1))
+    return new if state is None or index is None else state.put(index, new)
+
+
+def step(params: TeleportParams, state: RobotState, cmd: BodyCommand, record: bool = False
+         ) -> tuple[RobotState, StepOutcome]:
+    n = len(state.yaw)
+    pos = state.position
+    target, new_yaw = np.empty((n, 3)), np.empty(n)
+    K.commanded_target(pos, state.yaw, cmd.velocity, cmd.waypoint, cmd.stop, cmd.duration, params.waypoint_speed,
+                       target, new_yaw)
+    stop = cmd.stop
+    collided = np.zeros(n, np.bool_)
+    if not stop.any():
+        filtered = np.asarray(params.step_fn(pos, target), float).reshape(n, 3)
+        K.collided(pos, target, filtered, COLLISION_EPS, collided)
+    else:  # STOP: the robot stays; only the others are filtered
+        filtered = pos.copy()
+        moving = ~stop
+        if moving.any():
+            f = np.asarray(params.step_fn(pos[moving], target[moving]), float).reshape(-1, 3)
+            col = np.zeros(len(f), np.bool_)
+            K.collided(pos[moving], target[moving], f, COLLISION_EPS, col)
+            filtered[moving] = f
+            collided[moving] = col
+    walked = np.empty(n)
+    K.distances(filtered, pos, walked)
+    new = stance(params, filtered, new_yaw)
+    frames = (~stop).astype(np.int64)
+    return new, StepOutcome(collided=collided, frames=frames, walked=walked, trajectory=[new.copy()] if record else [])
+
+
+def close(params: TeleportParams) -> None:
+    pass
+
+
+__all__ = ["TeleportParams", "init", "reset", "step", "stance", "close"]
