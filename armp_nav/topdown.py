@@ -4,6 +4,7 @@ and what a storey is (:func:`storeys`, :func:`floor_index`), which the environme
 
 from __future__ import annotations
 
+import bisect
 from pathlib import Path
 from typing import Sequence
 
@@ -58,11 +59,20 @@ def floors_of(nm, info: dict | None = None) -> list[tuple[str, float]]:
     return storeys(nm, info)
 
 
-def floor_index(z: np.ndarray, heights: Sequence[float], margin: float = 0.3) -> np.ndarray:
+#: a ground point this far (m) below a storey's height is on it already (its stairs' top steps)
+FLOOR_MARGIN = 0.3
+
+
+def floor_index(z: np.ndarray, heights: Sequence[float], margin: float = FLOOR_MARGIN) -> np.ndarray:
     """(n,) storey of each ground height ``z``: the highest storey at or below ``z + margin``
-    (``heights`` ascending, as :func:`storeys` gives them)."""
+    (``heights`` ascending, as :func:`storeys` gives them), the lowest for a point below all."""
     h = np.asarray(heights, float)
     return np.clip(np.searchsorted(h, np.asarray(z, float) + margin, side="right") - 1, 0, len(h) - 1)
+
+
+def floor_of(z: float, heights: Sequence[float], margin: float = FLOOR_MARGIN) -> int:
+    """:func:`floor_index` of one height (``heights`` an ascending list), in plain floats."""
+    return min(max(bisect.bisect_right(heights, z + margin) - 1, 0), len(heights) - 1)
 
 
 def floor_image(nm, floors: Sequence[tuple[str, float]], k: int, meters_per_pixel: float) -> np.ndarray:

@@ -82,7 +82,7 @@ def components(scene: str, width: int, model: str | None, armp: bool) -> list[tu
     """Mean milliseconds of the pieces one env step is made of (for the table's notes)."""
     from armp_nav import scenes
     from armp_nav.planning.loading import load_navmesh
-    from armp_nav.sim.backends import TeleportBackend
+    from armp_nav.sim import teleport
     from armp_nav.sim.config import EnvConfig
     from armp_nav.sim.render import SceneRenderer
 
@@ -112,10 +112,9 @@ def components(scene: str, width: int, model: str | None, armp: bool) -> list[tu
     step = np.array([0.25, 0.0, 0.0])
     timed("navmesh try_step 0.25 m, one agent", lambda: nm.try_step(a[0], a[0] + step), 60)
     timed("navmesh try_step 0.25 m, 16 agents batched", lambda: nm.try_step(a[:16], a[:16] + step), 30)
-    back = TeleportBackend(nm, 1, EnvConfig())
-    back.reset(a[:1], np.zeros(1))
+    state = teleport.reset(teleport.init(nm, 1, EnvConfig()), a[:1], np.zeros(1))
     r = SceneRenderer(scenes.load(scene), width, width)
-    timed(f"egocentric RGB-D {width} x {width} (TinyRenderer)", lambda: r.egocentric(back.state), 20)
+    timed(f"egocentric RGB-D {width} x {width} (TinyRenderer)", lambda: r.egocentric(state), 20)
     r.close()
     if armp:
         from armp_nav.motion.commands import VelocityCommand
@@ -165,13 +164,13 @@ def step_breakdown(scene: str, steps: int = 3000) -> tuple[float, list[tuple[str
     field = sim.task._field
     sim.task._field = lambda key, g: timed(field(key, g), "navmesh distance_to(goal)")
     sim.task._held = [None]
-    sim.backend._step_fn = timed(sim.backend._step_fn, "navmesh try_step")
+    sim.params = sim.params._replace(step_fn=timed(sim.params.step_fn, "navmesh try_step"))
     env.action_space.sample = timed(env.action_space.sample, "action_space.sample()")
-    sim.actions.validate_one = timed(sim.actions.validate_one, "action validation")
-    sim.actions.command_one = timed(sim.actions.command_one, "action -> body command")
-    sim.backend.step_one = timed(sim.backend.step_one, "teleport backend step")
-    sim.task.update_one = timed(sim.task.update_one, "task: reward, success, path length, ...")
-    sim.observations_one = timed(sim.observations_one, "observations (pointgoal, proprio)")
+    sim.actions.validate = timed(sim.actions.validate, "action validation")
+    sim.actions.to_command = timed(sim.actions.to_command, "action -> body command")
+    sim.motion = sim.motion._replace(step=timed(sim.motion.step, "teleport backend step"))
+    sim.task.update = timed(sim.task.update, "task: reward, success, path length, ...")
+    sim.observations = timed(sim.observations, "observations (pointgoal, proprio)")
     sim.agent_info = timed(sim.agent_info, "info dict (SPL, soft SPL, floor, ...)")
     u.step = timed(u.step, "PointNavEnv.step")
     step = timed(env.step, "loop")

@@ -89,11 +89,11 @@ def discrete_command(a, forward_speed, turn_rate, velocity, stop):
 
 # ---------------------------------------------------------------------- motion
 @numba.njit(**_JIT)
-def commanded_target(position, yaw, velocity, waypoint, stop, duration, waypoint_speed, target, new_yaw):
+def commanded_target(position, yaw, velocity, waypoint, bearing, stop, duration, waypoint_speed, target, new_yaw):
     """Where each command puts its robot without obstacles (Habitat's integration):
     velocity: translate ``v * duration`` in the current heading, then turn; waypoint
     (a finite ``waypoint`` row, robot frame): move toward it at most ``waypoint_speed *
-    duration`` and face it; STOP: stay.  ``target`` (n, 3) keeps the start's z;
+    duration`` and face it (``bearing``, its direction, rad); STOP: stay.  ``target`` (n, 3) keeps the start's z;
     ``new_yaw`` (n,) wrapped."""
     t = duration
     for i in range(position.shape[0]):
@@ -108,7 +108,7 @@ def commanded_target(position, yaw, velocity, waypoint, stop, duration, waypoint
             dist = math.sqrt(wx * wx + wy * wy)
             scale = min(1.0, waypoint_speed * t / max(dist, 1e-12))
             lx, ly = wx * scale, wy * scale
-            ny = y + np.arctan2(wy, wx)
+            ny = y + bearing[i]
         else:
             lx, ly = velocity[i, 0] * t, velocity[i, 1] * t
             ny = y + velocity[i, 2] * t
@@ -130,9 +130,9 @@ def collided(start, target, filtered, eps, out):
 
 
 @numba.njit(**_JIT)
-def stance_pose(position, yaw, base_height, base_pos, base_quat):
-    """The nominal stance over ground points ``position`` (n, 3) facing ``yaw``:
-    trunk ``base_height`` above them, upright, rotated about +z."""
+def stance_pose(position, yaw, base_height, nominal_joints, base_pos, base_quat, joints, contacts):
+    """The nominal stance over ground points ``position`` (n, 3) facing ``yaw``: trunk
+    ``base_height`` above them, upright, rotated about +z; nominal joints, feet down."""
     for i in range(position.shape[0]):
         base_pos[i, 0] = position[i, 0]
         base_pos[i, 1] = position[i, 1]
@@ -142,6 +142,29 @@ def stance_pose(position, yaw, base_height, base_pos, base_quat):
         base_quat[i, 1] = 0.0
         base_quat[i, 2] = math.sin(half)
         base_quat[i, 3] = math.cos(half)
+        for j in range(12):
+            joints[i, j] = nominal_joints[j]
+        for j in range(4):
+            contacts[i, j] = True
+
+
+@numba.njit(**_JIT)
+def teleport_land(start, target, filtered, stop, new_yaw, base_height, nominal_joints, eps, base_pos, base_quat,
+                  joints, contacts, collided_out, walked, frames):
+    """The end of a teleport step: robots stand at ``filtered`` (n, 3) facing ``new_yaw``
+    (:func:`stance_pose`); a moving robot collided by :func:`collided`'s rule, walked
+    ``|filtered - start|`` and ran one frame, a STOPped one none of these."""
+    stance_pose(filtered, new_yaw, base_height, nominal_joints, base_pos, base_quat, joints, contacts)
+    for i in range(start.shape[0]):
+        dx, dy, dz = filtered[i, 0] - start[i, 0], filtered[i, 1] - start[i, 1], filtered[i, 2] - start[i, 2]
+        walked[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if stop[i]:
+            collided_out[i] = False
+            frames[i] = 0
+        else:
+            bx, by = target[i, 0] - start[i, 0], target[i, 1] - start[i, 1]
+            collided_out[i] = (dx * dx + dy * dy) + eps < (bx * bx + by * by)
+            frames[i] = 1
 
 
 @numba.njit(**_JIT)
@@ -155,9 +178,11 @@ def distances(a, b, out):
 # ---------------------------------------------------------------------- task
 @numba.njit(**_JIT)
 def task_update(new_distance, stop, collided, frames, walked, position, success_distance, slack, success_reward,
-                distance, path_length, last, collisions, steps, motion_frames, stopped, success, reward):
+                distance, start_distance, path_length, last, collisions, steps, motion_frames, stopped, success,
+                spl_out, soft_spl_out, reward):
     """One PointNav step of every episode: path length, counters, success (STOP within
-    ``success_distance``), :func:`step_reward`; ``distance`` becomes ``new_distance``."""
+    ``success_distance``), :func:`step_reward`, SPL and soft SPL; ``distance`` becomes
+    ``new_distance``."""
     for i in range(new_distance.shape[0]):
         d = new_distance[i]
         path_length[i] += walked[i]
@@ -171,6 +196,9 @@ def task_update(new_distance, stop, collided, frames, walked, position, success_
         success[i] = ok
         reward[i] = step_reward(distance[i], d, ok, slack, success_reward)
         distance[i] = d
+        l, p = start_distance[i], path_length[i]
+        spl_out[i] = _spl(1.0 if ok else 0.0, l, p)
+        soft_spl_out[i] = _soft_spl(d, l, p)
 
 
 @numba.njit(**_JIT)
@@ -186,32 +214,40 @@ def _npmax(a, b):
 
 
 @numba.njit(**_JIT)
+def _spl(success, l, p):
+    return success * l / _npmax(_npmax(p, l), 1e-12)
+
+
+@numba.njit(**_JIT)
+def _soft_spl(d, l, p):
+    l = _npmax(l, 1e-12)
+    return _npmax(0.0, 1.0 - d / l) * l / _npmax(l, p)
+
+
+@numba.njit(**_JIT)
 def spl(success, start_distance, path_length, out):
     """``success * l / max(p, l, 1e-12)`` per entry (Anderson et al. 2018)."""
     for i in range(out.shape[0]):
-        l, p = start_distance[i], path_length[i]
-        out[i] = success[i] * l / _npmax(_npmax(p, l), 1e-12)
+        out[i] = _spl(success[i], start_distance[i], path_length[i])
 
 
 @numba.njit(**_JIT)
 def soft_spl(distance, start_distance, path_length, out):
     """Habitat's SoftSPL ``max(0, 1 - d / l) * l / max(l, p)``, ``l`` floored at 1e-12."""
     for i in range(out.shape[0]):
-        l = _npmax(start_distance[i], 1e-12)
-        soft = _npmax(0.0, 1.0 - distance[i] / l)
-        out[i] = soft * l / _npmax(l, path_length[i])
+        out[i] = _soft_spl(distance[i], start_distance[i], path_length[i])
 
 
 # ---------------------------------------------------------------------- observations
 @numba.njit(**_JIT)
-def pointgoal(position, yaw, goal, out):
-    """Habitat's ``pointgoal_with_gps_compass`` (rho, phi) per row, float64 math cast to
-    ``out``'s float32."""
-    for i in range(position.shape[0]):
-        dx, dy = goal[i, 0] - position[i, 0], goal[i, 1] - position[i, 1]
-        phi = np.arctan2(dy, dx) - yaw[i]
+def pointgoal(d, angle, yaw, out):
+    """Habitat's ``pointgoal_with_gps_compass`` (rho, phi) per row from the horizontal
+    offsets to the goals ``d`` (n, 2) and their world directions ``angle`` (n,)
+    (``arctan2(dy, dx)``, numpy's), float64 math cast to ``out``'s float32."""
+    for i in range(d.shape[0]):
+        dx, dy = d[i, 0], d[i, 1]
         out[i, 0] = math.sqrt(dx * dx + dy * dy)
-        out[i, 1] = wrap(phi)
+        out[i, 1] = wrap(angle[i] - yaw[i])
 
 
 @numba.njit(**_JIT)

@@ -27,7 +27,7 @@ a wrong shape, a non-numeric, boolean or complex array, NaN or inf raises
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from gymnasium import spaces
@@ -40,21 +40,24 @@ STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT = 0, 1, 2, 3
 DISCRETE_ACTIONS: tuple[str, ...] = ("STOP", "MOVE_FORWARD", "TURN_LEFT", "TURN_RIGHT")
 
 
-@dataclass(frozen=True)
-class BodyCommand:
-    """What ``n`` robots are asked to do during one env step.
+class BodyCommand(NamedTuple):
+    """What ``n`` robots are asked to do during one env step (arrays; :func:`body_command`
+    builds one and fills ``bearing``).
 
     velocity : (n, 3) float, robot frame: forward m/s, lateral (left) m/s, yaw rate rad/s;
         zero where ``waypoint`` is used.
     waypoint : (n, 2) float, robot frame, metres; NaN where ``velocity`` is used.
     stop : (n,) bool, the agent called STOP (it does not move).
     duration : seconds of motion.
+    bearing : (n,) the waypoint's direction in the robot frame, rad (numpy's
+        ``arctan2(dy, dx)``; NaN where no waypoint is used).
     """
 
     velocity: np.ndarray
     waypoint: np.ndarray
     stop: np.ndarray
     duration: float
+    bearing: np.ndarray
 
     @property
     def n(self) -> int:
@@ -63,6 +66,13 @@ class BodyCommand:
     @property
     def uses_waypoint(self) -> np.ndarray:
         return ~np.isnan(self.waypoint[:, 0])
+
+
+def body_command(velocity: np.ndarray, waypoint: np.ndarray, stop: np.ndarray, duration: float) -> BodyCommand:
+    """A :class:`BodyCommand` from its arrays, ``bearing`` computed from ``waypoint``."""
+    waypoint = np.asarray(waypoint, float)
+    return BodyCommand(np.asarray(velocity, float), waypoint, np.asarray(stop, np.bool_), float(duration),
+                       np.arctan2(waypoint[:, 1], waypoint[:, 0]))
 
 
 class ActionBox(spaces.Box):
@@ -96,6 +106,9 @@ class ActionBox(spaces.Box):
                    seed=deepcopy(space.np_random))
 
 
+_KERNEL_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 def _numeric(action, what: str, bad) -> np.ndarray:
     """``action`` as an array of real numbers (ints or floats, not bool / complex / str)."""
     try:
@@ -117,6 +130,7 @@ class ActionMode:
     def __init__(self, cfg: EnvConfig) -> None:
         self.cfg = cfg
         self.space = self._space()
+        self._nan: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _space(self) -> spaces.Space:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -132,6 +146,15 @@ class ActionMode:
     def _bad(self, what: str) -> InvalidCommandError:
         return InvalidCommandError(f"{self.name} action {what}; the action space is {self.space}")
 
+    def _unused(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Read-only NaN ``(n, 2)`` waypoints and ``(n,)`` bearings for commands without waypoints."""
+        got = self._nan.get(n)
+        if got is None:
+            w, b = np.full((n, 2), np.nan), np.full(n, np.nan)
+            w.flags.writeable = b.flags.writeable = False
+            got = self._nan[n] = (w, b)
+        return got
+
 
 class _BoxMode(ActionMode):
     dims = 0
@@ -144,8 +167,10 @@ class _BoxMode(ActionMode):
         want = (self.dims,) if n is None else (n, self.dims)
         if a.shape != want:
             raise self._bad(f"must have shape {want}, got {a.shape}")
-        a = a.reshape(-1, self.dims).astype(np.float64)
-        out = np.empty_like(a)
+        a = a.reshape(-1, self.dims)
+        if a.dtype not in _KERNEL_DTYPES:  # other ints, float16, non-native byte order
+            a = a.astype(np.float64)
+        out = np.empty(a.shape)
         if K.clip_unit(a, out) >= 0:
             raise self._bad(f"holds NaN or inf: {np.round(a, 4).tolist()}")
         return out
@@ -166,7 +191,8 @@ class VelocityMode(_BoxMode):
         n = len(actions)
         v, stop = np.empty((n, 3)), np.empty(n, np.bool_)
         K.velocity_command(actions, self._lo, self._span, self._min_speed, v, stop)
-        return BodyCommand(v, np.full((n, 2), np.nan), stop, self.cfg.time_step)
+        w, b = self._unused(n)
+        return BodyCommand(v, w, stop, self.cfg.time_step, b)
 
 
 class WaypointMode(_BoxMode):
@@ -178,7 +204,8 @@ class WaypointMode(_BoxMode):
         n = len(actions)
         w, stop = np.empty((n, 2)), np.empty(n, np.bool_)
         K.waypoint_command(actions, c.waypoint_range, c.min_waypoint_distance, w, stop)
-        return BodyCommand(np.zeros((n, 3)), w, stop, c.time_step)
+        # numpy's arctan2 (its SIMD loops and libm's atan2 differ in the last bit)
+        return BodyCommand(np.zeros((n, 3)), w, stop, c.time_step, np.arctan2(w[:, 1], w[:, 0]))
 
 
 class DiscreteMode(ActionMode):
@@ -206,7 +233,8 @@ class DiscreteMode(ActionMode):
         n = len(actions)
         v, stop = np.empty((n, 3)), np.empty(n, np.bool_)
         K.discrete_command(actions, c.forward_step_size / c.time_step, c.turn_angle / c.time_step, v, stop)
-        return BodyCommand(v, np.full((n, 2), np.nan), stop, c.time_step)
+        w, b = self._unused(n)
+        return BodyCommand(v, w, stop, c.time_step, b)
 
 
 ACTION_MODE_CLASSES: dict[str, type[ActionMode]] = {
@@ -224,6 +252,7 @@ __all__ = [
     "ActionBox",
     "ActionMode",
     "BodyCommand",
+    "body_command",
     "DISCRETE_ACTIONS",
     "STOP",
     "MOVE_FORWARD",

@@ -136,7 +136,7 @@ def step(p: ArmpParams, state: RobotState, cmd: BodyCommand, record: bool = Fals
     """Execute ``cmd`` for ``round(duration * MOTION_HZ)`` frames (at least one)."""
     n = p.n
     target, new_yaw = np.empty((n, 3)), np.empty(n)
-    K.commanded_target(state.position, state.yaw, cmd.velocity, cmd.waypoint, cmd.stop, cmd.duration,
+    K.commanded_target(state.position, state.yaw, cmd.velocity, cmd.waypoint, cmd.bearing, cmd.stop, cmd.duration,
                        p.waypoint_speed, target, new_yaw)
     moving = ~cmd.stop
     collided = np.zeros(n, np.bool_)

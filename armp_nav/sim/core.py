@@ -24,8 +24,8 @@ from armp_nav.sim.actions import make_action_mode
 from armp_nav.sim.backends import get_backend
 from armp_nav.sim.config import EnvConfig
 from armp_nav.sim.state import RobotState, StepOutcome
-from armp_nav.sim.tasks import PointNavTask
-from armp_nav.topdown import floor_index, storeys
+from armp_nav.sim.tasks import PointNavTask, polar
+from armp_nav.topdown import floor_index, floor_of, storeys
 
 #: layout of the ``proprio`` observation, (23,) float32
 PROPRIO_SLICES: dict[str, slice] = {
@@ -66,6 +66,7 @@ class PointNavSim:
         self._topdown = None
         self.observation_space = self._observation_space()
         self._floor_heights = np.array([h for _, h in self.floors], float)
+        self._floor_list = self._floor_heights.tolist()
         self._floor_names = [name for name, _ in self.floors]
         self._pointgoal = "pointgoal_with_gps_compass" in cfg.sensors
         self._proprio = "proprio" in cfg.sensors
@@ -189,11 +190,12 @@ class PointNavSim:
         cmd = self.actions.to_command(actions)
         self.state, out = self.motion.step(self.params, self.state, cmd, self.record)
         self.last_outcome = out
-        for k, v in out.guard.items():
-            total = self.guard_totals.get(k)
-            if total is None:
-                total = self.guard_totals[k] = np.zeros(self.n, np.int64)
-            total += v
+        if out.guard:
+            for k, v in out.guard.items():
+                total = self.guard_totals.get(k)
+                if total is None:
+                    total = self.guard_totals[k] = np.zeros(self.n, np.int64)
+                total += v
         r = self.task.update(self.state.position, cmd.stop, out.collided, out.frames, out.walked)
         return r, cmd.stop
 
@@ -222,9 +224,7 @@ class PointNavSim:
         k = len(position)
         if self._pointgoal:
             goal = self.task.goal if index is None else self.task.goal[rows]
-            out = np.empty((k, 2), np.float32)
-            K.pointgoal(position, yaw, goal, out)
-            obs["pointgoal_with_gps_compass"] = out
+            obs["pointgoal_with_gps_compass"] = polar(position, yaw, goal)
         if self._proprio:
             if index is None:
                 parts = (st.base_pos, st.base_quat, st.joint_angles, st.contacts)
@@ -237,7 +237,7 @@ class PointNavSim:
 
     def floor_name(self, z: float) -> str:
         """The storey a ground height ``z`` is on (:func:`armp_nav.topdown.floor_index`)."""
-        return self._floor_names[int(floor_index(np.array([z]), self._floor_heights)[0])]
+        return self._floor_names[floor_of(z, self._floor_list)]
 
     def floor_names(self, z: np.ndarray) -> np.ndarray:
         """(n,) object array of storey names for ground heights ``z`` (n,)."""
@@ -268,8 +268,8 @@ class PointNavSim:
         info: dict[str, np.ndarray] = {
             "distance_to_goal": t.distance.copy(),
             "success": t.success.copy(),
-            "spl": t.spl,
-            "soft_spl": t.soft_spl,
+            "spl": t.spl.copy(),
+            "soft_spl": t.soft_spl.copy(),
             "collisions": t.collisions.copy(),
             "floor": self.floor_names(self.state.position[:, 2]),
             "path_length": t.path_length.copy(),

@@ -75,12 +75,12 @@ class PointNavEnv(gym.Env):
             )
         sim = self.sim
         reward, done = sim.step(sim.actions.validate(action))
-        recorded = sim.last_trajectory
+        recorded = sim.last_outcome.trajectory
         if recorded:
             self._trajectory += [s.position[0].copy() for s in recorded]
         else:
             self._trajectory.append(sim.state.position[0].copy())
-        done = bool(done[0])
+        done = done.item(0)
         if done:
             self._needs_reset = True
         return self._obs(), reward.item(0), done, False, sim.agent_info(0)

@@ -51,9 +51,15 @@ def pointgoal_polar(position: np.ndarray, yaw: np.ndarray, goal: np.ndarray) -> 
     lead = np.broadcast_shapes(p.shape[:-1], np.shape(yaw), g.shape[:-1])
     p, g = np.broadcast_to(p, lead + (3,)).reshape(-1, 3), np.broadcast_to(g, lead + (3,)).reshape(-1, 3)
     y = np.broadcast_to(np.asarray(yaw, float), lead).reshape(-1)
-    out = np.empty((len(p), 2), np.float32)
-    K.pointgoal(np.ascontiguousarray(p), np.ascontiguousarray(y), np.ascontiguousarray(g), out)
-    return out.reshape(lead + (2,))
+    return polar(p, y, g).reshape(lead + (2,))
+
+
+def polar(position: np.ndarray, yaw: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """:func:`pointgoal_polar` of (n, 3) positions, (n,) yaws and (n, 3) goals -> (n, 2) float32."""
+    d = goal[:, :2] - position[:, :2]
+    out = np.empty((len(d), 2), np.float32)
+    K.pointgoal(d, np.arctan2(d[:, 1], d[:, 0]), yaw, out)
+    return out
 
 
 def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray, slack: float,
@@ -70,8 +76,9 @@ def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray,
 class PointNavTask:
     """Measures of ``n`` concurrent episodes (one navmesh).
 
-    All arrays are ``(n,)``; :meth:`reset` starts episodes at ``index``,
-    :meth:`update` takes the agents' new positions and whether they called STOP.
+    All arrays are ``(n,)`` and updated in place (``distance``, ``path_length``,
+    ``success``, ``spl``, ``soft_spl``, counters); :meth:`reset` starts episodes at
+    ``index``, :meth:`update` takes the agents' new positions and whether they called STOP.
     """
 
     def __init__(self, navmesh, n: int, success_distance: float, success_reward: float, slack_reward: float) -> None:
@@ -90,6 +97,8 @@ class PointNavTask:
         self.success = np.zeros(n, bool)
         self.stopped = np.zeros(n, bool)
         self.unreachable = np.zeros(n, np.int64)
+        self.spl = np.zeros(n)  # the measures after the last update / reset
+        self.soft_spl = np.zeros(n)
         self._last = np.zeros((n, 3))
         self._to_goal: dict[tuple, object] = {}
         self._keys: list[tuple | None] = [None] * n  # each agent's goal key, set on reset
@@ -150,6 +159,11 @@ class PointNavTask:
         self.stopped[index] = False
         self.unreachable[index] = 0
         self._last[index] = positions
+        self._measures()
+
+    def _measures(self) -> None:
+        K.spl(self.success.astype(float), self.start_distance, self.path_length, self.spl)
+        K.soft_spl(self.distance, self.start_distance, self.path_length, self.soft_spl)
 
     def update(self, positions: np.ndarray, stop: np.ndarray, collided: np.ndarray, frames: np.ndarray,
                walked: np.ndarray | None = None) -> np.ndarray:
@@ -159,10 +173,9 @@ class PointNavTask:
         d = self.distance.copy()
         last = self._last
         field = self._agent_field
-        for i in range(self.n):
-            p = positions[i]
-            if p[0] != last[i, 0] or p[1] != last[i, 1] or p[2] != last[i, 2]:
-                new = field(i)(p)
+        for i, (p, q) in enumerate(zip(positions.tolist(), last.tolist())):
+            if p != q:  # moved
+                new = field(i)(positions[i])
                 # a point the navmesh cannot connect to the goal (a robot pushed off its
                 # island) keeps the last distance, and the event is counted
                 if math.isfinite(new):
@@ -175,17 +188,10 @@ class PointNavTask:
         out = np.empty(self.n)
         K.task_update(d, np.asarray(stop, np.bool_), np.asarray(collided, np.bool_), np.asarray(frames, np.int64),
                       np.asarray(walked, float), positions, self.success_distance, self.slack_reward,
-                      self.success_reward, self.distance, self.path_length, self._last, self.collisions, self.steps,
-                      self.motion_frames, self.stopped, self.success, out)
+                      self.success_reward, self.distance, self.start_distance, self.path_length, self._last,
+                      self.collisions, self.steps, self.motion_frames, self.stopped, self.success, self.spl,
+                      self.soft_spl, out)
         return out
-
-    @property
-    def spl(self) -> np.ndarray:
-        return spl(self.success, self.start_distance, self.path_length)
-
-    @property
-    def soft_spl(self) -> np.ndarray:
-        return soft_spl(self.distance, self.start_distance, self.path_length)
 
 
 __all__ = ["PointNavTask", "spl", "soft_spl", "pointgoal_polar", "reward"]

@@ -44,13 +44,18 @@ def init(navmesh, n: int, cfg) -> TeleportParams:
                           float(cfg.waypoint_speed))
 
 
+def _blank(n: int) -> RobotState:
+    return RobotState(position=None, yaw=None, base_pos=np.empty((n, 3)), base_quat=np.empty((n, 4)),
+                      joint_angles=np.empty((n, 12)), contacts=np.empty((n, 4), np.bool_))
+
+
 def stance(params: TeleportParams, position: np.ndarray, yaw: np.ndarray) -> RobotState:
     """Robots standing at the nominal stance on ground points ``position`` (n, 3) facing ``yaw`` (n,)."""
-    n = len(position)
-    base_pos, base_quat = np.empty((n, 3)), np.empty((n, 4))
-    K.stance_pose(position, yaw, params.base_height, base_pos, base_quat)
-    return RobotState(position=position, yaw=yaw, base_pos=base_pos, base_quat=base_quat,
-                      joint_angles=np.tile(params.nominal_joints, (n, 1)), contacts=np.ones((n, 4), np.bool_))
+    st = _blank(len(position))
+    st.position, st.yaw = position, yaw
+    K.stance_pose(position, yaw, params.base_height, params.nominal_joints, st.base_pos, st.base_quat,
+                  st.joint_angles, st.contacts)
+    return st
 
 
 def reset(params: TeleportParams, positions: np.ndarray, yaws: np.ndarray, state: RobotState | None = None,
@@ -66,27 +71,22 @@ def step(params: TeleportParams, state: RobotState, cmd: BodyCommand, record: bo
     n = len(state.yaw)
     pos = state.position
     target, new_yaw = np.empty((n, 3)), np.empty(n)
-    K.commanded_target(pos, state.yaw, cmd.velocity, cmd.waypoint, cmd.stop, cmd.duration, params.waypoint_speed,
-                       target, new_yaw)
+    K.commanded_target(pos, state.yaw, cmd.velocity, cmd.waypoint, cmd.bearing, cmd.stop, cmd.duration,
+                       params.waypoint_speed, target, new_yaw)
     stop = cmd.stop
-    collided = np.zeros(n, np.bool_)
     if not stop.any():
         filtered = np.asarray(params.step_fn(pos, target), float).reshape(n, 3)
-        K.collided(pos, target, filtered, COLLISION_EPS, collided)
     else:  # STOP: the robot stays; only the others are filtered
         filtered = pos.copy()
         moving = ~stop
         if moving.any():
-            f = np.asarray(params.step_fn(pos[moving], target[moving]), float).reshape(-1, 3)
-            col = np.zeros(len(f), np.bool_)
-            K.collided(pos[moving], target[moving], f, COLLISION_EPS, col)
-            filtered[moving] = f
-            collided[moving] = col
-    walked = np.empty(n)
-    K.distances(filtered, pos, walked)
-    new = stance(params, filtered, new_yaw)
-    frames = (~stop).astype(np.int64)
-    return new, StepOutcome(collided=collided, frames=frames, walked=walked, trajectory=[new.copy()] if record else [])
+            filtered[moving] = np.asarray(params.step_fn(pos[moving], target[moving]), float).reshape(-1, 3)
+    new = _blank(n)
+    new.position, new.yaw = filtered, new_yaw
+    collided, walked, frames = np.empty(n, np.bool_), np.empty(n), np.empty(n, np.int64)
+    K.teleport_land(pos, target, filtered, stop, new_yaw, params.base_height, params.nominal_joints, COLLISION_EPS,
+                    new.base_pos, new.base_quat, new.joint_angles, new.contacts, collided, walked, frames)
+    return new, StepOutcome(collided, frames, walked, {}, [new.copy()] if record else [])
 
 
 def close(params: TeleportParams) -> None:
