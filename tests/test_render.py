@@ -14,7 +14,8 @@ import pytest
 import trimesh
 
 from armp_nav import scenes
-from armp_nav.sim.backends import RobotState, TeleportBackend
+from armp_nav.sim import teleport
+from armp_nav.sim.state import RobotState
 from armp_nav.sim.config import EnvConfig
 from armp_nav.sim.env import PointNavEnv
 from armp_nav.sim.frames import FrameWriter, side_by_side
@@ -55,8 +56,8 @@ def stance(position, yaw) -> RobotState:
     import navmesh
 
     nm = navmesh.bake(room_scene(), navmesh.NavMeshSettings())
-    b = TeleportBackend(nm, 1, EnvConfig(motion="teleport"))
-    return b.stance_state(np.array([position], float), np.array([yaw], float))
+    params = teleport.init(nm, 1, EnvConfig(motion="teleport"))
+    return teleport.stance(params, np.array([position], float), np.array([yaw], float))
 
 
 def test_depth_matches_the_wall_distance(room_renderer):
