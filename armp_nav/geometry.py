@@ -74,4 +74,20 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
-__all__ = ["quat_to_matrix", "matrix_to_quat", "wrap_angle"]
+def yaw_quat(yaw: np.ndarray) -> np.ndarray:
+    """(n,) yaw -> (n, 4) quaternion (x, y, z, w) about +z."""
+    yaw = np.asarray(yaw, float)
+    half = yaw / 2
+    out = np.zeros(yaw.shape + (4,))
+    out[..., 2] = np.sin(half)
+    out[..., 3] = np.cos(half)
+    return out
+
+
+def quat_yaw(q: np.ndarray) -> np.ndarray:
+    """(n, 4) quaternion (x, y, z, w) -> (n,) heading of the body x axis about +z."""
+    x, y, z, w = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+__all__ = ["quat_to_matrix", "matrix_to_quat", "wrap_angle", "yaw_quat", "quat_yaw"]

@@ -1,4 +1,5 @@
-"""Top-down pictures of a navmesh, one panel per floor, with paths and points on it."""
+"""Top-down pictures of a navmesh, one panel per storey (:mod:`armp_nav.scenes.floors`
+says what a storey is), with paths and points on it."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from armp_nav.scenes.floors import FLOOR_MARGIN, floor_index, floor_of, storeys  # noqa: F401  (re-exported)
 
 
 def pyplot():
@@ -19,17 +22,9 @@ def pyplot():
 
 
 def floors_of(nm, info: dict | None = None) -> list[tuple[str, float]]:
-    """``[(name, height)]`` sorted by height: a scene sidecar's floors, else the
-    navmesh's flat levels (see :func:`armp_nav.scenes.scene_floors`)."""
-    from armp_nav.scenes import scene_floors
+    """The scene's storeys (:func:`storeys`)."""
+    return storeys(nm, info)
 
-    return scene_floors(nm, info)
-
-
-def floor_index(z: np.ndarray, heights: Sequence[float], margin: float = 0.3) -> np.ndarray:
-    """(n,) floor of each height: the highest floor at or below ``z + margin``."""
-    h = np.asarray(heights, float)
-    return np.clip(np.searchsorted(h, np.asarray(z, float) + margin, side="right") - 1, 0, len(h) - 1)
 
 
 def floor_image(nm, floors: Sequence[tuple[str, float]], k: int, meters_per_pixel: float) -> np.ndarray:

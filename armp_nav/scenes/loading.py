@@ -21,6 +21,7 @@ import trimesh
 from armp_nav.errors import SceneFileError
 from armp_nav.scenes import catalog
 from armp_nav.scenes.builders import build
+from armp_nav.scenes.floors import storeys
 from navmesh.meshio import GLTF_SUFFIXES, Y_UP_TO_Z_UP, load_scene
 
 SceneArg = Union[str, Path, trimesh.Scene, trimesh.Trimesh]
@@ -142,13 +143,8 @@ def load_navmesh(scene: str | Path, up_axis: str | None = None) -> tuple[Any, di
 
 
 def scene_floors(nm: Any, info: dict | None = None) -> list[tuple[str, float]]:
-    """``[(name, height)]`` sorted by height: the sidecar's floors, else the navmesh's flat levels."""
-    floors = [(str(f.get("name", f"floor{i}")), float(f["height"])) for i, f in enumerate((info or {}).get("floors", []))]
-    if not floors and hasattr(nm, "floor_heights"):
-        floors = [(f"z{h:.2f}", float(h)) for h in np.asarray(nm.floor_heights(min_area=4.0), float)]
-    if not floors:
-        floors = [("floor", float(np.asarray(nm.bounds)[0, 2]))]
-    return sorted(floors, key=lambda f: f[1])
+    """``[(name, height)]`` sorted by height: the scene's storeys (:func:`armp_nav.scenes.floors.storeys`)."""
+    return storeys(nm, info)
 
 
 __all__ = [
