@@ -85,3 +85,18 @@ class InvalidStartError(ArmpNavError, ValueError):
 
 
 __all__ += ["ModelFileError", "FeatureLayoutError", "InvalidStartError"]
+
+
+class PhysicsError(ArmpNavError):
+    """Base class of the physics tracker's (``armp_nav.physics``) errors."""
+
+
+class InvalidPlanError(PhysicsError, ValueError):
+    """Planned frames to track are non-finite, misshapen, too few, or not at the planner's 30 Hz."""
+
+
+class PhysicsSceneError(PhysicsError, ValueError):
+    """A scene given to the physics tracker does not load as static collision geometry."""
+
+
+__all__ += ["PhysicsError", "InvalidPlanError", "PhysicsSceneError"]

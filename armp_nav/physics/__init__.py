@@ -1,0 +1,14 @@
+"""Full-body physics tracking of planned motion: the paper's physical-validity check.
+
+    from armp_nav import physics
+    result = physics.track(frames, scene=None, config=physics.TrackConfig())
+    result.report["feasible"], result.report["com_err_max_m"]
+
+See :mod:`.track` (API, falls, report), :mod:`.world` (the physics as stated),
+:mod:`.controller` (the tracking controllers), :mod:`.scenarios` (plans to track).
+"""
+
+from armp_nav.physics.plan import Plan, make_plan
+from armp_nav.physics.track import TrackConfig, TrackResult, track
+
+__all__ = ["Plan", "TrackConfig", "TrackResult", "make_plan", "track"]
