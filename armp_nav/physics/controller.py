@@ -131,3 +131,36 @@ class PDController:
 
 
 CONTROLLERS = {"qp": QPController, "pd": PDController}
+
+
+class CompiledController:
+    """The same controllers as one compiled call per step (:mod:`._kernels`); what
+    :func:`~armp_nav.physics.track` runs. ``QPController`` / ``PDController`` above are
+    their numpy references."""
+
+    def __init__(self, cfg, plan: Plan, inv_inertial):
+        from armp_nav.physics import _kernels as K
+
+        self.K = K
+        r = aliengo()
+        ref = Reference(plan)
+        c = np.ascontiguousarray
+        self.fps = float(ref.fps)
+        self.plan_arrays = tuple(c(a, dtype=float) for a in (
+            plan.base_pos, plan.base_quat, plan.com, plan.com_vel, plan.com_acc, plan.angvel, plan.feet_pos,
+            plan.joint_angles, ref.dq)) + (c(plan.contacts, dtype=np.bool_),)
+        self.inv = (c(inv_inertial[0], dtype=float), c(inv_inertial[1], dtype=float))
+        self.robot = (c(r.hip_offsets), float(r.hip_length), float(r.thigh_length), float(r.calf_length),
+                      c(r.side_sign, dtype=float), c(r.joint_lower), c(r.joint_upper), float(r.mass), c(r.inertia),
+                      c(r.com_offset))
+        mu = cfg.qp_friction
+        G = np.array([[mu, 0, 1], [-mu, 0, 1], [0, mu, 1], [0, -mu, 1]], float).T.copy()
+        self.ctrl = (0 if cfg.controller == "qp" else 1, G, np.sqrt(np.array(cfg.qp_weights, float)),
+                     float(cfg.qp_reg), np.array(cfg.com_kp, float), np.array(cfg.com_kd, float), float(cfg.ori_kp),
+                     float(cfg.ori_kd), float(cfg.max_pos_error),
+                     np.array([cfg.swing_kp, cfg.swing_kd, cfg.stance_kp, cfg.stance_kd, cfg.pd_kp, cfg.pd_kd], float))
+
+    def update(self, t: float, com_in, orn_in, v_in, w, q, dq):
+        """-> (tau (12,), QP forces (4, 3), trunk pos, quat, R, feet world (4, 3), planned trunk z)."""
+        return self.K.control(float(t), self.fps, *self.plan_arrays, com_in, orn_in, v_in, w, q, dq, *self.inv,
+                              *self.robot, *self.ctrl)

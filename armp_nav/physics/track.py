@@ -20,7 +20,7 @@ import numpy as np
 
 from armp_nav.errors import InvalidConfigError
 from armp_nav.motion.frames import heading_of, quat_to_matrix, wrap
-from armp_nav.physics.controller import CONTROLLERS, Reference
+from armp_nav.physics.controller import CONTROLLERS
 from armp_nav.physics.plan import Plan, make_plan
 from armp_nav.physics.world import World
 from armp_nav.robot import aliengo
@@ -144,16 +144,17 @@ def track(frames, scene=None, config: TrackConfig | None = None, up_axis: str | 
     if not isinstance(cfg, TrackConfig):
         raise InvalidConfigError(f"config must be a TrackConfig, got {type(cfg).__name__}")
     plan = make_plan(frames)
-    ref = Reference(plan)
-    ctrl = CONTROLLERS[cfg.controller](cfg)
     r = aliengo()
     with World(scene, dt=cfg.dt, friction=cfg.friction, up_axis=up_axis) as world:
         world.place(plan.base_pos[0], plan.base_quat[0], plan.joint_angles[0], plan.com_vel[0], plan.angvel[0])
-        out = _run(world, ctrl, ref, plan, cfg, r)
+        out = _run(world, plan, cfg, r)
     return out
 
 
-def _run(world: World, ctrl, ref: Reference, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
+def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
+    from armp_nav.physics.controller import CompiledController
+
+    comp = CompiledController(cfg, plan, world.inv_inertial)
     T = len(plan)
     n_steps = int(round(plan.duration / cfg.dt))
     sample_step = np.round(plan.t / cfg.dt).astype(int)
@@ -161,38 +162,39 @@ def _run(world: World, ctrl, ref: Reference, plan: Plan, cfg: TrackConfig, r) ->
                            "contacts", "toe_force", "com", "com_body", "qp_forces")}
     cos_tilt = np.cos(np.radians(cfg.fall_tilt_deg))
     tau = np.zeros(12)
+    forces = np.zeros((4, 3))
     peak = np.zeros(12)
+    effort = world.effort
     saturated = 0
     fall, fall_t, fall_why = False, None, ""
-    touch_steps = np.zeros(4, int)
     slip_now = np.zeros(4)
     slips: list[float] = []
-    prev_toe_xy = None
+    prev_xy, prev_touch = None, None
     other_links: set[str] = set()
     j = 0  # next sample
     wall0, cpu0 = time.perf_counter(), time.process_time()
     step = 0
     for step in range(n_steps + 1):
-        base = world.base_state()
-        joints = world.joint_state()
+        t = step * cfg.dt
+        com_in, orn_in, v_in, w, q, dq = world.raw_state()
+        cmd, f_qp, p, quat, R, feet_w, planned_z = comp.update(t, com_in, orn_in, v_in, w, q, dq)
         toe_f, _, others = world.contacts()
-        p, quat = base[0], base[1]
-        R = quat_to_matrix(quat)
-        feet_w = p + _fk_body(joints[0], r) @ R.T
         # foot slip: horizontal travel of a toe while it touches the scene
         touching = toe_f > 1e-6
-        if prev_toe_xy is not None:
-            slip_now += np.where(touching & prev_touch, np.linalg.norm(feet_w[:, :2] - prev_toe_xy, axis=1), 0.0)
+        xy = feet_w[:, :2].copy()
+        if prev_xy is not None:
+            both = touching & prev_touch
+            slip_now += np.where(both, np.sqrt(((xy - prev_xy) ** 2).sum(1)), 0.0)
             ended = prev_touch & ~touching
-            slips.extend(slip_now[ended].tolist())
-            slip_now[ended] = 0.0
-        prev_toe_xy, prev_touch = feet_w[:, :2].copy(), touching
-        touch_steps += touching
+            if ended.any():
+                slips.extend(slip_now[ended].tolist())
+                slip_now[ended] = 0.0
+        prev_xy, prev_touch = xy, touching
         if j < T and step >= sample_step[j]:
-            rec["t"].append(step * cfg.dt)
+            rec["t"].append(t)
             rec["base_pos"].append(p)
             rec["base_quat"].append(quat)
-            rec["joint_angles"].append(joints[0])
+            rec["joint_angles"].append(q)
             rec["feet_pos"].append(feet_w)
             rec["contacts"].append(touching)
             rec["toe_force"].append(toe_f)
@@ -200,13 +202,10 @@ def _run(world: World, ctrl, ref: Reference, plan: Plan, cfg: TrackConfig, r) ->
             rec["com_body"].append(world.whole_body_com()[0])
             rec["torques"].append(tau.copy())
             rec["torque_peak"].append(peak.copy())
-            rec["qp_forces"].append(ctrl.last_forces.copy())
+            rec["qp_forces"].append(forces.copy())
             peak[:] = 0.0
             j += 1
         # falls
-        t = step * cfg.dt
-        r_t = ref.at(t)
-        planned_z = r_t["base_pos"][2]
         why = ""
         if R[2, 2] < cos_tilt:
             why = f"trunk tilted {np.degrees(np.arccos(np.clip(R[2, 2], -1, 1))):.0f} deg"
@@ -214,18 +213,19 @@ def _run(world: World, ctrl, ref: Reference, plan: Plan, cfg: TrackConfig, r) ->
             why = f"trunk {planned_z - p[2]:.2f} m below the plan"
         elif others:
             why = f"{', '.join(sorted(others))} touching the scene"
-        other_links.update(others)
+        if others:
+            other_links.update(others)
         if why and not fall:
             fall, fall_t, fall_why = True, t, why
         if step == n_steps or (fall and cfg.stop_on_fall):
             break
         if step % cfg.control_every == 0:
-            cmd = ctrl.torques(r_t, base, joints)
-            saturated += int(np.count_nonzero(np.abs(cmd) > world.effort))
+            saturated += int(np.count_nonzero(np.abs(cmd) > effort))
+            forces = f_qp
             tau = world.step(cmd)
         else:
             world.step(tau)
-        peak = np.maximum(peak, np.abs(tau))
+        np.maximum(peak, np.abs(tau), out=peak)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     slips.extend(slip_now[slip_now > 0].tolist())
     res = {k: np.asarray(v) for k, v in rec.items()}
@@ -234,12 +234,6 @@ def _run(world: World, ctrl, ref: Reference, plan: Plan, cfg: TrackConfig, r) ->
         steps=step, saturated=saturated, slips=np.asarray(slips), wall_s=wall, cpu_s=cpu,
         effort=world.effort, max_velocity=world.max_velocity))
     return TrackResult(**res, report=report, plan=plan)
-
-
-def _fk_body(q, r):
-    from armp_nav.robot import leg_fk
-
-    return leg_fk(q, r)
 
 
 def physics_statement(cfg: TrackConfig, effort, max_velocity) -> dict:

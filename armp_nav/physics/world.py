@@ -137,6 +137,21 @@ class World:
         v = v + np.cross(w, pos - np.array(com))
         return pos, np.array(quat), v, w
 
+    def raw_state(self) -> tuple[np.ndarray, ...]:
+        """(inertial-frame position (3,), orientation (4,), velocity (3,), angular velocity (3,),
+        q (12,), dq (12,)): pybullet's base state as it reports it, and the joints."""
+        pb, c, r = self.pb, self.cid, self.robot
+        com, orn = pb.getBasePositionAndOrientation(r, physicsClientId=c)
+        v, w = pb.getBaseVelocity(r, physicsClientId=c)
+        st = pb.getJointStates(r, self.joints, physicsClientId=c)
+        return (np.array(com), np.array(orn), np.array(v), np.array(w), np.array([s[0] for s in st]),
+                np.array([s[1] for s in st]))
+
+    @property
+    def inv_inertial(self):
+        """The base inertial frame -> trunk link frame transform (position (3,), quat (4,))."""
+        return self._inv_inertial
+
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q (12,), dq (12,)) in the planner's joint order."""
         st = self.pb.getJointStates(self.robot, self.joints, physicsClientId=self.cid)
@@ -151,7 +166,7 @@ class World:
         others = []
         for p in pts:
             link = p[3]
-            # contact normal points from the scene (B) to the robot (A)? pybullet: from B to A
+            # pybullet's contact normal on B (the scene) points towards A (the robot)
             n = np.array(p[7])
             f = p[9] * n + p[10] * np.array(p[11]) + p[12] * np.array(p[13])
             total += f
