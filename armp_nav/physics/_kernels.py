@@ -191,12 +191,15 @@ def nnls_quadratic(H, g, maxiter):
 def control(t, fps, base_pos, base_quat, com, com_vel, com_acc, angvel, feet, joints, djoints, contacts,
             com_in, orn_in, v_in, w, q, dq, inv_pos, inv_orn,
             hip, l1, l2, l3, side, lower, upper, mass, I_body, c_off,
-            kind, G, W, reg, kp_c, kd_c, ori_kp, ori_kd, max_err, gains):
+            kind, G, W, reg, kp_c, kd_c, ori_kp, ori_kd, max_err, gains, touching, fp_gain, fp_max):
     """One controller update.
 
     com_in / orn_in / v_in: pybullet's base inertial frame position, orientation and
     velocity; ``w`` angular velocity; ``inv_pos / inv_orn`` the inertial -> trunk link
     transform. gains: (swing_kp, swing_kd, stance_kp, stance_kd, pd_kp, pd_kd).
+    touching (4,) bool: toes touching the scene now; only planned stance feet that touch
+    carry QP forces. fp_gain (s): a planned swing foot's target moves by fp_gain x the
+    COM's horizontal velocity error (at most fp_max m), the capture-point foot placement.
     Returns (tau (12,), forces (4, 3), trunk pos (3,), quat (4,), R (3, 3), feet world
     (4, 3), planned trunk height)."""
     T = base_pos.shape[0]
@@ -222,30 +225,35 @@ def control(t, fps, base_pos, base_quat, com, com_vel, com_acc, angvel, feet, jo
         for k in range(12):
             tau[k] = gains[4] * (q_ref[k] - q[k]) + gains[5] * (dq_ref[k] - dq[k])
         return tau, forces, p, quat, R, feet_w, pz
-    stance = contacts[i + 1] if u >= 0.5 else contacts[i]
+    planned = contacts[i + 1] if u >= 0.5 else contacts[i]
+    cw = R @ c_off
+    c = p + cw
+    vc = v + np.cross(w, cw)
+    vr = com_vel[i] + u * (com_vel[i + 1] - com_vel[i])
     q_des = q_ref.copy()
     for leg in range(4):
         tgt = feet[i, leg] + u * (feet[i + 1, leg] - feet[i, leg])
+        if not planned[leg]:
+            for k in range(2):
+                tgt[k] += min(fp_max, max(-fp_max, fp_gain * (vc[k] - vr[k])))
         leg_ik(R.T @ (tgt - p), leg, hip, l1, l2, l3, side, lower, upper, q_des)
     n = 0
+    stance = np.zeros(4, np.bool_)
     for leg in range(4):
-        kp = gains[2] if stance[leg] else gains[0]
-        kd = gains[3] if stance[leg] else gains[1]
+        stance[leg] = planned[leg] and touching[leg]
+        kp = gains[2] if planned[leg] else gains[0]
+        kd = gains[3] if planned[leg] else gains[1]
         n += 1 if stance[leg] else 0
         for k in range(3 * leg, 3 * leg + 3):
             tau[k] = kp * (q_des[k] - q[k]) + kd * (dq_ref[k] - dq[k])
     if n == 0:
         return tau, forces, p, quat, R, feet_w, pz
-    cw = R @ c_off
-    c = p + cw
-    vc = v + np.cross(w, cw)
     acc = np.empty(3)
     for k in range(3):
         e = com[i, k] + u * (com[i + 1, k] - com[i, k]) - c[k]
         e = min(max_err, max(-max_err, e))
-        vr = com_vel[i, k] + u * (com_vel[i + 1, k] - com_vel[i, k])
         ar = com_acc[i, k] + u * (com_acc[i + 1, k] - com_acc[i, k])
-        acc[k] = ar + kp_c[k] * e + kd_c[k] * (vr - vc[k])
+        acc[k] = ar + kp_c[k] * e + kd_c[k] * (vr[k] - vc[k])
     q_r = slerp(base_quat[i], base_quat[i + 1], u)
     e_R = rotvec(quat_mat(q_r) @ R.T)
     w_r = angvel[i] + u * (angvel[i + 1] - angvel[i])

@@ -111,6 +111,7 @@ class QPController:
         A = np.vstack([self.W[:, None] * M, np.sqrt(cfg.qp_reg) * np.eye(4 * n)])
         rhs = np.concatenate([self.W * b, np.zeros(4 * n)])
         lam, _ = nnls(A, rhs, maxiter=50 * 4 * n)
+        self.last_wrench = (b, M @ lam)
         for k, leg in enumerate(legs):
             f = self.G @ lam[4 * k:4 * k + 4]
             self.last_forces[leg] = f
@@ -159,8 +160,9 @@ class CompiledController:
                      float(cfg.qp_reg), np.array(cfg.com_kp, float), np.array(cfg.com_kd, float), float(cfg.ori_kp),
                      float(cfg.ori_kd), float(cfg.max_pos_error),
                      np.array([cfg.swing_kp, cfg.swing_kd, cfg.stance_kp, cfg.stance_kd, cfg.pd_kp, cfg.pd_kd], float))
+        self.fp_gain, self.fp_max = float(cfg.foot_placement), float(cfg.foot_placement_max)
 
-    def update(self, t: float, com_in, orn_in, v_in, w, q, dq):
+    def update(self, t: float, com_in, orn_in, v_in, w, q, dq, touching):
         """-> (tau (12,), QP forces (4, 3), trunk pos, quat, R, feet world (4, 3), planned trunk z)."""
         return self.K.control(float(t), self.fps, *self.plan_arrays, com_in, orn_in, v_in, w, q, dq, *self.inv,
-                              *self.robot, *self.ctrl)
+                              *self.robot, *self.ctrl, touching, self.fp_gain, self.fp_max)

@@ -40,7 +40,9 @@ class TrackConfig:
     pyramid (below ``friction``: a margin). qp_weights : (fx, fy, fz, tx, ty, tz) weights
     of the wrench residual; qp_reg : weight on the pyramid coefficients.
     com_kp / com_kd : COM PD gains per axis (1/s^2, 1/s); ori_kp / ori_kd : trunk
-    orientation gains; max_pos_error : COM error the PD sees at most, m (a controller
+    orientation gains; foot_placement : s, a swing foot's target moves by this x the COM's
+    horizontal velocity error (capture-point feedback, at most foot_placement_max m;
+    0: the planned feet exactly); max_pos_error : COM error the PD sees at most, m (a controller
     saturation, not a change of the plan). swing_kp/kd, stance_kp/kd : joint PD gains
     (N m/rad, N m s/rad); pd_kp/kd : the "pd" controller's gains.
     fall_height : m the trunk may sink below the plan; fall_tilt_deg : largest tilt;
@@ -59,6 +61,8 @@ class TrackConfig:
     ori_kp: float = 120.0
     ori_kd: float = 16.0
     max_pos_error: float = 0.15
+    foot_placement: float = 0.0
+    foot_placement_max: float = 0.1
     swing_kp: float = 60.0
     swing_kd: float = 1.5
     stance_kp: float = 5.0
@@ -77,7 +81,7 @@ class TrackConfig:
         if self.controller not in CONTROLLERS:
             raise InvalidConfigError(f"TrackConfig.controller must be one of {sorted(CONTROLLERS)}, "
                                      f"got {self.controller!r}")
-        for name in ("friction", "qp_friction", "qp_reg", "ori_kp", "ori_kd", "max_pos_error", "swing_kp", "swing_kd",
+        for name in ("friction", "qp_friction", "qp_reg", "ori_kp", "ori_kd", "max_pos_error", "foot_placement", "foot_placement_max", "swing_kp", "swing_kd",
                      "stance_kp", "stance_kd", "pd_kp", "pd_kd", "fall_height", "fall_tilt_deg", "com_tol"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
@@ -177,10 +181,10 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
     for step in range(n_steps + 1):
         t = step * cfg.dt
         com_in, orn_in, v_in, w, q, dq = world.raw_state()
-        cmd, f_qp, p, quat, R, feet_w, planned_z = comp.update(t, com_in, orn_in, v_in, w, q, dq)
         toe_f, _, others = world.contacts()
-        # foot slip: horizontal travel of a toe while it touches the scene
         touching = toe_f > 1e-6
+        cmd, f_qp, p, quat, R, feet_w, planned_z = comp.update(t, com_in, orn_in, v_in, w, q, dq, touching)
+        # foot slip: horizontal travel of a toe while it touches the scene
         xy = feet_w[:, :2].copy()
         if prev_xy is not None:
             both = touching & prev_touch
