@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from armp_nav.cli import main
-from armp_nav.commands.demo import PathFollower, path_distance
+from armp_nav.cli.demo import PathFollower, path_distance
 
 
 def test_path_distance_against_hand_values():
@@ -27,7 +27,7 @@ def test_follower_progress_never_goes_back():
 def test_demo_reaches_the_goal_and_writes_its_files(tmp_path, capsys):
     out = tmp_path / "demo"
     rc = main(["demo", "--scene", "obstacle_corridor", "--motion", "teleport", "--width", "32", "--height", "32",
-               "--rrt-time", "0.3", "--speed", "1.0", "--time-step", "1.0", "--out", str(out)])
+               "--time-budget", "0.3", "--speed", "1.0", "--time-step", "1.0", "--png", "--out", str(out)])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "REACHED" in text and "deviation" in text and "wall time" in text
@@ -49,7 +49,7 @@ def test_demo_bad_goal_is_a_clear_error(tmp_path, capsys):
 def test_default_demo_route_climbs_to_the_upper_floor(tmp_path, capsys):
     """The default demo's route (two_story_house, start -> upper_room, up the stairs) with the
     teleport backend and no video: the follower must reach the goal on the upper floor."""
-    rc = main(["demo", "--motion", "teleport", "--no-video", "--rrt-time", "0.5", "--out", str(tmp_path)])
+    rc = main(["demo", "--motion", "teleport", "--no-video", "--time-budget", "0.5", "--out", str(tmp_path)])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "REACHED" in text and "floor upper" in text

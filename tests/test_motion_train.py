@@ -151,7 +151,7 @@ def test_bad_model_files(tmp_path):
 
 
 def test_oversample_repeats_the_training_pairs_of_a_kind(lib_path, tmp_path):
-    from armp_nav.commands.train import _oversample
+    from armp_nav.cli.train import _oversample
     from armp_nav.errors import InvalidConfigError
 
     base = train(lib_path, str(tmp_path / "a.pt"), TrainConfig(epochs=1, seed=0, **SMALL), progress=False)

@@ -394,7 +394,7 @@ def test_plan_command_writes_one_png_per_floor(tmp_path):
     import argparse
     import json
 
-    from armp_nav.commands import plan
+    from armp_nav.cli import plan
 
     scene = tmp_path / "wall.glb"
     import trimesh

@@ -612,7 +612,7 @@ def test_build_all_no_bake(tmp_path, built):
 
 
 def test_cli_scenes_build_and_list(tmp_path, capsys):
-    from armp_nav.commands import scenes as cmd
+    from armp_nav.cli import scenes as cmd
 
     parser = argparse.ArgumentParser(prog="armp-nav")
     cmd.register(parser.add_subparsers(dest="command"))

@@ -309,7 +309,7 @@ def test_load_library_errors(tmp_path):
 
 
 def test_cli_build_and_show(tmp_path, tiny_library, capsys):
-    from armp_nav.commands import library as cmd
+    from armp_nav.cli import library as cmd
 
     parser = argparse.ArgumentParser()
     cmd.register(parser.add_subparsers(dest="command"))

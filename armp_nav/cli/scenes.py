@@ -42,7 +42,7 @@ def register(subparsers) -> None:
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: the scenes/ folder)")
     b.add_argument("--names", nargs="+", metavar="NAME", default=None, help="scenes to build (default: all)")
     b.add_argument("--no-bake", action="store_true", help="do not bake the navmeshes")
-    b.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    b.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
     b.set_defaults(func=_cmd_build)
 
     ls = sub.add_parser("list", help="list the shipped scenes and which files exist")

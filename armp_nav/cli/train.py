@@ -7,6 +7,8 @@ import json
 import shlex
 import sys
 
+from armp_nav.cli._common import add_progress_flags, progress_enabled
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("train", help="train the ARMP motion planner on a motion library (npz)")
@@ -26,7 +28,7 @@ def register(subparsers) -> None:
                    help="repeat the training pairs of trajectories of this kind N times (e.g. jump=10); repeatable")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: a shared box)")
     p.add_argument("--resume", action="store_true", help="continue from <out>.ckpt if it exists")
-    p.add_argument("--no-progress", action="store_true")
+    add_progress_flags(p)
     p.set_defaults(func=_train)
 
 
@@ -52,7 +54,7 @@ def _train(args: argparse.Namespace) -> int:
                       lr=args.lr, dropout=args.dropout, mirror=not args.no_mirror,
                       oversample=_oversample(args.oversample), oversample_flight=args.oversample_flight)
     command = "armp-nav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
-    m = train(args.library, args.out, cfg, resume=args.resume, progress=not args.no_progress, command=command)
+    m = train(args.library, args.out, cfg, resume=args.resume, progress=progress_enabled(args), command=command)
     f = m["figures"]
     print(json.dumps({"out": args.out, "epochs": f["epochs"], "best_epoch": f["best_epoch"],
                       "best_val": round(f["best_val"], 5), "final_train": round(f["final_train"], 5),

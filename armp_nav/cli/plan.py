@@ -8,17 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from armp_nav.errors import InvalidPlanningQueryError
-
-
-def _point(arg, name: str, info: dict) -> np.ndarray:
-    if arg is not None:
-        return np.asarray(arg, float)
-    if name == "start" and info.get("start"):
-        return np.asarray(info["start"]["position"], float)
-    if name == "goal" and info.get("goals"):
-        return np.asarray(next(iter(info["goals"].values())), float)
-    raise InvalidPlanningQueryError(f"--{name} X Y Z is required (the scene has no default {name})")
+from armp_nav.cli._common import (
+    UsageError,
+    add_budget_flags,
+    add_point_flags,
+    check_budgets,
+    parse_goal,
+    parse_start,
+)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -26,13 +23,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from armp_nav.planning.loading import load_navmesh, scene_floors
     from armp_nav.planning.plot import plot_navmesh_plan
 
+    check_budgets(args)
     nm, info = load_navmesh(args.scene)
-    start = _point(args.start, "start", info)
-    goal = _point(args.goal, "goal", info)
+    start, _ = parse_start(args.start, info, args.scene)
+    if start is None:
+        raise UsageError(f"--start X Y Z is required (scene {args.scene!r} has no default start)")
+    goal, _ = parse_goal(args.goal, info, args.scene)
     planner = RRTStar(nm, seed=args.seed)
-    max_it = args.max_iterations
-    budget = args.time_budget if (args.time_budget is not None or max_it is not None) else 1.0
-    result = planner.plan(start, goal, time_budget=budget, max_iterations=max_it)
+    result = planner.plan(start, goal, time_budget=args.time_budget, max_iterations=args.max_iterations)
     geo = float(nm.geodesic_distance(start, goal)) if hasattr(nm, "geodesic_distance") else float("nan")
     out = Path(args.out)
     name = str(info.get("name") or Path(str(args.scene)).stem)
@@ -70,16 +68,12 @@ def register(subparsers) -> None:
         "plan",
         help="plan a path with RRT* on a scene's navmesh and draw it",
         description="RRT* from --start to --goal on the navmesh of --scene; writes plan_<scene>_<floor>.png "
-        "(tree and path, one per floor) and plan_<scene>.json into --out. Exit code 1 when no path was found.",
+        "(tree and path, one per floor) and plan_<scene>.json into --out. The default budget is a number of "
+        "samples, so the same seed gives the same path. Exit code 1 when no path was found.",
     )
     p.add_argument("--scene", required=True, help="shipped scene name, mesh file, or .navmesh file")
-    p.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "Z"), default=None,
-                   help="start, world frame, metres (default: the scene's start)")
-    p.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"), default=None,
-                   help="goal, world frame, metres (default: the scene's first goal)")
+    add_point_flags(p)
     p.add_argument("--out", default="plan_out", metavar="DIR", help="output folder (default: plan_out)")
-    p.add_argument("--time-budget", type=float, default=None, metavar="S",
-                   help="search + smoothing seconds (default 1.0 unless --max-iterations is given)")
-    p.add_argument("--max-iterations", type=int, default=None, metavar="N", help="sample budget (deterministic)")
+    add_budget_flags(p)
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(func=_cmd_plan)

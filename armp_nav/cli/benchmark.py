@@ -9,7 +9,14 @@ import json
 import time
 from pathlib import Path
 
-from armp_nav.errors import InvalidCommandError
+from armp_nav.cli._common import (
+    UsageError,
+    add_executor_flags,
+    add_model_flag,
+    add_progress_flags,
+    check_executor,
+    progress_enabled,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -18,17 +25,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     nav = sub.add_parser("nav", help="run a PointNav episode set with the oracle agent")
     nav.add_argument("--episodes", required=True, nargs="+", help="Habitat PointNav .json.gz file(s)")
     nav.add_argument("--motion", choices=("armp", "teleport"), default="armp")
-    nav.add_argument("--executor", choices=("local", "ray"), default="local")
-    nav.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
-    nav.add_argument("--workers", type=int, default=1)
+    add_executor_flags(nav, workers_help="episode chunks run in parallel (processes or Ray tasks)")
     nav.add_argument("--limit", type=int, default=None, help="first N episodes of each file")
     nav.add_argument("--time-step", type=float, default=0.5)
     nav.add_argument("--max-steps", type=int, default=400)
     nav.add_argument("--no-feasibility", action="store_true", help="skip the per-frame feasibility check")
-    nav.add_argument("--model", default=None, help="ARMP weights (.pt) for --motion armp (default: the shipped model)")
-    nav.add_argument("--out", default=None, help="write per-episode results and the summary as JSON")
+    add_model_flag(nav)
+    nav.add_argument("--out", default=None, metavar="FILE", help="write per-episode results and the summary as JSON")
+    add_progress_flags(nav)
     nav.set_defaults(func=run_nav)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])  # `armp-nav benchmark` alone: usage
 
 
 def run_nav(args: argparse.Namespace) -> int:
@@ -37,7 +43,8 @@ def run_nav(args: argparse.Namespace) -> int:
     from armp_nav.sim import episodes as ep
 
     if args.limit is not None and args.limit < 1:
-        raise InvalidCommandError(f"--limit must be >= 1, got {args.limit}")
+        raise UsageError(f"--limit must be >= 1, got {args.limit}")
+    check_executor(args)
     eps = []
     for f in args.episodes:
         items = ep.read(f)[: args.limit]
@@ -48,11 +55,14 @@ def run_nav(args: argparse.Namespace) -> int:
     cfg = navbench.NavBenchConfig(motion=args.motion, time_step=args.time_step, max_steps=args.max_steps,
                                   feasibility=not args.no_feasibility, armp_model=args.model)
     t0 = time.perf_counter()
-    results = navbench.run(eps, cfg, executor=args.executor, workers=args.workers, address=args.address)
+    executor = "local" if args.executor == "process" else args.executor  # navbench's name for this machine
+    results = navbench.run(eps, cfg, executor=executor, workers=args.workers, address=args.address,
+                           progress=progress_enabled(args))
     summary = navbench.summarize(results)
     print(navbench.table(summary, f"{args.motion}, {len(eps)} episodes, {time.perf_counter() - t0:.1f} s wall"))
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps({"config": vars(args) | {"func": None}, "summary": summary,
+        config = {k: v for k, v in vars(args).items() if k not in ("func", "_parser")}
+        Path(args.out).write_text(json.dumps({"config": config, "summary": summary,
                                               "episodes": results}, indent=1, default=str))
     return 0

@@ -4,8 +4,13 @@ With no arguments: the shipped ``two_story_house``, from the ground-floor start 
 upper-floor room, RRT* on the navmesh, and the robot follows the path up the stairs
 through the environment's waypoint actions (a pure-pursuit agent: the waypoint is a
 point ``--lookahead`` m further along the path).  Writes to ``./armp_nav_out/``:
-``demo.mp4`` (egocentric | third-person | top-down side by side), ``frames/`` (the PNG
-sequence), ``demo_contact_sheet.png`` and ``topdown.png``; prints a summary.
+``demo.mp4`` (egocentric | third-person | top-down side by side),
+``demo_contact_sheet.png`` and ``topdown.png`` (``frames/``, the PNG sequence, with
+``--png``); prints a summary.
+
+A default run is reproducible: RRT* stops after an iteration budget (the planner's
+default), not a time budget, and the episode is seeded.  ``--motion auto`` falls back to
+the teleport backend only with a warning on stderr and a ``fallback`` line in the summary.
 """
 
 from __future__ import annotations
@@ -16,7 +21,20 @@ from pathlib import Path
 
 import numpy as np
 
-from armp_nav.errors import InvalidCommandError
+from armp_nav.cli._common import (
+    UsageError,
+    add_budget_flags,
+    add_model_flag,
+    add_point_flags,
+    add_progress_flags,
+    check_budgets,
+    parse_goal,
+    parse_start,
+    positive,
+    progress_enabled,
+    warn,
+)
+from armp_nav.errors import ArmpNavError, DifferentIslandsError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -24,48 +42,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "demo",
         help="RRT* across a scene and walk it with ARMP (default: two_story_house, up the stairs)",
         description="Plan a path with RRT* on the scene's navmesh from the start to a goal, follow it in the "
-        "PointNav environment, and write an MP4, a PNG sequence, a contact sheet and a top-down plot.",
+        "PointNav environment, and write an MP4, a contact sheet and a top-down plot (and, with --png, every "
+        "rendered frame). The same arguments give the same run: RRT* has an iteration budget by default. "
+        "Exit code 1 when the goal was not reached.",
     )
     p.add_argument("--scene", default="two_story_house", help="shipped scene name or mesh path")
-    p.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "Z"), help="start (default: the scene's)")
+    add_point_flags(p)
     p.add_argument("--yaw", type=float, default=None, help="start heading, rad (default: the scene's)")
-    p.add_argument("--goal", nargs="+", metavar="GOAL",
-                   help="a named goal of the scene or X Y Z (default: the scene's first goal)")
-    p.add_argument("--motion", default="auto", choices=("auto", "armp", "teleport"),
-                   help="motion backend (auto: armp when its model loads, else teleport)")
-    p.add_argument("--armp-model", default=None, help="ARMP model file (default: the shipped model)")
+    p.add_argument("--motion", default="armp", choices=("armp", "teleport", "auto"),
+                   help="motion backend (default armp; auto: armp when its model loads, else teleport "
+                   "with a warning on stderr and in the summary)")
+    add_model_flag(p)
     p.add_argument("--width", type=int, default=128, help="egocentric camera width (px)")
     p.add_argument("--height", type=int, default=128, help="egocentric camera height (px)")
     p.add_argument("--speed", type=float, default=0.5, help="walking speed along the path, m/s")
     p.add_argument("--time-step", type=float, default=0.5, help="seconds of motion per env step")
     p.add_argument("--lookahead", type=float, default=0.8, help="waypoint distance along the path, m")
-    p.add_argument("--rrt-time", type=float, default=1.0, help="RRT* time budget, s")
+    add_budget_flags(p, old_time_flag="--rrt-time")
     p.add_argument("--max-seconds", type=float, default=180.0, help="give up after this much simulated time")
     p.add_argument("--every", type=int, default=2, help="render every k-th motion frame (ARMP runs at 30 Hz)")
     p.add_argument("--no-video", action="store_true", help="skip rendering (summary and top-down plot only)")
-    p.add_argument("--seed", type=int, default=0, help="RRT* seed")
-    p.add_argument("--out", default="armp_nav_out", help="output folder (default ./armp_nav_out)")
+    p.add_argument("--png", action="store_true", help="also write every rendered frame as <out>/frames/*.png")
+    p.add_argument("--seed", type=int, default=0, help="RRT* and episode seed")
+    p.add_argument("--out", default="armp_nav_out", metavar="DIR", help="output folder (default ./armp_nav_out)")
+    add_progress_flags(p)
     p.set_defaults(func=run)
-
-
-def _goal(args, info: dict) -> tuple[np.ndarray, str]:
-    goals = info.get("goals") or {}
-    if args.goal is None:
-        if not goals:
-            raise InvalidCommandError(f"scene {args.scene!r} names no goal; pass --goal X Y Z")
-        name = next(iter(goals))
-        return np.asarray(goals[name], float), name
-    if len(args.goal) == 1:
-        name = args.goal[0]
-        if name not in goals:
-            raise InvalidCommandError(f"--goal {name!r} is not a goal of {args.scene!r}; its goals are {sorted(goals)}")
-        return np.asarray(goals[name], float), name
-    if len(args.goal) == 3:
-        try:
-            return np.array([float(v) for v in args.goal]), "goal"
-        except ValueError as exc:
-            raise InvalidCommandError(f"--goal expects a name or three numbers X Y Z, got {args.goal}") from exc
-    raise InvalidCommandError(f"--goal expects a name or three numbers X Y Z, got {args.goal}")
 
 
 def path_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -129,11 +130,12 @@ class PathFollower:
 
 
 def _armp_available(model) -> tuple[bool, str]:
+    """Does the ARMP model load?  (for ``--motion auto``; the reason when it does not)."""
     try:
         from armp_nav.motion.planner import ARMP
 
         ARMP.load(model)
-    except Exception as exc:  # noqa: BLE001 - any failure means "not available", said in the summary
+    except (ArmpNavError, OSError, ImportError, RuntimeError) as exc:  # reported: a warning and the summary
         return False, f"{type(exc).__name__}: {exc}"
     return True, ""
 
@@ -148,49 +150,46 @@ def run(args: argparse.Namespace) -> int:
     from armp_nav.topdown import plot_floors
 
     t0 = time.perf_counter()
-    for name in ("speed", "time_step", "lookahead", "rrt_time", "max_seconds"):
-        v = getattr(args, name)
-        if not (np.isfinite(v) and v > 0):
-            raise InvalidCommandError(f"--{name.replace('_', '-')} must be a positive number, got {v}")
+    positive(args, "speed", "time_step", "lookahead", "max_seconds")
+    check_budgets(args)
     if args.every < 1:
-        raise InvalidCommandError(f"--every must be >= 1, got {args.every}")
-    motion, note = args.motion, ""
+        raise UsageError(f"--every must be >= 1, got {args.every}")
+    if args.png and args.no_video:
+        raise UsageError("--png writes the rendered frames; it cannot go with --no-video")
+    motion, fallback = args.motion, ""
     if motion == "auto":
-        ok, why = _armp_available(args.armp_model)
+        ok, why = _armp_available(args.model)
         motion = "armp" if ok else "teleport"
         if not ok:
-            note = f"ARMP is not available ({why}); using the teleport backend"
-            print(f"note         {note}")
+            fallback = f"ARMP is not available ({why}); --motion auto falls back to teleport (no leg motion)"
+            warn(fallback)
     env = PointNavEnv(
         scene=args.scene, motion=motion, action_mode="waypoint", waypoint_range=max(1.0, 1.5 * args.lookahead),
         waypoint_speed=args.speed, time_step=args.time_step, width=args.width, height=args.height,
-        sensors=("pointgoal_with_gps_compass", "proprio"), armp_model=args.armp_model,
+        sensors=("pointgoal_with_gps_compass", "proprio"), armp_model=args.model,
     )
     sim = env.sim
     nm, info = sim.navmesh, sim.info
-    start_info = info.get("start") or {}
-    if args.start is not None:
-        start = np.asarray(args.start, float)
-    elif start_info:
-        start = np.asarray(start_info["position"], float)
-    else:
+    start, scene_yaw = parse_start(args.start, info, args.scene)
+    if start is None:
         start = nm.get_random_navigable_point(np.random.default_rng(args.seed))
-    yaw = float(args.yaw if args.yaw is not None else start_info.get("yaw", 0.0))
-    goal, goal_name = _goal(args, info)
+    yaw = float(args.yaw if args.yaw is not None else (scene_yaw or 0.0))
+    goal, goal_name = parse_goal(args.goal, info, args.scene)
     for name, p in (("start", start), ("goal", goal)):
         if not nm.is_navigable(p):
-            raise InvalidCommandError(f"--{name} {p.tolist()} is not on the navmesh of {args.scene!r}")
+            raise UsageError(f"--{name} {np.round(p, 3).tolist()} is not on the navmesh of {args.scene!r}")
     start, goal = nm.snap_point(start), nm.snap_point(goal)
 
     t_plan = time.perf_counter()
-    plan = RRTStar(nm, seed=args.seed).plan(start, goal, time_budget=args.rrt_time)
+    plan = RRTStar(nm, seed=args.seed).plan(start, goal, time_budget=args.time_budget,
+                                            max_iterations=args.max_iterations)
     t_plan = time.perf_counter() - t_plan
     if plan.success:
         path, planner_name = plan.points, "RRT*"
     else:
         sp = nm.find_path(start, goal)
         if not sp.found:
-            raise InvalidCommandError(f"no path from {start.tolist()} to {goal_name} on {args.scene!r}")
+            raise DifferentIslandsError(f"no path from {np.round(start, 3).tolist()} to {goal_name} on {args.scene!r}")
         path, planner_name = sp.points, "navmesh find_path (RRT* found none in budget)"
     geodesic = nm.geodesic_distance(start, goal)
     episode = ep.Episode("demo", args.scene, tuple(start), yaw, tuple(goal), geodesic)
@@ -199,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     follower = PathFollower(path, args.lookahead, nm)
     out = Path(args.out)
     writer = None if args.no_video else FrameWriter(
-        out, fps=(30.0 / args.every) if motion == "armp" else 1.0 / args.time_step, name="demo")
+        out, fps=(30.0 / args.every) if motion == "armp" else 1.0 / args.time_step, png=args.png, name="demo")
     traj = [sim.backend.state.position[0].copy()]
     if writer is not None:
         writer.add(sim.composite(0, trajectory=np.array(traj), path=path))
@@ -209,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
     info_step: dict = {}
     t_sim = time.perf_counter()
     bar = tqdm(total=round(follower.length, 1), unit="m", desc=f"demo ({motion})", leave=False,
-               mininterval=0.5)
+               mininterval=0.5, disable=not progress_enabled(args))
     for _ in range(max_steps):
         st = sim.backend.state
         near = sim.task.distance[0] < success_radius
@@ -247,8 +246,11 @@ def run(args: argparse.Namespace) -> int:
         title=f"{info.get('name', args.scene)}: {motion} {'reached' if reached else 'did not reach'} {goal_name}",
     )
     print(f"scene        {info.get('name', args.scene)}  motion {motion}")
+    if fallback:
+        print(f"fallback     {fallback}")
     print(f"start        {np.round(start, 3).tolist()} -> {goal_name} {np.round(goal, 3).tolist()}")
-    print(f"plan         {planner_name}: {follower.length:.2f} m (geodesic {geodesic:.2f} m) in {t_plan:.2f} s")
+    print(f"plan         {planner_name}: {follower.length:.2f} m (geodesic {geodesic:.2f} m), "
+          f"{plan.iterations} samples, seed {args.seed}, in {t_plan:.2f} s")
     print(f"result       {'REACHED' if reached else 'NOT reached'}: distance to goal {info_step.get('distance_to_goal', float('nan')):.2f} m, "
           f"floor {info_step.get('floor', '?')}, SPL {info_step.get('spl', 0.0):.3f}")
     print(f"motion       {sim_time:.1f} s simulated, walked {info_step.get('path_length', 0.0):.2f} m, "

@@ -1,1 +1,0 @@
-"""Subcommands of ``armp-nav``; see :mod:`armp_nav.cli`."""
