@@ -5,7 +5,7 @@ Importing the package is cheap: heavy modules (torch, pybullet, casadi) load on 
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the one place the version is written (pyproject reads it)
 
 from armp_nav.errors import (  # noqa: E402
     ArmpNavError,
@@ -25,12 +25,17 @@ _LAZY = {
 
 
 def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'armp_nav' has no attribute {name!r}")
+    """Lazy names (``armp_nav.ARMP`` ...) and subpackages (``armp_nav.scenes`` works after
+    a bare ``import armp_nav``, as it would after ``import armp_nav.scenes``)."""
     import importlib
+    import importlib.util
 
-    return getattr(importlib.import_module(module), name)
+    module = _LAZY.get(name)
+    if module is not None:
+        return getattr(importlib.import_module(module), name)
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module 'armp_nav' has no attribute {name!r}")
 
 
 __all__ = [

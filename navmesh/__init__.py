@@ -22,7 +22,20 @@ from navmesh.meshio import load_scene, to_triangles
 from navmesh.navmesh import NavMesh, ShortestPath
 from navmesh.settings import NavMeshSettings
 
-__version__ = "0.1.0"
+
+
+def _version() -> str:
+    """The installed distribution's version (navmesh ships inside ``armp_nav``, whose
+    ``armp_nav.__version__`` is the one place it is written)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("armp_nav")
+    except PackageNotFoundError:  # a source checkout on sys.path, not installed
+        return "0+unknown"
+
+
+__version__ = _version()
 
 __all__ = [
     "bake",
