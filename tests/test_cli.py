@@ -334,3 +334,17 @@ def test_episodes_of_a_shipped_scene_keep_its_name():
     shipped = Path(scenes.SCENES_DIR) / "apartment.glb"
     assert shipped.is_file() and scene_id(str(shipped)) == "apartment"
     assert scene_id(os.path.relpath(shipped)) == "apartment"
+
+
+# ---------------------------------------------------------------- README and CI agree
+
+
+def test_ci_runs_the_readme_install_and_test_commands():
+    readme = (ROOT / "README.md").read_text()
+    quick = readme.split("## Quickstart", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    install = re.search(r'pip install torch==[\d.]+ && (pip install -e "[^"]+")', quick)
+    test = re.search(r"^(python -m pytest[^#\n]*?)\s+#", quick, re.M)
+    assert install and test, quick
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert install.group(1) in ci and test.group(1).strip() in ci
+    assert re.search(r"pip install torch==[\d.]+", quick).group(0) in ci
