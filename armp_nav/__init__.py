@@ -5,7 +5,7 @@ Importing the package is cheap: heavy modules (torch, pybullet, casadi) load on 
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the one place the version is written (pyproject reads it)
 
 from armp_nav.errors import (  # noqa: E402
     ArmpNavError,
@@ -22,19 +22,20 @@ _LAZY = {
     "HeadingCommand": "armp_nav.motion.commands",
     "PathCommand": "armp_nav.motion.commands",
 }
-#: subpackages reachable as ``armp_nav.<name>`` right after ``import armp_nav``, imported on first access
-_LAZY_MODULES = ("scenes",)
 
 
 def __getattr__(name: str):
+    """Lazy names (``armp_nav.ARMP`` ...) and subpackages (``armp_nav.scenes`` works after
+    a bare ``import armp_nav``, as it would after ``import armp_nav.scenes``)."""
     import importlib
+    import importlib.util
 
-    if name in _LAZY_MODULES:
-        return importlib.import_module(f"armp_nav.{name}")
     module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'armp_nav' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+    if module is not None:
+        return getattr(importlib.import_module(module), name)
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module 'armp_nav' has no attribute {name!r}")
 
 
 __all__ = [

@@ -7,6 +7,8 @@ import json
 import shlex
 import sys
 
+from armp_nav.cli._common import add_progress_flags, progress_enabled
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("train", help="train the ARMP motion planner on a motion library (npz)")
@@ -26,7 +28,7 @@ def register(subparsers) -> None:
                    help="repeat the training pairs of trajectories of this kind N times (e.g. jump=10); repeatable")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: a shared box)")
     p.add_argument("--resume", action="store_true", help="continue from <out>.ckpt if it exists")
-    p.add_argument("--no-progress", action="store_true")
+    add_progress_flags(p)
     p.set_defaults(func=_train)
 
 
@@ -53,7 +55,7 @@ def _train(args: argparse.Namespace) -> int:
                       oversample=_oversample(args.oversample), oversample_flight=args.oversample_flight)
     command = "armp-nav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     try:
-        m = train(args.library, args.out, cfg, resume=args.resume, progress=not args.no_progress, command=command)
+        m = train(args.library, args.out, cfg, resume=args.resume, progress=progress_enabled(args), command=command)
     except TrainingInterrupted as exc:  # Ctrl-C / SIGTERM: 130 / 143, the checkpoint is the last whole epoch
         print(f"armp-nav train: {exc}", file=sys.stderr)
         return exc.exit_code
