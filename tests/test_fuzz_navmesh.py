@@ -157,7 +157,12 @@ def _check_point_queries(data):
         assert (np.isnan(s[~found]).all())
         if found.any():
             assert np.all(nm.is_navigable(s[found]))  # a returned point is navigable
-            assert (np.linalg.norm(s[found] - pts[found], axis=1) <= float(tol) + 1e-9).all()
+            # a point over the navmesh (its surface within 0.5 m) keeps its xy; any other
+            # moves at most max_search_radius
+            over = np.atleast_1d(nm.is_navigable(pts))
+            d = np.linalg.norm(s - pts, axis=1)
+            assert (d[found & ~over] <= float(tol) + 1e-9).all()
+            np.testing.assert_array_equal(s[over, :2], pts[over, :2])
     ok, d = _ok(lambda: nm.distance_to_closest_obstacle(p, max_search_radius=tol))
     if ok:
         d = np.atleast_1d(d)
@@ -216,8 +221,9 @@ def _check_steps(data):
     ok, clear = _ok(lambda: nm.segments_navigable(a, b))
     if ok:
         assert np.asarray(clear).dtype == bool
-    if np.shape(a) == (3,) or (isinstance(a, np.ndarray) and a.ndim == 2 and len(a) >= 2):
-        s, g = (a, b) if np.shape(a) == (3,) else (a[0], a[1])
+    single = isinstance(a, np.ndarray) and a.shape == (3,)
+    if single or (isinstance(a, np.ndarray) and a.ndim == 2 and len(a) >= 2):
+        s, g = (a, b) if single else (a[0], a[1])
         ok, path = _ok(lambda: nm.find_path(s, g))
         if ok:
             assert isinstance(path, ShortestPath)
