@@ -506,8 +506,10 @@ class NavMesh:
     def _topdown_size(self, meters_per_pixel) -> tuple[float, int, int]:
         mpp = validate.positive_finite(meters_per_pixel, "meters_per_pixel")
         (x0, y0, _), (x1, y1, _) = self.bounds
-        fx, fy = np.ceil((x1 - x0) / mpp), np.ceil((y1 - y0) / mpp)
-        if not fx * fy <= MAX_TOPDOWN_PIXELS:
+        with np.errstate(over="ignore"):  # a tiny scale overflows to inf: refused below
+            fx, fy = np.ceil((x1 - x0) / mpp), np.ceil((y1 - y0) / mpp)
+            too_many = not fx * fy <= MAX_TOPDOWN_PIXELS
+        if too_many:
             raise InvalidArgumentError(
                 f"meters_per_pixel={meters_per_pixel!r} makes a {fx:.3g} x {fy:.3g} pixel image of this navmesh, "
                 f"over the cap of {MAX_TOPDOWN_PIXELS} pixels (navmesh.navmesh.MAX_TOPDOWN_PIXELS); use a larger one")
