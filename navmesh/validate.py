@@ -87,6 +87,9 @@ def one_point(p, name: str) -> np.ndarray:
 
 def real(x, name: str) -> float:
     """A real number (int or float, numpy scalars included; not bool) -> float."""
+    t = type(x)
+    if t is float or t is int:  # the common case, without the ABC check
+        return float(x)
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
         raise InvalidArgumentError(f"{name} must be a real number, got {x!r} ({type(x).__name__})")
     return float(x)
@@ -94,6 +97,8 @@ def real(x, name: str) -> float:
 
 def non_negative(x, name: str, allow_inf: bool = True) -> float:
     """A real number >= 0 (inf allowed unless ``allow_inf`` is False); NaN refused."""
+    if type(x) is float and 0.0 <= x < math.inf:  # the common case
+        return x
     v = real(x, name)
     if not v >= 0.0 or (not allow_inf and math.isinf(v)):
         want = ">= 0 (inf allowed)" if allow_inf else "finite and >= 0"

@@ -229,7 +229,7 @@ def _check_steps(data):
             assert isinstance(path, ShortestPath)
             if path.found:
                 pts = path.points
-                assert np.all(nm.is_navigable(pts, max_y_delta=0.01 + 1e-9)) or len(pts) >= 2
+                assert np.all(nm.is_navigable(pts))  # corners, portal crossings and the snapped ends
                 assert path.geodesic_distance >= np.linalg.norm(pts[-1] - pts[0]) - 1e-9
             else:
                 assert len(path.points) == 0
@@ -237,7 +237,7 @@ def _check_steps(data):
         if ok:
             ok2, d = _ok(lambda: f(s))
             if ok2:
-                assert d >= 0 or math.isnan(d) is False
+                assert d >= 0  # inf when unreachable, never NaN
 
 
 @FAST
