@@ -44,7 +44,7 @@ def points(p, name: str = "point", single_ok: bool = True) -> tuple[np.ndarray, 
                     raise InvalidPointError(
                         f"{name} must be numbers of shape (3,) or (n, 3); could not convert: {exc}") from exc
             else:
-                what = {"b": "bool", "c": "complex", "U": "strings", "S": "bytes"}.get(raw.dtype.kind, str(raw.dtype))
+                what = {"b": "bool", "c": "complex", "U": "string", "S": "bytes"}.get(raw.dtype.kind, str(raw.dtype))
                 raise InvalidPointError(
                     f"{name} must be real numbers (int or float) of shape (3,) or (n, 3); got {what} values "
                     f"(dtype {raw.dtype}); could not convert them to coordinates")

@@ -115,7 +115,7 @@ def test_topdown_scale_is_checked(nm, mpp, match):
 @pytest.mark.parametrize("p, match", [
     (np.array([1 + 1j, 1.0, 0.0]), "complex"),
     (np.array([True, False, True]), "bool"),
-    (np.array(["1", "2", "3"]), "strings"),
+    (np.array(["1", "2", "3"]), "string values"),
     ([[1.0, 2.0, 3.0], [1.0, 2.0]], "could not convert"),
     (np.zeros((2, 3, 1)), r"shape \(3,\) or \(n, 3\)"),
     ([1.0, float("inf"), 0.0], "NaN or inf"),
