@@ -188,7 +188,7 @@ def test_a_5_km_triangle_is_refused_before_allocating():
 def test_a_millimetre_cell_on_a_room_is_refused_naming_the_setting():
     with pytest.raises(BakeTooLargeError, match=r"cell_size=0.001 m.*MAX_SURFACE_SAMPLES.*raise cell_size"):
         navmesh.bake(_room(), NavMeshSettings(cell_size=0.001))
-    with pytest.raises(BakeTooLargeError, match=r"MAX_GRID_COLUMNS; raise cell_size \(to at least 0.0733 m\)"):
+    with pytest.raises(BakeTooLargeError, match=r"MAX_GRID_COLUMNS\); raise cell_size \(to at least 0.0733 m\)"):
         navmesh.bake(trimesh.creation.box(bounds=[[0, 0, -0.1], [300, 300, 0]]))
     assert issubclass(BakeTooLargeError, InvalidSettingsError)
 
