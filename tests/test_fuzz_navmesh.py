@@ -157,7 +157,12 @@ def _check_point_queries(data):
         assert (np.isnan(s[~found]).all())
         if found.any():
             assert np.all(nm.is_navigable(s[found]))  # a returned point is navigable
-            assert (np.linalg.norm(s[found] - pts[found], axis=1) <= float(tol) + 1e-9).all()
+            # a point over the navmesh (its surface within 0.5 m) keeps its xy; any other
+            # moves at most max_search_radius
+            over = np.atleast_1d(nm.is_navigable(pts))
+            d = np.linalg.norm(s - pts, axis=1)
+            assert (d[found & ~over] <= float(tol) + 1e-9).all()
+            np.testing.assert_array_equal(s[over, :2], pts[over, :2])
     ok, d = _ok(lambda: nm.distance_to_closest_obstacle(p, max_search_radius=tol))
     if ok:
         d = np.atleast_1d(d)
@@ -216,14 +221,15 @@ def _check_steps(data):
     ok, clear = _ok(lambda: nm.segments_navigable(a, b))
     if ok:
         assert np.asarray(clear).dtype == bool
-    if np.shape(a) == (3,) or (isinstance(a, np.ndarray) and a.ndim == 2 and len(a) >= 2):
-        s, g = (a, b) if np.shape(a) == (3,) else (a[0], a[1])
+    single = isinstance(a, np.ndarray) and a.shape == (3,)
+    if single or (isinstance(a, np.ndarray) and a.ndim == 2 and len(a) >= 2):
+        s, g = (a, b) if single else (a[0], a[1])
         ok, path = _ok(lambda: nm.find_path(s, g))
         if ok:
             assert isinstance(path, ShortestPath)
             if path.found:
                 pts = path.points
-                assert np.all(nm.is_navigable(pts, max_y_delta=0.01 + 1e-9)) or len(pts) >= 2
+                assert np.all(nm.is_navigable(pts))  # corners, portal crossings and the snapped ends
                 assert path.geodesic_distance >= np.linalg.norm(pts[-1] - pts[0]) - 1e-9
             else:
                 assert len(path.points) == 0
@@ -231,7 +237,7 @@ def _check_steps(data):
         if ok:
             ok2, d = _ok(lambda: f(s))
             if ok2:
-                assert d >= 0 or math.isnan(d) is False
+                assert d >= 0  # inf when unreachable, never NaN
 
 
 @FAST

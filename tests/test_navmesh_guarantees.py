@@ -115,7 +115,7 @@ def test_topdown_scale_is_checked(nm, mpp, match):
 @pytest.mark.parametrize("p, match", [
     (np.array([1 + 1j, 1.0, 0.0]), "complex"),
     (np.array([True, False, True]), "bool"),
-    (np.array(["1", "2", "3"]), "strings"),
+    (np.array(["1", "2", "3"]), "string values"),
     ([[1.0, 2.0, 3.0], [1.0, 2.0]], "could not convert"),
     (np.zeros((2, 3, 1)), r"shape \(3,\) or \(n, 3\)"),
     ([1.0, float("inf"), 0.0], "NaN or inf"),
@@ -188,7 +188,7 @@ def test_a_5_km_triangle_is_refused_before_allocating():
 def test_a_millimetre_cell_on_a_room_is_refused_naming_the_setting():
     with pytest.raises(BakeTooLargeError, match=r"cell_size=0.001 m.*MAX_SURFACE_SAMPLES.*raise cell_size"):
         navmesh.bake(_room(), NavMeshSettings(cell_size=0.001))
-    with pytest.raises(BakeTooLargeError, match=r"MAX_GRID_COLUMNS; raise cell_size \(to at least 0.0733 m\)"):
+    with pytest.raises(BakeTooLargeError, match=r"MAX_GRID_COLUMNS\); raise cell_size \(to at least 0.0733 m\)"):
         navmesh.bake(trimesh.creation.box(bounds=[[0, 0, -0.1], [300, 300, 0]]))
     assert issubclass(BakeTooLargeError, InvalidSettingsError)
 
