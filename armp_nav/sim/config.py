@@ -37,6 +37,34 @@ def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     return value
 
 
+#: the fastest body velocity (m/s) and yaw rate (rad/s) an action may ask for
+MAX_SPEED = 5.0
+MAX_YAW_RATE = 2 * math.pi
+
+#: every numeric field's closed range; a value outside it raises InvalidConfigError
+RANGES: dict[str, tuple[float, float]] = {
+    "time_step": (1.0 / 30.0, 10.0),  # at least one 30 Hz motion frame, at most 300
+    "forward_step_size": (1e-3, 5.0),
+    "turn_angle": (0.0, math.pi),
+    "min_abs_lin_speed": (0.0, MAX_SPEED),
+    "min_abs_ang_speed": (0.0, MAX_YAW_RATE),
+    "waypoint_range": (1e-3, 10.0),
+    "min_waypoint_distance": (0.0, 10.0),
+    "waypoint_speed": (1e-3, MAX_SPEED),
+    "success_distance": (1e-3, 100.0),
+    "success_reward": (-1e6, 1e6),
+    "slack_reward": (-1e6, 1e6),
+    "hfov": (1e-3, 180.0),  # and below 180
+    "max_depth": (1e-2, 1e4),
+}
+UNITS: dict[str, str] = {
+    "time_step": "s", "forward_step_size": "m", "turn_angle": "rad", "min_abs_lin_speed": "m/s",
+    "min_abs_ang_speed": "rad/s", "waypoint_range": "m", "min_waypoint_distance": "m", "waypoint_speed": "m/s",
+    "success_distance": "m", "success_reward": "", "slack_reward": "", "hfov": "degrees (below 180)",
+    "max_depth": "m",
+}
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Options of ``armp_nav/PointNav-v0`` (metres, radians, seconds; z-up world).
@@ -69,6 +97,19 @@ class EnvConfig:
     constraint : how ARMP holds its target trajectory on the navmesh (``"slide" | "stop"``),
         derived from ``allow_sliding`` when None.
     render_mode : ``"rgb_array"`` or None.
+
+    Ranges (closed; anything outside, NaN, inf, a bool or a non-number raises
+    :class:`~armp_nav.errors.InvalidConfigError` at construction, before any work):
+    ``time_step`` [1/30, 10] s (at least one 30 Hz motion frame); ``forward_step_size``
+    [0.001, 5] m; ``turn_angle`` [0, pi] rad; ``forward_step_size / time_step`` at most
+    5 m/s and ``turn_angle / time_step`` at most 2 pi rad/s; each end of
+    ``lin_vel_range`` / ``lat_vel_range`` in [-5, 5] m/s and of ``ang_vel_range`` in
+    [-2 pi, 2 pi] rad/s (low <= high); ``min_abs_lin_speed`` [0, 5] m/s;
+    ``min_abs_ang_speed`` [0, 2 pi] rad/s; ``waypoint_range`` [0.001, 10] m;
+    ``min_waypoint_distance`` [0, 10] m; ``waypoint_speed`` [0.001, 5] m/s;
+    ``success_distance`` [0.001, 100] m; ``success_reward``, ``slack_reward``
+    [-1e6, 1e6]; ``hfov`` (0, 180) degrees; ``max_depth`` [0.01, 10000] m;
+    ``width``, ``height`` integers in [8, 4096] pixels.  See :data:`RANGES`.
     """
 
     scene: str = "two_story_house"
@@ -116,30 +157,42 @@ class EnvConfig:
             check_choice("constraint", self.constraint, ("slide", "stop"))
         if not isinstance(self.allow_sliding, bool):
             raise InvalidConfigError(f"allow_sliding must be a bool, got {self.allow_sliding!r}")
-        positive = ("time_step", "forward_step_size", "waypoint_range", "waypoint_speed", "success_distance", "hfov", "max_depth")
-        nonneg = ("turn_angle", "min_abs_lin_speed", "min_abs_ang_speed", "min_waypoint_distance")
-        for name in positive + nonneg + ("success_reward", "slack_reward"):
+        for name, (lo, hi) in RANGES.items():
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InvalidConfigError(f"{name} must be a finite number, got {v!r}")
+                raise InvalidConfigError(f"{name} must be a finite number in [{lo:g}, {hi:g}], got {v!r}")
+            if not lo <= v <= hi:
+                raise InvalidConfigError(f"{name}={v!r} is out of range; expected [{lo:g}, {hi:g}] {UNITS[name]}")
             object.__setattr__(self, name, float(v))
-        for name in positive:
-            if getattr(self, name) <= 0:
-                raise InvalidConfigError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in nonneg:
-            if getattr(self, name) < 0:
-                raise InvalidConfigError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if not self.hfov < 180:
             raise InvalidConfigError(f"hfov must be in (0, 180) degrees, got {self.hfov!r}")
         for name in ("lin_vel_range", "lat_vel_range", "ang_vel_range"):
             v = getattr(self, name)
+            bound = MAX_YAW_RATE if name == "ang_vel_range" else MAX_SPEED
             try:
                 lo, hi = (float(x) for x in v)
             except (TypeError, ValueError) as exc:
                 raise InvalidConfigError(f"{name} must be a pair (low, high), got {v!r}") from exc
+            if isinstance(v, (str, bytes)) or any(isinstance(x, bool) for x in v):
+                raise InvalidConfigError(f"{name} must be a pair of numbers (low, high), got {v!r}")
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
                 raise InvalidConfigError(f"{name} must be finite with low <= high, got {v!r}")
+            if not -bound <= lo <= hi <= bound:
+                raise InvalidConfigError(f"{name}={v!r} is out of range; each end must lie in [{-bound:g}, {bound:g}] "
+                                         f"{'rad/s' if name == 'ang_vel_range' else 'm/s'}")
             object.__setattr__(self, name, (lo, hi))
+        if self.forward_step_size / self.time_step > MAX_SPEED:
+            raise InvalidConfigError(
+                f"forward_step_size / time_step = {self.forward_step_size / self.time_step:g} m/s is faster than "
+                f"{MAX_SPEED:g} m/s; take a shorter step or a longer time_step")
+        if self.turn_angle / self.time_step > MAX_YAW_RATE:
+            raise InvalidConfigError(
+                f"turn_angle / time_step = {self.turn_angle / self.time_step:g} rad/s is faster than "
+                f"{MAX_YAW_RATE:g} rad/s; turn less per step or take a longer time_step")
+        for name in ("episodes", "armp_model"):
+            v = getattr(self, name)
+            if v is not None and not isinstance(v, (str, Path)):
+                raise InvalidConfigError(f"{name} must be a file path or None, got {type(v).__name__} {v!r}")
         for name in ("width", "height"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 8 <= v <= 4096:
@@ -154,6 +207,8 @@ class EnvConfig:
         object.__setattr__(self, "sensors", sensors)
         if self.episodes is not None:
             object.__setattr__(self, "episodes", str(self.episodes))
+        if self.armp_model is not None:
+            object.__setattr__(self, "armp_model", str(self.armp_model))
 
     @property
     def renders(self) -> bool:
@@ -177,4 +232,4 @@ class EnvConfig:
         return cls(**kwargs)
 
 
-__all__ = ["EnvConfig", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "check_choice", "did_you_mean"]
+__all__ = ["EnvConfig", "RANGES", "MAX_SPEED", "MAX_YAW_RATE", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "check_choice", "did_you_mean"]
