@@ -76,6 +76,40 @@ def test_check_env_every_action_mode(mode):
     env.close()
 
 
+def test_every_registered_env_passes_check_env_and_replays_its_seed():
+    """Every id this package registers: gymnasium's checker, then two rollouts from one
+    seed that agree to the bit (observations, rewards, flags, infos)."""
+    ids = [k for k in gym.registry if k.startswith("armp_nav/")]
+    assert ENV_ID in ids
+    for env_id in ids:
+        env = gym.make(env_id, scene="obstacle_corridor", motion="teleport", **NO_CAMERA)
+        check_env(env.unwrapped, skip_render_check=True)
+
+        def rollout(seed):
+            obs, info = env.reset(seed=seed)
+            env.action_space.seed(seed)
+            out = [(obs, info)]
+            for _ in range(30):
+                obs, r, te, tr, info = env.step(env.action_space.sample())
+                out.append((obs, r, te, tr, info))
+                if te or tr:
+                    out.append(env.reset())
+            return out
+
+        a, b = rollout(7), rollout(7)
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            assert len(x) == len(y)
+            for u, v in zip(x, y):
+                if isinstance(u, dict):
+                    assert u.keys() == v.keys()
+                    for k in u:
+                        np.testing.assert_array_equal(u[k], v[k])
+                else:
+                    assert u == v
+        env.close()
+
+
 def test_check_env_without_camera_and_with_render_mode():
     env = gym.make(ENV_ID, scene="obstacle_corridor", motion="teleport", render_mode="rgb_array", **NO_CAMERA)
     check_env(env.unwrapped)
