@@ -1,10 +1,13 @@
 """The embodied-navigation environment: tasks, motion backends, rendering, frame dumps.
 
-Modules: :mod:`~armp_nav.sim.config` (``EnvConfig``), :mod:`~armp_nav.sim.actions`,
-:mod:`~armp_nav.sim.backends` (teleport, armp), :mod:`~armp_nav.sim.tasks` (PointNav
-measures), :mod:`~armp_nav.sim.episodes` (generator, Habitat json.gz),
-:mod:`~armp_nav.sim.core` (n agents), :mod:`~armp_nav.sim.env` (gymnasium env),
-:mod:`~armp_nav.sim.vector` (batched vector env), :mod:`~armp_nav.sim.render`,
-:mod:`~armp_nav.sim.frames`, :mod:`~armp_nav.sim.registration`.
+Modules: :mod:`~armp_nav.sim.config` (``EnvConfig``), :mod:`~armp_nav.sim.actions`
+(action modes -> ``BodyCommand``), :mod:`~armp_nav.sim.state` (``RobotState``,
+``StepOutcome``), :mod:`~armp_nav.sim.backends` (the registry of motion backends:
+:mod:`~armp_nav.sim.teleport`, :mod:`~armp_nav.sim.armp_adapter`),
+:mod:`~armp_nav.sim.tasks` (PointNav measures), :mod:`~armp_nav.sim.episodes`
+(generator, Habitat json.gz), :mod:`~armp_nav.sim.core` (the step of n agents),
+:mod:`~armp_nav.sim._kernels` (its compiled pieces), :mod:`~armp_nav.sim.env`
+(gymnasium env), :mod:`~armp_nav.sim.vector` (batched vector env),
+:mod:`~armp_nav.sim.render`, :mod:`~armp_nav.sim.frames`, :mod:`~armp_nav.sim.registration`.
 Importing this package loads none of them.
 """

@@ -10,7 +10,24 @@ float32`` metres, ``pointgoal_with_gps_compass (2,)`` (rho m, phi rad CCW) and
 ``proprio (23,)`` (see :data:`~armp_nav.sim.core.PROPRIO_SLICES`).  STOP ends the
 episode (``terminated``); the step limit comes from ``register(max_episode_steps=500)``
 (``truncated``).  ``reset(options={"episode": ...})`` picks an episode (an
-:class:`~armp_nav.sim.episodes.Episode`, a Habitat episode dict, an id or an index).
+:class:`~armp_nav.sim.episodes.Episode`, a Habitat episode dict, an id or an index);
+``episode`` is the only option.  ``info["floor"]`` names the storey the robot is on
+(:func:`armp_nav.topdown.storeys`).
+
+Actions (:mod:`armp_nav.sim.actions`): velocity mode maps each input ``u`` in [-1, 1]
+as Habitat does, ``v = lo + (u + 1) / 2 * (hi - lo)``, so ``[0, 0, 0]`` walks at the
+middle of each range (0.25 m/s forward with the defaults) and STOP (which ends the
+episode) is ``u = (-1/3, 0, 0)`` with the default ranges.
+
+Guarantees: every :class:`~armp_nav.sim.config.EnvConfig` field is checked against
+its documented range at construction (``InvalidConfigError``); an action of the wrong
+shape, a non-real (bool, complex, string) array, NaN or inf raises
+``InvalidCommandError`` naming the action and the space, and finite inputs outside
+[-1, 1] are clipped to it; reset options and episodes are checked (unknown option keys
+``InvalidConfigError``, a malformed episode, a start or goal off the navmesh, or a
+``start_rotation`` that is not a unit quaternion about +z within 1e-3:
+``EpisodeFileError``).  The same seed gives the same episode (a generated episode's
+id is derived from its content) and the same rollout, bit for bit.
 """
 
 from __future__ import annotations
