@@ -94,14 +94,16 @@ def commanded_target(position, yaw, velocity, waypoint, bearing, stop, duration,
     velocity: translate ``v * duration`` in the current heading, then turn; waypoint
     (a finite ``waypoint`` row, robot frame): move toward it at most ``waypoint_speed *
     duration`` and face it (``bearing``, its direction, rad); STOP: stay.  ``target`` (n, 3) keeps the start's z;
-    ``new_yaw`` (n,) wrapped."""
+    ``new_yaw`` (n,) wrapped.  Returns the number of STOPped robots."""
     t = duration
+    stopped = 0
     for i in range(position.shape[0]):
         px, py, pz = position[i, 0], position[i, 1], position[i, 2]
         y = yaw[i]
         if stop[i]:
             target[i, 0], target[i, 1], target[i, 2] = px, py, pz
             new_yaw[i] = wrap(y)
+            stopped += 1
             continue
         wx, wy = waypoint[i, 0], waypoint[i, 1]
         if wx == wx:  # a waypoint
@@ -117,6 +119,7 @@ def commanded_target(position, yaw, velocity, waypoint, bearing, stop, duration,
         target[i, 1] = py + (s * lx + c * ly)
         target[i, 2] = pz + 0.0
         new_yaw[i] = wrap(ny)
+    return stopped
 
 
 @numba.njit(**_JIT)

@@ -71,10 +71,10 @@ def step(params: TeleportParams, state: RobotState, cmd: BodyCommand, record: bo
     n = len(state.yaw)
     pos = state.position
     target, new_yaw = np.empty((n, 3)), np.empty(n)
-    K.commanded_target(pos, state.yaw, cmd.velocity, cmd.waypoint, cmd.bearing, cmd.stop, cmd.duration,
-                       params.waypoint_speed, target, new_yaw)
+    stopped = K.commanded_target(pos, state.yaw, cmd.velocity, cmd.waypoint, cmd.bearing, cmd.stop, cmd.duration,
+                                 params.waypoint_speed, target, new_yaw)
     stop = cmd.stop
-    if not stop.any():
+    if not stopped:
         filtered = np.asarray(params.step_fn(pos, target), float).reshape(n, 3)
     else:  # STOP: the robot stays; only the others are filtered
         filtered = pos.copy()
