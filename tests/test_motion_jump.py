@@ -148,7 +148,7 @@ def test_a_landing_toe_beside_a_box_face_is_moved_clear(gap):
     """A stance foot landing ``gap`` from the box's face (less than the toe radius) ends
     clear of it (exact sphere-box distance), moved away from the face only, by at most
     the radius and a ring; a locked foot stays."""
-    from armp_nav.motion import _kernels as K
+    from armp_nav.motion._kernels import toes as K
     from armp_nav.robot import aliengo
 
     r = aliengo().foot_radius
@@ -168,16 +168,16 @@ def test_a_landing_toe_beside_a_box_face_is_moved_clear(gap):
 
 @pytest.mark.parametrize("gap", [0.002, 0.012, 0.022])
 def test_a_swing_toe_low_beside_a_box_face_is_lifted_over_its_edge(gap):
-    from armp_nav.motion import _kernels as K
+    from armp_nav.motion._kernels import toes as K
     from armp_nav.robot import aliengo
 
     r = aliengo().foot_radius
     surf = _box_surface()
-    up = K._toe_reach(1.0 - gap, 0.0, 0.08, r, 0.8, surf, np.empty((1, 3)), np.empty(1), np.empty(K._TOE_DIRS))
+    up = K.toe_reach(1.0 - gap, 0.0, 0.08, r, 0.8, surf, np.empty((1, 3)), np.empty(1), np.empty(K.TOE_DIRS))
     assert 0.2 < up <= 0.2 + r + 1e-9
     assert _sphere_box_depth(np.array([1.0 - gap, 0.0, up]), r) <= 0
-    assert K._toe_reach(0.9, 0.0, 0.08, r, 0.8, surf, np.empty((1, 3)), np.empty(1),
-                        np.empty(K._TOE_DIRS)) == -np.inf  # 10 cm away: nothing to clear
+    assert K.toe_reach(0.9, 0.0, 0.08, r, 0.8, surf, np.empty((1, 3)), np.empty(1),
+                        np.empty(K.TOE_DIRS)) == -np.inf  # 10 cm away: nothing to clear
 
 
 def test_the_shipped_model_jumps_the_corridor_box_without_touching_it(corridor):

@@ -300,6 +300,7 @@ def test_bad_starts_raise_typed_errors(planner, room):
 @pytest.mark.parametrize("mode", ["slide", "stop"])
 def test_constraint_shortcuts_agree_with_try_step(mode):
     """The clearance shortcuts of the target constraint give what try_step gives."""
+    from armp_nav.motion._kernels import constrain
     from armp_nav.motion.planner import _Ground
 
     parts = [_box([0, 0, -0.1], [5, 4, 0]), _box([-0.1, -0.1, -0.1], [5.1, 0, 1]), _box([-0.1, 4, -0.1], [5.1, 4.1, 1]),
@@ -309,7 +310,8 @@ def test_constraint_shortcuts_agree_with_try_step(mode):
     anchors = nm.sample_points(200, rng)
     targets = anchors[:, None, :2] + rng.normal(scale=0.5, size=(200, 6, 2))
     g = _Ground(nm, anchors[:, 2])
-    got = g.constrain(anchors, targets, mode)
+    got = np.empty_like(targets)
+    constrain(anchors, targets, mode == "slide", _Ground.CLEARANCE_MARGIN, g.nav, g.clearance, got)
     a = np.repeat(anchors, 6, 0)
     b = np.column_stack([targets.reshape(-1, 2), a[:, 2]])
     ref = (nm.try_step(a, b) if mode == "slide" else nm.try_step_no_sliding(a, b))[:, :2].reshape(200, 6, 2)
@@ -380,9 +382,9 @@ def test_forward_probes_read_the_navmesh_ahead(scene):
     cfg = ModelConfig(n_in=INPUT.size, n_out=OUTPUT.size, n_gating_in=len(GATING_INDEX), hidden=(8, 8))
     p = ARMP(MANN(cfg, GATING_INDEX))
     p.reset(position=start, yaw=0.0, navmesh=nm)
-    origin_z = p._origin[0, 2]
+    origin_z = p._robots.origin[0, 2]
     p.step(armp_nav.VelocityCommand(0.0, 0.0, 0.0))
-    probe = INPUT.get(p._sc[6][0], "probe_terrain")
+    probe = INPUT.get(p._inputs.X[0], "probe_terrain")
     x = start[0] + PROBE_AHEAD
     far = np.min(np.abs(x[:, None] - edges[None, :]), 1) > 0.08  # navmesh cells blur the edges
     np.testing.assert_allclose(probe[far], want_fn(x[far]) - origin_z, atol=0.02)
@@ -465,3 +467,36 @@ def test_a_path_whose_end_cannot_be_reached_is_flagged():
     assert single.step(under).path_unreachable is True
     single.reset(position=start)  # without a navmesh nothing constrains the path
     assert single.step(under).path_unreachable is False
+
+
+def test_the_compiled_blend_is_the_oracle_blend():
+    """``_kernels.pre.traj_inputs`` blends the network's prediction with the target at the
+    future samples as the numpy reference (tests/oracles/blending.py) does, per sigma."""
+    from armp_nav.motion import _kernels as K
+    from armp_nav.motion._kernels.pre import traj_inputs
+    from armp_nav.motion.blending import blend_weight
+    from armp_nav.motion.features import FUTURE_Z, K as NK, N_PAST, TERRAIN_LATERAL, heading_vec
+
+    rng = np.random.default_rng(5)
+    n, F, H = 7, len(FUTURE_Z), 35
+    sig = (0.3, 0.7, 2.0)
+    pred_dir = heading_vec(rng.uniform(-np.pi, np.pi, (n, F)))
+    window = K.TrajectoryWindow(rng.normal(size=(n, F, 2)), pred_dir, rng.normal(size=(n, F, 2)),
+                                rng.normal(size=(n, H, 2)), rng.normal(size=(n, H)), rng.normal(size=(n, H, 2)))
+    z3 = np.zeros((n, 3))
+    robots = K.RobotState(np.column_stack([rng.normal(size=(n, 2)), np.zeros(n)]), np.zeros(n), z3, z3,
+                          np.zeros((n, 3, 3)), z3, z3, np.zeros((n, 4, 3)), np.zeros((n, 4, 3)), np.zeros((n, 4)))
+    tgt = K.Targets(rng.normal(size=(n, F, 2)), rng.uniform(-3, 3, (n, F)), rng.normal(size=(n, F, 2)))
+    inp = K.StepInputs(tgt.pos.copy(), np.empty((n, NK, 2)), np.empty((n, NK, 2)), np.empty((n, NK, 2)),
+                       np.empty((n, NK, 3, 2)), np.empty((n, NK, 3)), np.empty((n, 1)), np.empty((n, 0)))
+    w = np.stack([blend_weight(FUTURE_Z, x) for x in sig])
+    cfg = K.StepConfig(w, True, 0.08, 0.3, 0.3, 0.1, 0.1, 0.5, True, 0.08, 0.2, 0.6, 0.5, 0.03, 0.28, 0.02, 0.45, 15,
+                       True)
+    lay = K.StepLayout(np.zeros(13, np.int64), np.zeros(11, np.int64), TERRAIN_LATERAL.astype(float), np.zeros(9), 4,
+                       np.zeros(0), float(FUTURE_Z[1] - FUTURE_Z[0]))
+    traj_inputs(robots, window, tgt, inp, np.arange(N_PAST), np.zeros((N_PAST, 9), np.int64), cfg, lay)
+    f = slice(N_PAST, None)
+    np.testing.assert_allclose(inp.pos[:, f], blend(window.pred_pos, tgt.pos, FUTURE_Z, sig[0]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(inp.dirs[:, f], blend_directions(window.pred_dir, heading_vec(tgt.yaw), FUTURE_Z, sig[1]),
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(inp.vel[:, f], blend(window.pred_vel, tgt.vel, FUTURE_Z, sig[2]), rtol=0, atol=1e-12)

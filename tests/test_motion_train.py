@@ -132,7 +132,7 @@ def test_a_model_of_the_layout_before_the_probes_loads_and_runs(tmp_path):
     p = ARMP(model)
     p.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
     f = p.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))
-    assert p._sc[6].shape == (1, INPUT_V1.size) and np.isfinite(f.base_pos).all()
+    assert p._inputs.X.shape == (1, INPUT_V1.size) and np.isfinite(f.base_pos).all()
     with pytest.raises(FeatureLayoutError, match="no input layout has 5 columns"):
         ARMP(MANN(ModelConfig(n_in=5, n_out=OUTPUT.size, n_gating_in=3, hidden=(8, 8)),
                   np.arange(3)))

@@ -31,11 +31,20 @@ arrays gain a leading n. One step:
 Without a navmesh (``navmesh=None``) the ground is the flat plane under the start
 and nothing constrains the target.
 
-Steps 1-3 and 4-6 each run as one compiled kernel (:mod:`._kernels`, numba) over the
-planner's state arrays, the navmesh and scene-surface queries included (the
-navmesh's own kernels); the network between them is the compiled float32 MANN for
-one robot and torch for a batch. ``tests/test_motion_kernels.py`` replays fixed
-scenarios against frames the numpy implementation of this step recorded.
+Steps 1-3 and 4-6 each run as one compiled kernel (:mod:`._kernels`, numba:
+``pre_step`` and ``post_step``) over the planner's state, held in named groups of
+arrays (:mod:`._kernels.groups`: ``RobotState``, ``TrajectoryWindow``, ``DisplayState``,
+``GuardState``, ``Clearance``; the network input ``StepInputs``; the navmesh as
+``NavView``), the navmesh and scene-surface queries included (the navmesh's own
+kernels); the network between them is the compiled float32 MANN for up to
+``ARMPConfig.compiled_max_batch`` robots and torch for larger batches.
+``tests/test_motion_kernels.py`` replays fixed scenarios against frames the numpy
+implementation of this step recorded.
+
+A ``PathCommand`` is followed from the robot's progress along it (arc length, searched
+``ARMPConfig.path_search`` m ahead each frame); each query reads only the points near
+that progress, so a step costs the same for a path of 4 or 4,000 points.
+``Frame.path_unreachable`` says when a path's end cannot be reached on the navmesh.
 """
 
 from __future__ import annotations
@@ -112,7 +121,7 @@ class ARMPConfig:
     compiled_max_batch : batches of up to this many robots run the compiled float32 network
         (numba, ``_kernels.NumbaMANN``), larger ones the torch model (which is faster from 2
         rows on with this BLAS).
-    path_search : m of path ahead of the current progress searched for the nearest point.
+    path_search : m of path ahead of the current progress searched for the nearest point (> 0).
     velocity_feedback : gain on a velocity command's tracking error added to its target
         (0: the paper's open-loop target).
     restep_lift : a stance foot the network carries ``lock_release`` away is shown lifted this
@@ -232,16 +241,10 @@ def _mean_ground(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Ground:
-    """Heights and target constraints from a navmesh, or a flat plane without one.
-
-    ``constrain`` skips ``try_step`` for robots whose targets all lie within their
-    anchor's clearance (distance to the navmesh boundary, less ``CLEARANCE_MARGIN``):
-    inside that disc nothing can block or deflect a straight step, so ``try_step``
-    would return the target unchanged. Failing that, a target on the navmesh whose
-    own clearance disc overlaps the anchor's (``|a - b| < c_a + c_b - margin``) is
-    reached unchanged too: the segment lies in the two boundary-free discs. The clearance is queried again only when its
-    lower bound (last clearance minus the anchor's motion since) gets too small.
-    """
+    """Heights from a navmesh (or a flat plane without one) and the scene surface, and the
+    same as the compiled step queries them: ``nav`` (a ``NavView``), ``surf`` (a
+    ``SurfaceView``) and the target constraint's clearance cache ``clearance`` (see
+    ``_kernels.constrain``, which keeps ``CLEARANCE_MARGIN`` to the boundary)."""
 
     CLEARANCE_MARGIN = 0.08
 
@@ -260,9 +263,13 @@ class _Ground:
 
             self.buckets = surface._buckets if getattr(surface, "backend", None) == "numba" \
                 else _bucket_triangles(surface._tri)
+        obstacles = _NO_OBST if navmesh is None else navmesh._obstacle_index
+        links = _NO_LINKS if navmesh is None else navmesh._kd_links
+        self.nav = _k.NavView(navmesh is not None, self.kd, obstacles, links, self.has_boundary, self.agent_height,
+                              _CLEARANCE_SEARCH)
+        self.surf = _k.SurfaceView(surface is not None, self.buckets)
         n = len(z0)
-        self._clear = np.full(n, -np.inf)  # clearance at _clear_at
-        self._clear_at = np.zeros((n, 2))
+        self.clearance = _k.Clearance(np.full(n, -np.inf), np.zeros((n, 2)))  # the constraint's cache
 
     def heights(self, xy: np.ndarray, zq: np.ndarray, plane: np.ndarray | None = None) -> np.ndarray:
         """(m, 2) world xy, (m,) query heights -> (m,) surface height, NaN off the navmesh.
@@ -297,17 +304,6 @@ class _Ground:
         z = self.surface.below(np.column_stack([xy, ray_z]), max_distance=1.0)
         return np.where(np.isfinite(z), z, h)
 
-    def constrain(self, anchor: np.ndarray, b_xy: np.ndarray, mode: str) -> np.ndarray:
-        """Hold targets on the navmesh. anchor (n, 3) start points; b_xy (n, k, 2) world -> (n, k, 2)."""
-        if self.nm is None:
-            return b_xy
-        nm = self.nm
-        out = np.empty_like(b_xy)
-        _k.constrain(anchor, b_xy, mode == "slide", self.CLEARANCE_MARGIN, self.agent_height,
-                     _CLEARANCE_SEARCH, self.has_boundary, nm._obstacle_index, self.kd, nm._kd_links,
-                     self._clear, self._clear_at, out)
-        return out
-
 
 class ARMP:
     """Autoregressive motion planner over a trained :class:`~armp_nav.motion.model.MANN`."""
@@ -320,12 +316,13 @@ class ARMP:
             from armp_nav.errors import FeatureLayoutError
 
             raise FeatureLayoutError(f"model: {exc}") from None
-        self._in_off = _k.input_offsets(self.input_layout)
-        self._probe = PROBE_AHEAD.copy() if "probe_terrain" in self.input_layout else np.zeros(0)
+        probe = PROBE_AHEAD.copy() if "probe_terrain" in self.input_layout else np.zeros(0)
+        self._layout = _k.StepLayout(_k.input_offsets(self.input_layout), _OUT_OFF, TERRAIN_LATERAL.astype(float),
+                                     GROUND_SAMPLES.astype(float), _CENTRE, probe, _DZ)
         self.manifest = manifest or {}
         self.config = config or ARMPConfig()
         jt = self.manifest.get("jump")
-        self.jump_template = (JumpTemplate.from_dict(jt) if jt and self.config.jump and len(self._probe)
+        self.jump_template = (JumpTemplate.from_dict(jt) if jt and self.config.jump and len(probe)
                               else None)
         if self.jump_template is not None:
             tpl = self.jump_template
@@ -333,12 +330,11 @@ class ARMP:
             self._jump_timing = (tpl.first, tpl.last, tpl.takeoff_m, tpl.run_up_m)
         self._np_net = _k.NumbaMANN(model)  # small batches; larger ones run the torch model
         self.robot = r = aliengo()
-        sg = self.config.sigmas
-        self._blend_w = np.stack([blend_weight(FUTURE_Z, x) for x in (sg.position, sg.direction, sg.velocity)])
-        self._cos_tilt = float(np.cos(np.radians(self.config.max_tilt_deg)))
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-        self._leg = (f(r.hip_offsets), float(r.hip_length), float(r.thigh_length), float(r.calf_length),
-                     f(r.side_sign), f(r.joint_lower), f(r.joint_upper), f(r.nominal_feet))
+        self._legs = _k.LegModel(f(r.hip_offsets), float(r.hip_length), float(r.thigh_length), float(r.calf_length),
+                                 f(r.side_sign), f(r.joint_lower), f(r.joint_upper), f(r.nominal_feet),
+                                 float(r.foot_radius))
+        self._step_cfg = (None, None)  # (the ARMPConfig, its StepConfig): see _step_config
         self._n = 0
 
     # ------------------------------------------------------------------ construction
@@ -409,27 +405,40 @@ class ARMP:
         if partial:
             for k in GUARD_KINDS:
                 self._guard[k][idx] = 0
-            self._streak[idx] = 0
+            self._guards.streak[idx] = 0
             self._jump_t0[idx] = np.nan
             self._jump_on[idx] = False
-            self._sc[7][idx] = np.nan
-            self._joints[idx] = self._stand(idx, p, y)
-            return self._frame(self._joints.copy(), np.zeros(self._n, dtype=np.int64), self._last_traj,
+            self._inputs.probes[idx] = np.nan
+            self._display.joints[idx] = self._stand(idx, p, y)
+            return self._frame(self._display.joints.copy(), np.zeros(self._n, dtype=np.int64), self._last_traj,
                                self._last_target)
         self._single = single
         self._n = n
         self._ground = _Ground(navmesh, p[:, 2].copy(), self._surface(scene))
         self.t = 0.0
-        self._world = dict(base_pos=np.zeros((n, 3)), base_rot=np.zeros((n, 3, 3)), base_vel=np.zeros((n, 3)),
-                           base_angvel=np.zeros((n, 3)), feet_pos=np.zeros((n, 4, 3)),
-                           feet_vel=np.zeros((n, 4, 3)), contacts=np.ones((n, 4)))
-        self._origin = np.zeros((n, 3))
-        self._yaw = np.zeros(n)
-        self._anchor = np.zeros((n, 3))
-        self._pred = {"pos": np.zeros((n, _NF, 2)), "dir": np.zeros((n, _NF, 2)), "vel": np.zeros((n, _NF, 2))}
-        self._hist_xy = np.zeros((n, _HIST, 2))
-        self._hist_yaw = np.zeros((n, _HIST))
-        self._hist_vel = np.zeros((n, _HIST, 2))
+        K, L, P = len(SAMPLE_OFFSETS), len(TERRAIN_LATERAL), len(self._layout.probe)
+        # every array the compiled step reads and updates in place, by group (_kernels.groups)
+        self._robots = _k.RobotState(
+            origin=np.zeros((n, 3)), yaw=np.zeros(n), anchor=np.zeros((n, 3)), base_pos=np.zeros((n, 3)),
+            base_rot=np.zeros((n, 3, 3)), base_vel=np.zeros((n, 3)), base_angvel=np.zeros((n, 3)),
+            feet_pos=np.zeros((n, 4, 3)), feet_vel=np.zeros((n, 4, 3)), contacts=np.ones((n, 4)))
+        self._window = _k.TrajectoryWindow(
+            pred_pos=np.zeros((n, _NF, 2)), pred_dir=np.zeros((n, _NF, 2)), pred_vel=np.zeros((n, _NF, 2)),
+            hist_xy=np.zeros((n, _HIST, 2)), hist_yaw=np.zeros((n, _HIST)), hist_vel=np.zeros((n, _HIST, 2)))
+        self._display = _k.DisplayState(
+            feet=np.zeros((n, 4, 3)), contacts=np.ones((n, 4), dtype=bool), base=np.zeros((n, 3)),
+            quat=np.zeros((n, 4)), joints=np.zeros((n, 12)), lift=np.zeros(n),
+            reach_guarded=np.zeros((n, 4), dtype=bool), locked=np.zeros((n, 4), dtype=bool))
+        self._guards = _k.GuardState(counts=np.zeros((len(GUARD_KINDS), n), dtype=np.int64),
+                                     events=np.zeros(n, dtype=np.int64), streak=np.zeros(n, dtype=np.int64),
+                                     recover=np.zeros(n, dtype=bool))
+        self._guard = {k: self._guards.counts[j] for j, k in enumerate(GUARD_KINDS)}  # views by kind
+        self._state = _k.PlannerState(self._robots, self._window, self._display, self._guards,
+                                      self._ground.clearance)
+        self._inputs = _k.StepInputs(
+            target=np.empty((n, _NF, 2)), pos=np.empty((n, K, 2)), dirs=np.empty((n, K, 2)), vel=np.empty((n, K, 2)),
+            pts=np.empty((n, K, L, 2)), terrain=np.empty((n, K, L)), X=np.empty((n, self.input_layout.size)),
+            probes=np.full((n, P), np.nan))
         self._count = 0  # frames since reset; slot of frame k is k % _HIST
         self._path_cmd: list = [None] * n
         self._path_s = np.zeros(n)
@@ -437,35 +446,14 @@ class ARMP:
         self._on_path = np.zeros(n, dtype=bool)  # following a PathCommand in this frame
         self._jump_t0 = np.full(n, np.nan)  # frame of the (planned) take-off, NaN: none
         self._jump_on = np.zeros(n, dtype=bool)  # committed to it
-        self._guard_counts = np.zeros((len(GUARD_KINDS), n), dtype=np.int64)
-        self._guard = {k: self._guard_counts[j] for j, k in enumerate(GUARD_KINDS)}  # views
-        self._events = np.zeros(n, dtype=np.int64)
-        self._streak = np.zeros(n, dtype=np.int64)  # consecutive frames with a severe guard event
-        self._recover = np.zeros(n, dtype=bool)
-        self._reach_guarded = np.zeros((n, 4), dtype=bool)
-        self._display_feet = np.zeros((n, 4, 3))
-        self._display_contacts = np.ones((n, 4), dtype=bool)
-        self._locked = np.zeros((n, 4), dtype=bool)
-        self._display_base = np.zeros((n, 3))
-        self._quat = np.zeros((n, 4))
-        self._lift = np.zeros(n)
-        self._joints = np.zeros((n, 12))
-        # every array the compiled step reads and updates in place (order: _kernels.pre_step)
-        w, pr, gr = self._world, self._pred, self._ground
-        self._st = (self._origin, self._yaw, self._anchor, gr._clear, gr._clear_at, w["base_pos"], w["base_rot"],
-                    w["base_vel"], w["base_angvel"], w["feet_pos"], w["feet_vel"], w["contacts"], pr["pos"],
-                    pr["dir"], pr["vel"], self._hist_xy, self._hist_yaw, self._hist_vel, self._display_feet,
-                    self._display_contacts, self._display_base, self._quat, self._joints, self._lift,
-                    self._reach_guarded, self._locked, self._guard_counts, self._events, self._streak, self._recover)
-        K, L = len(SAMPLE_OFFSETS), len(TERRAIN_LATERAL)
-        self._sc = (np.empty((n, _NF, 2)), np.empty((n, K, 2)), np.empty((n, K, 2)), np.empty((n, K, 2)),
-                    np.empty((n, K, L, 2)), np.empty((n, K, L)), np.empty((n, self.input_layout.size)),
-                    np.full((n, len(self._probe)), np.nan))
-        self._tgt = (np.empty((n, _NF, 2)), np.empty((n, _NF)), np.empty((n, _NF, 2)))
+        # the groups as the entry kernels take them (plain tuples of the same arrays, _kernels.args)
+        self._state_args, self._inputs_args = _k.args(self._state), _k.args(self._inputs)
+        self._nav_args, self._surf_args = _k.args(self._ground.nav), _k.args(self._ground.surf)
+        self._fixed_args = _k.args(self._layout), _k.args(self._legs)
         self._no_bad = np.zeros(n, dtype=bool)
         joints = self._stand(np.arange(n), p, y)
-        self._joints[:] = joints
-        tgt = self._pred["pos"].copy()
+        self._display.joints[:] = joints
+        tgt = self._window.pred_pos.copy()
         self._last_traj, self._last_target = tgt, tgt
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
 
@@ -473,12 +461,13 @@ class ARMP:
         """Put robots ``idx`` standing still at ``p (k, 3)`` (on the ground) facing ``y (k,)``:
         world state, predicted future, history and display; returns their joints (k, 12)."""
         r, k = self.robot, len(idx)
+        rb, wn, ds = self._robots, self._window, self._display
         ground, _ = self._ground_ref(p[:, :2], y, p[:, 2])
         ground = np.where(np.isfinite(ground), ground, p[:, 2])
-        self._origin[idx] = np.column_stack([p[:, :2], ground])
-        self._yaw[idx] = y
-        self._anchor[idx] = p
-        base = self._origin[idx] + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
+        rb.origin[idx] = np.column_stack([p[:, :2], ground])
+        rb.yaw[idx] = y
+        rb.anchor[idx] = p
+        base = rb.origin[idx] + np.array([0.0, 0.0, r.standing_height + r.foot_radius])
         feet = base[:, None, :] + fr.rot3(np.broadcast_to(r.nominal_feet, (k, 4, 3)), y)
         nav = self._foot_ground(feet[..., :2].reshape(-1, 2), np.repeat(ground, 4)).reshape(k, 4)
         fz = self._ground.feet(feet[..., :2].reshape(-1, 2), np.repeat(base[:, 2] + _RAY_ABOVE, 4),
@@ -494,30 +483,28 @@ class ARMP:
             if not ok.all():  # still out of reach: toward the nominal stance
                 body = self._pull_feet_back(body, ok)
                 feet = base[:, None, :] + np.einsum("nij,nkj->nki", R, body)
-        w = self._world
-        w["base_pos"][idx], w["base_rot"][idx] = base, R
-        for name in ("base_vel", "base_angvel", "feet_vel"):
-            w[name][idx] = 0.0
-        w["feet_pos"][idx], w["contacts"][idx] = feet, 1.0
+        rb.base_pos[idx], rb.base_rot[idx] = base, R
+        rb.base_vel[idx], rb.base_angvel[idx], rb.feet_vel[idx] = 0.0, 0.0, 0.0
+        rb.feet_pos[idx], rb.contacts[idx] = feet, 1.0
         # predicted future: standing still
-        self._pred["pos"][idx] = p[:, None, :2]
-        self._pred["dir"][idx] = heading_vec(y)[:, None]
-        self._pred["vel"][idx] = 0.0
-        self._hist_xy[idx] = p[:, None, :2]
-        self._hist_yaw[idx] = y[:, None]
-        self._hist_vel[idx] = 0.0
+        wn.pred_pos[idx] = p[:, None, :2]
+        wn.pred_dir[idx] = heading_vec(y)[:, None]
+        wn.pred_vel[idx] = 0.0
+        wn.hist_xy[idx] = p[:, None, :2]
+        wn.hist_yaw[idx] = y[:, None]
+        wn.hist_vel[idx] = 0.0
         for i in idx:
             self._path_cmd[i] = None
         self._path_s[idx] = 0.0
         self._path_bad[idx] = False
         self._on_path[idx] = False
-        self._reach_guarded[idx] = False
-        self._display_feet[idx] = feet
-        self._display_contacts[idx] = True
-        self._locked[idx] = False
-        self._display_base[idx] = base
-        self._quat[idx] = fr.matrix_to_quat(R)
-        self._lift[idx] = 0.0
+        ds.reach_guarded[idx] = False
+        ds.feet[idx] = feet
+        ds.contacts[idx] = True
+        ds.locked[idx] = False
+        ds.base[idx] = base
+        ds.quat[idx] = fr.matrix_to_quat(R)
+        ds.lift[idx] = 0.0
         return leg_ik(fr.rot3(feet - base[:, None, :], -y))
 
     # ------------------------------------------------------------------ helpers
@@ -552,7 +539,7 @@ class ARMP:
     def _targets(self, cmds: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World targets at the future samples: pos (n, 6, 2), yaw (n, 6), vel (n, 6, 2)."""
         n = self._n
-        xy, yaw = self._origin[:, :2], self._yaw
+        xy, yaw = self._robots.origin[:, :2], self._robots.yaw
         pos = np.empty((n, _NF, 2))
         tyaw = np.empty((n, _NF))
         vel = np.empty((n, _NF, 2))
@@ -621,7 +608,7 @@ class ARMP:
         way = np.zeros((len(idx), n_legs.max(), 3))
         for k, w in enumerate(legs):
             way[k, :len(w), :2] = w
-        walk = self._anchor[idx].copy()
+        walk = self._robots.anchor[idx].copy()
         for j in range(way.shape[1]):
             act = n_legs > j
             walk[act] = nm.try_step(walk[act], way[act, j])
@@ -643,22 +630,23 @@ class ARMP:
             cruise = np.full(self._n, _straight_speed(first))
         else:
             cruise = np.array([_straight_speed(cmd) for cmd in cmds])
-        if not plan_jumps(self._sc[7], PROBE_AHEAD, MIN_RISE, self._jump_limits, cruise, t0, on, c,
+        if not plan_jumps(self._inputs.probes, PROBE_AHEAD, MIN_RISE, self._jump_limits, cruise, t0, on, c,
                           *self._jump_timing, DT, HORIZON):
             return
         rel = np.arange(1, HORIZON + 1)
         at = FUTURE_OFFSETS - 1
+        rb = self._robots
         for i in np.nonzero(np.isfinite(t0) & (t0 + tpl.first - c <= HORIZON))[0]:
             sp = tpl.speeds(c + rel - t0[i], float(cruise[i]))
             cmd = cmds[i]
             if isinstance(cmd, PathCommand):
-                p, w, v = path_targets(cmd, float(self._yaw[i]), float(self._path_s[i]), speeds=sp)
+                p, w, v = path_targets(cmd, float(rb.yaw[i]), float(self._path_s[i]), speeds=sp)
                 pos[i], tyaw[i], vel[i] = p[0, at], w[0, at], v[0, at]
             else:
-                h = np.array([np.cos(self._yaw[i]), np.sin(self._yaw[i])])
+                h = np.array([np.cos(rb.yaw[i]), np.sin(rb.yaw[i])])
                 x = np.cumsum(sp) * DT
-                pos[i] = self._origin[i, :2] + x[at, None] * h
-                tyaw[i] = self._yaw[i]
+                pos[i] = rb.origin[i, :2] + x[at, None] * h
+                tyaw[i] = rb.yaw[i]
                 vel[i] = sp[at, None] * h
 
     def _feedback(self, vx: np.ndarray, vy: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray]:
@@ -669,7 +657,7 @@ class ARMP:
             return vx, vy
         c = self._count
         slots = (c - np.arange(_FB_FRAMES)) % _HIST
-        v = fr.rot2(self._hist_vel[idx][:, slots].mean(1)[:, None, :], -self._yaw[idx])[:, 0]
+        v = fr.rot2(self._window.hist_vel[idx][:, slots].mean(1)[:, None, :], -self._robots.yaw[idx])[:, 0]
         ex = np.clip(k * (vx - v[:, 0]), -0.15, 0.15)
         ey = np.clip(k * (vy - v[:, 1]), -0.15, 0.15)
         return vx + ex, vy + ey
@@ -688,21 +676,17 @@ class ARMP:
         if self._n == 0:
             raise InvalidStartError("call reset(position=..., yaw=..., navmesh=...) before step()")
         cmds = as_commands(command, self._n)
-        cfg = self.config
-        gr, nm = self._ground, self._ground.nm
+        cfg = self._step_config()
+        layout, legs = self._fixed_args
         c = self._count
 
         # 1. the command's target at the future samples; held on the navmesh (slide or stop
         # at its boundary), 2. blended with the previous prediction, 3. the features (past
         # samples from the history, terrain heights from the navmesh): one kernel
-        t_pos, t_yaw, t_vel = self._targets(cmds)
-        sc = self._sc
-        _k.pre_step(self._st, sc, t_pos, t_yaw, t_vel, (c + _SLOT_OFFSETS) % _HIST, (c + _SMOOTH_OFFSETS) % _HIST,
-                    self._blend_w, _DZ, TERRAIN_LATERAL, _SNAP_GROUND, nm is not None, gr.kd, self._in_off,
-                    cfg.constraint == "slide", _Ground.CLEARANCE_MARGIN, gr.agent_height, _CLEARANCE_SEARCH,
-                    gr.has_boundary, _NO_OBST if nm is None else nm._obstacle_index,
-                    _NO_LINKS if nm is None else nm._kd_links, self._probe)
-        X = sc[6]
+        targets = self._targets(cmds)
+        _k.pre_step(self._state_args, self._inputs_args, targets, (c + _SLOT_OFFSETS) % _HIST,
+                    (c + _SMOOTH_OFFSETS) % _HIST, cfg, layout, self._nav_args)
+        X = self._inputs.X
 
         # 4. network (+ the NaN guard: a standing-still output, counted)
         Y = self._network(X)
@@ -716,24 +700,38 @@ class ARMP:
         # frame (stance feet locked and on the terrain, the stairs' trunk lift, leg IK);
         # the prediction to the world, history, anchor, guard counts: one kernel
         self._count = c + 1
-        nrec = _k.post_step(Y, bad, self._st, _OUT_OFF, cfg.max_speed * DT, cfg.max_yaw_rate * DT,
-                            cfg.contact_threshold, cfg.foot_lock, cfg.lock_release, GROUND_SAMPLES, _CENTRE,
-                            _SNAP_GROUND, _RAY_ABOVE, cfg.height_range[0], cfg.height_range[1], self._cos_tilt,
-                            nm is not None, gr.kd, gr.surface is not None, gr.buckets, *self._leg,
-                            self.robot.foot_radius, cfg.restep_lift, cfg.min_stance_clearance,
-                            cfg.max_lift_rate * DT, _FOLDED, self._count % _HIST, cfg.recover_after,
-                            cfg.toe_clearance)
+        nrec = _k.post_step(Y, bad, self._state_args, cfg, layout, legs, self._nav_args, self._surf_args,
+                            self._count % _HIST)
         self.t += DT
 
         # recovery: a streak of severe corrections re-stands the robot where it last stood
+        gs, rb, ds = self._guards, self._robots, self._display
         if nrec:
-            rec = np.nonzero(self._recover)[0]
-            self._joints[rec] = self._stand(rec, self._anchor[rec].copy(), self._yaw[rec].copy())
+            rec = np.nonzero(gs.recover)[0]
+            ds.joints[rec] = self._stand(rec, rb.anchor[rec].copy(), rb.yaw[rec].copy())
             self._guard["recover"][rec] += 1
-            self._events[rec] += 1
-            self._streak[rec] = 0
-        self._last_traj, self._last_target = sc[1][:, N_PAST:].copy(), sc[0].copy()
-        return self._frame(self._joints.copy(), self._events.copy(), self._last_traj, self._last_target)
+            gs.events[rec] += 1
+            gs.streak[rec] = 0
+        self._last_traj, self._last_target = self._inputs.pos[:, N_PAST:].copy(), self._inputs.target.copy()
+        return self._frame(ds.joints.copy(), gs.events.copy(), self._last_traj, self._last_target)
+
+    def _step_config(self) -> tuple:
+        """``self.config`` as the kernels take it (a ``StepConfig`` as a plain tuple),
+        made again only when the config object changes."""
+        cfg = self.config
+        if self._step_cfg[0] is not cfg:
+            sg = cfg.sigmas
+            blend_w = np.stack([blend_weight(FUTURE_Z, x) for x in (sg.position, sg.direction, sg.velocity)])
+            sc = _k.StepConfig(
+                blend_w=blend_w, slide=cfg.constraint == "slide", margin=_Ground.CLEARANCE_MARGIN, snap_r=_SNAP_GROUND,
+                ray_above=_RAY_ABOVE, max_step=float(cfg.max_speed * DT), max_dyaw=float(cfg.max_yaw_rate * DT),
+                contact_threshold=float(cfg.contact_threshold), foot_lock=bool(cfg.foot_lock),
+                lock_release=float(cfg.lock_release), h_lo=float(cfg.height_range[0]), h_hi=float(cfg.height_range[1]),
+                cos_tilt=float(np.cos(np.radians(cfg.max_tilt_deg))), restep_lift=float(cfg.restep_lift),
+                min_clear=float(cfg.min_stance_clearance), lift_rate=float(cfg.max_lift_rate * DT), folded=_FOLDED,
+                recover_after=int(cfg.recover_after), toes=bool(cfg.toe_clearance))
+            self._step_cfg = (cfg, _k.args(sc))
+        return self._step_cfg[1]
 
     # ------------------------------------------------------------------ guard helpers
     def _pull_feet_back(self, body: np.ndarray, ok: np.ndarray) -> np.ndarray:
@@ -767,18 +765,16 @@ class ARMP:
         return Y
 
     def _frame(self, joints, events, traj, target) -> Frame:
-        w = self._world
-        quat = self._quat.copy()
-        feet = self._display_feet
+        w, ds = self._robots, self._display
         s = (lambda a: a[0]) if self._single else (lambda a: a)
         unreach = self._path_bad & self._on_path
-        return Frame(t=self.t, base_pos=s(self._display_base.copy()), base_quat=s(quat), base_vel=s(w["base_vel"].copy()),
-                     base_angvel=s(w["base_angvel"].copy()), feet_pos=s(feet.copy()),
-                     contacts=s(self._display_contacts.copy()), joint_angles=s(joints),
+        return Frame(t=self.t, base_pos=s(ds.base.copy()), base_quat=s(ds.quat.copy()), base_vel=s(w.base_vel.copy()),
+                     base_angvel=s(w.base_angvel.copy()), feet_pos=s(ds.feet.copy()),
+                     contacts=s(ds.contacts.copy()), joint_angles=s(joints),
                      trajectory=s(traj), target=s(target),
                      guard={k: (int(v[0]) if self._single else v.copy()) for k, v in self._guard.items()},
                      guard_events=int(events[0]) if self._single else events,
-                     reach_guarded=s(self._reach_guarded.copy()), locked=s(self._locked.copy()),
+                     reach_guarded=s(ds.reach_guarded.copy()), locked=s(ds.locked.copy()),
                      jumping=bool(self._jump_on[0]) if self._single else self._jump_on.copy(),
                      path_unreachable=bool(unreach[0]) if self._single else unreach)
 
