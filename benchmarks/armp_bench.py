@@ -623,7 +623,8 @@ def report(r: dict, man: dict, a, total: float) -> str:
     if "speed" in r:
         L += ["## Speed of the whole planner step (apartment navmesh, CPU)", "",
               "Whole step = command target, navmesh constraint, blending, features, terrain queries, network, "
-              "guard, foot locking, leg IK (two compiled kernels around the network, `armp_nav/motion/_kernels.py`). "
+              "guard, foot locking, leg IK (two compiled kernels around the network, `pre_step` and `post_step` in "
+              "`armp_nav/motion/_kernels/`). "
               "The single robot runs the compiled float32 network (one thread); the batch runs torch with the "
               "thread count given. Each figure is the fastest of several blocks (5 x 300 frames single, "
               "4 x 20 batched frames) on the shared 2-core box.", "",

@@ -500,3 +500,25 @@ def test_the_compiled_blend_is_the_oracle_blend():
     np.testing.assert_allclose(inp.dirs[:, f], blend_directions(window.pred_dir, heading_vec(tgt.yaw), FUTURE_Z, sig[1]),
                                rtol=0, atol=1e-12)
     np.testing.assert_allclose(inp.vel[:, f], blend(window.pred_vel, tgt.vel, FUTURE_Z, sig[2]), rtol=0, atol=1e-12)
+
+
+def test_config_values_out_of_range_raise_typed_errors():
+    for kw, msg in ((dict(compiled_max_batch=-1), "compiled_max_batch must be an int >= 0"),
+                    (dict(compiled_max_batch=1.5), "compiled_max_batch must be an int"),
+                    (dict(compiled_max_batch=True), "compiled_max_batch must be an int"),
+                    (dict(path_search=0.0), "path_search must be a finite number > 0"),
+                    (dict(path_search=float("nan")), "path_search must be a finite number > 0")):
+        with pytest.raises(InvalidConfigError, match=msg):
+            ARMPConfig(**kw)
+
+
+def test_the_runtime_planner_imports_no_training_code():
+    """``motion/planner.py`` (and what it imports) loads neither the training set
+    builder nor the trainer."""
+    import subprocess
+    import sys
+
+    code = ("import sys, armp_nav.motion.planner; "
+            "print([m for m in ('armp_nav.motion.dataset', 'armp_nav.motion.train') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
