@@ -45,6 +45,9 @@ class Interrupted(KeyboardInterrupt):
     def exit_code(self) -> int:
         return 128 + self.signum
 
+    def __reduce__(self):  # from a pool worker back to the parent
+        return (Interrupted, (self.signum,))
+
 
 _received: list[int] = []  # signals received inside the innermost active context, oldest first
 _depth = 0

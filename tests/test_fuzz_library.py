@@ -18,7 +18,19 @@ from armp_nav.errors import LibraryFileError
 from armp_nav.trajopt.library_file import FRAME_ARRAYS, Library, load_library
 from armp_nav.trajopt.terrain import TERRAIN_KINDS
 
-FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# every fuzz case runs twice: a few seconds' worth in the default run, a larger budget with -m slow
+FUZZ = settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+LONG = settings(FUZZ, max_examples=400)
+CASES: dict = {}
+
+
+def fuzz(**strategies):
+    """Register ``body`` as ``test_<name>`` (FUZZ budget) and ``test_<name>_long`` (slow)."""
+    def register(body):
+        name = body.__name__.lstrip("_")
+        CASES[name] = (body, strategies)
+        return body
+    return register
 LENGTHS = (7, 5, 9)  # frames per trajectory
 
 
@@ -94,19 +106,17 @@ def test_the_valid_file_loads(tmp_path, valid):
         assert lib.meta[1]["kind"] == "jump" and lib.terrain(1).kind == "box"
 
 
-@FUZZ
-@given(compressed=st.booleans(), frac=st.floats(0.0, 1.0, exclude_max=True))
-def test_truncated_file(tmp_path, valid, compressed, frac):
+@fuzz(compressed=st.booleans(), frac=st.floats(0.0, 1.0, exclude_max=True))
+def _truncated_file(tmp_path, valid, compressed, frac):
     data = valid[compressed]
     p = tmp_path / "t.npz"
     p.write_bytes(data[:int(frac * len(data))])
     assert isinstance(_load(str(p)), LibraryFileError)
 
 
-@FUZZ
-@given(compressed=st.booleans(), flips=st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.integers(1, 255)),
+@fuzz(compressed=st.booleans(), flips=st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.integers(1, 255)),
                                                 min_size=1, max_size=8))
-def test_flipped_bytes(tmp_path, valid, compressed, flips):
+def _flipped_bytes(tmp_path, valid, compressed, flips):
     data = bytearray(valid[compressed])
     for where, mask in flips:
         data[int(where * len(data))] ^= mask
@@ -115,37 +125,33 @@ def test_flipped_bytes(tmp_path, valid, compressed, flips):
     _load(str(p))  # a typed error, or (a flip in zip padding / unchecked metadata) a valid library
 
 
-@FUZZ
-@given(junk=st.binary(max_size=2048), prefix=st.sampled_from([b"", b"PK\x03\x04", b"\x93NUMPY"]))
-def test_foreign_bytes(tmp_path, junk, prefix):
+@fuzz(junk=st.binary(max_size=2048), prefix=st.sampled_from([b"", b"PK\x03\x04", b"\x93NUMPY"]))
+def _foreign_bytes(tmp_path, junk, prefix):
     p = tmp_path / "j.npz"
     p.write_bytes(prefix + junk)
     assert isinstance(_load(str(p)), LibraryFileError)
 
 
-@FUZZ
-@given(drop=st.sets(st.sampled_from(sorted(_arrays())), min_size=1))
-def test_missing_keys(tmp_path, drop):
+@fuzz(drop=st.sets(st.sampled_from(sorted(_arrays())), min_size=1))
+def _missing_keys(tmp_path, drop):
     a = {k: v for k, v in _arrays().items() if k not in drop}
     exc = _load(_write(tmp_path / "m.npz", a))
     assert isinstance(exc, LibraryFileError)
     assert any(k in str(exc) for k in drop) or "format_version" in str(exc)
 
 
-@FUZZ
-@given(key=st.sampled_from(sorted(_arrays())),
+@fuzz(key=st.sampled_from(sorted(_arrays())),
        shape=st.lists(st.integers(0, 5), max_size=3).map(tuple),
        dtype=st.sampled_from(["f8", "f4", "i8", "u1", "?", "U3", "c16"]))
-def test_wrong_shape_or_dtype(tmp_path, key, shape, dtype):
+def _wrong_shape_or_dtype(tmp_path, key, shape, dtype):
     a = _arrays()
     a[key] = np.zeros(shape, dtype=dtype)
     _load(_write(tmp_path / "s.npz", a))  # typed error, or the replacement happens to be valid
 
 
-@FUZZ
-@given(key=st.sampled_from([k for k, (_, kinds) in FRAME_ARRAYS.items() if kinds == "f"]),
+@fuzz(key=st.sampled_from([k for k, (_, kinds) in FRAME_ARRAYS.items() if kinds == "f"]),
        frame=st.integers(0, sum(LENGTHS) - 1), value=st.sampled_from([np.nan, np.inf, -np.inf]))
-def test_non_finite_frame_names_its_trajectory(tmp_path, key, frame, value):
+def _non_finite_frame_names_its_trajectory(tmp_path, key, frame, value):
     a = _arrays()
     a[key].reshape(a[key].shape[0], -1)[frame, 0] = value
     exc = _load(_write(tmp_path / "n.npz", a))
@@ -154,20 +160,18 @@ def test_non_finite_frame_names_its_trajectory(tmp_path, key, frame, value):
     assert f"trajectory {traj} " in str(exc) and (key in str(exc) or "norm" in str(exc))
 
 
-@FUZZ
-@given(meta=st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5),
+@fuzz(meta=st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5),
                          lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4),
                          max_leaves=12))
-def test_arbitrary_metadata(tmp_path, meta):
+def _arbitrary_metadata(tmp_path, meta):
     a = _arrays()
     a["meta_json"] = np.array(json.dumps(meta))
     assert isinstance(_load(_write(tmp_path / "j.npz", a)), LibraryFileError)
 
 
-@FUZZ
-@given(i=st.integers(0, 2), field=st.sampled_from(["kind", "gaits", "terrain", "mirrored_of"]),
+@fuzz(i=st.integers(0, 2), field=st.sampled_from(["kind", "gaits", "terrain", "mirrored_of"]),
        value=st.sampled_from([None, 3, -1, "box", [], {"kind": "lava"}, 1e400, True]))
-def test_broken_trajectory_metadata(tmp_path, i, field, value):
+def _broken_trajectory_metadata(tmp_path, i, field, value):
     a = _arrays()
     meta = json.loads(str(a["meta_json"]))
     meta[i][field] = value
@@ -229,3 +233,8 @@ def test_trajectory_index_is_checked(tmp_path):
     for bad in (-1, 3, 1.0, "0", True):
         with pytest.raises(LibraryFileError, match="trajectory id"):
             lib.trajectory(bad)
+
+
+for _name, (_body, _strategies) in CASES.items():
+    globals()[f"test_{_name}"] = FUZZ(given(**_strategies)(_body))
+    globals()[f"test_{_name}_long"] = pytest.mark.slow(LONG(given(**_strategies)(_body)))

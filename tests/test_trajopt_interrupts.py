@@ -158,6 +158,13 @@ def test_stop_on_signals_raises_a_swallowed_signal_on_exit():
     assert not interrupts.interrupted()
 
 
+def test_interrupted_pickles_with_its_signal():
+    import pickle
+
+    back = pickle.loads(pickle.dumps(Interrupted(signal.SIGTERM)))
+    assert isinstance(back, KeyboardInterrupt) and back.signum == signal.SIGTERM and back.exit_code == 143
+
+
 def test_stop_on_signals_keeps_an_ignored_signal_ignored():
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
