@@ -15,7 +15,8 @@ import armp_nav
 from armp_nav import cli
 from armp_nav.errors import FeatureLayoutError, ModelFileError
 from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
-from armp_nav.motion.model import MANN, ModelConfig, NumpyMANN, load_model, save_model
+from armp_nav.motion import safefile
+from armp_nav.motion.model import MODEL_FORMAT, MANN, ModelConfig, NumpyMANN, load_model, save_model
 from armp_nav.motion.train import TrainConfig, train
 from test_motion_data import synthetic_library
 
@@ -108,10 +109,10 @@ def test_resume_refuses_other_settings(lib_path, tmp_path):
 def test_a_model_of_another_layout_names_both_layouts(tmp_path):
     out = str(tmp_path / "m.pt")
     save_model(out, _model(hidden=(8, 8)))
-    payload = torch.load(out, weights_only=False)
+    fmt, tensors, payload = safefile.read(out, "model", (MODEL_FORMAT,))
     payload["layout"]["input"] = [["root_height", 1], ["old_block", 7]]
     payload["layout"]["input_name"] = "armp-input-v0"
-    torch.save(payload, out)
+    safefile.write(out, fmt, tensors, payload)
     with pytest.raises(FeatureLayoutError, match=r"armp-input-v0: root_height\[1\] old_block\[7\].*"
                                                  r"this code uses armp-input-v2: root_height\[1\]"):
         load_model(out)
@@ -126,7 +127,7 @@ def test_a_model_of_the_layout_before_the_probes_loads_and_runs(tmp_path):
     cfg = ModelConfig(n_in=INPUT_V1.size, n_out=OUTPUT.size, n_gating_in=len(GATING_INDEX), hidden=(8, 8))
     out = str(tmp_path / "v1.pt")
     save_model(out, MANN(cfg, GATING_INDEX))
-    assert torch.load(out, weights_only=False)["layout"]["input_name"] == "armp-input-v1"
+    assert safefile.read(out, "model", (MODEL_FORMAT,))[2]["layout"]["input_name"] == "armp-input-v1"
     model, _ = load_model(out)
     assert input_layout(model.cfg.n_in) is INPUT_V1
     p = ARMP(model)
@@ -145,9 +146,12 @@ def test_bad_model_files(tmp_path):
     junk.write_bytes(b"not a torch file")
     with pytest.raises(ModelFileError, match="not a readable ARMP model"):
         load_model(str(junk))
-    torch.save({"format": "something-else"}, tmp_path / "other.pt")
+    safefile.write(str(tmp_path / "other.pt"), "something-else", {"w": torch.zeros(2)}, {})
     with pytest.raises(ModelFileError, match="not an ARMP model"):
         load_model(str(tmp_path / "other.pt"))
+    torch.save({"format": "something-else"}, tmp_path / "other_pickle.pt")  # an old-style file, trusted
+    with pytest.warns(UserWarning, match="trust_pickle=True"), pytest.raises(ModelFileError, match="not an ARMP model"):
+        load_model(str(tmp_path / "other_pickle.pt"), trust_pickle=True)
 
 
 def test_oversample_repeats_the_training_pairs_of_a_kind(lib_path, tmp_path):

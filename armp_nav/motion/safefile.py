@@ -61,10 +61,14 @@ def plain(obj, where: str = "value"):
 
 
 def is_pickle(path: str) -> bool:
-    """True when ``path`` starts like a ``torch.save`` file (a zip, or a bare pickle)."""
+    """True when ``path`` starts like a ``torch.save`` file (a zip, or a bare pickle of
+    protocol 2-5) and not like a safetensors file (an 8-byte header length, then ``{``)."""
     with open(path, "rb") as f:
-        head = f.read(4)
-    return head[:4] == b"PK\x03\x04" or head[:1] == b"\x80"
+        head = f.read(9)
+    size = os.path.getsize(path)
+    if len(head) == 9 and head[8:9] == b"{" and 8 + int.from_bytes(head[:8], "little") <= size:
+        return False
+    return head[:4] == b"PK\x03\x04" or (head[:1] == b"\x80" and head[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05"))
 
 
 def _canonical(blob: bytes) -> bytes:
