@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
-import sys
 
 
 def register(subparsers) -> None:
@@ -25,7 +24,7 @@ def register(subparsers) -> None:
 def _convert(args: argparse.Namespace) -> int:
     from armp_nav.motion.convert import convert_file
 
-    command = "armp-nav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
+    command = f"armp-nav convert-model {shlex.quote(args.old)} {shlex.quote(args.new)} --trust-pickle"
     info = convert_file(args.old, args.new, trust_pickle=args.trust_pickle, command=command)
     print(json.dumps({"old": args.old, "new": args.new} | info))
     return 0
