@@ -389,11 +389,11 @@ def load_model(path: str, *, trust_pickle: bool = False) -> tuple[MANN, dict]:
             raise ModelFileError(f"{path!r} is not an ARMP model (format {fmt!r}, expected {LEGACY_MODEL_FORMAT!r})")
         state = payload.get("state_dict") if "state_dict" in payload else payload.get("model")
         return build_model(path, payload.get("config"), payload.get("layout"), state, payload.get("manifest"))
-    from armp_nav.motion.train import CHECKPOINT_FORMAT
+    from armp_nav.motion.train import CHECKPOINT_FORMAT, _load_checkpoint
 
     fmt, tensors, meta = safefile.read(path, "model", (MODEL_FORMAT, CHECKPOINT_FORMAT))
-    if fmt == CHECKPOINT_FORMAT:  # a training checkpoint: its current (not best) weights
-        tensors = {k[len("model/"):]: v for k, v in tensors.items() if k.startswith("model/")}
+    if fmt == CHECKPOINT_FORMAT:  # a training checkpoint (every part checked): its current (not best) weights
+        tensors = _load_checkpoint(path)["model"]
     return build_model(path, meta.get("config"), meta.get("layout"), tensors, meta.get("manifest"))
 
 

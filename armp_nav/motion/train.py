@@ -438,6 +438,10 @@ def _load_checkpoint(path: str, expect: ModelConfig | None = None) -> dict:
     from armp_nav.errors import FeatureLayoutError
 
     fmt, tensors, meta = safefile.read(path, "training checkpoint", (CHECKPOINT_FORMAT,))
+    for k, v in tensors.items():
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            raise ModelFileError(f"checkpoint {path!r}: tensor {k!r} holds {int((~torch.isfinite(v)).sum())} "
+                                 "NaN / inf value(s); the checkpoint is corrupt")
     lay = check_layout(meta.get("layout"), path)
     if lay is not INPUT:
         raise FeatureLayoutError(f"checkpoint {path!r} was saved with input layout {lay.name}; "

@@ -45,7 +45,10 @@ def real(name: str, v, lo: float = -math.inf, hi: float = math.inf, error=Invali
     """``v`` as a float in ``[lo, hi]``; ``error`` naming ``name`` and the range otherwise."""
     if not _is_real(v):
         raise error(f"{name} must be a real number (int or float), got {type(v).__name__} {v!r:.60}")
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # an int beyond the float range
+        raise error(f"{name} must be >= {lo:g} and <= {hi:g}{' ' + unit if unit else ''}, got {v!r:.40}") from None
     if not math.isfinite(f):
         raise error(f"{name} must be finite, got {f!r}")
     if not lo <= f <= hi:
