@@ -209,7 +209,11 @@ def files(tmp_path_factory):
     model = MANN(cfg, GATING_INDEX).eval()
     save_model(str(d / "m.safetensors"), model, {"note": "fuzz"})
     lib = synthetic_library(d / "syn.npz", [dict(vx=0.3, vy=0.0, wz=0.0, seconds=2.0)])
-    train(lib, str(d / "t.safetensors"), TrainConfig(epochs=1, hidden=(4,)), progress=False)
+    import armp_nav.motion.train as tr
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(tr, "plot_losses", lambda *a, **k: None)  # the loss figure is not under test here
+        train(lib, str(d / "t.safetensors"), TrainConfig(epochs=1, hidden=(4,)), progress=False)
     return Files({"model": (d / "m.safetensors").read_bytes(), "ckpt": (d / "t.safetensors.ckpt").read_bytes(),
                   "dir": d, "n": itertools.count()})
 

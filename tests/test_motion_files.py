@@ -465,3 +465,14 @@ def test_the_train_cli_exits_130_on_ctrl_c(lib_path, tmp_path, monkeypatch, caps
     assert rc == 130
     assert "training stopped by SIGINT: no epoch was complete" in capsys.readouterr().err
     assert not os.path.exists(out) and not os.path.exists(out + ".ckpt")
+
+
+def test_demo_with_a_broken_model_fails_instead_of_teleporting(tmp_path, capsys):
+    t, meta = _parts(_tiny())
+    t["layers.0.weight"][0, 0] = float("nan")
+    bad = _write(tmp_path / "broken.safetensors", t, meta)
+    rc = cli.main(["demo", "--armp-model", str(bad), "--no-video", "--out", str(tmp_path / "out")])
+    out = capsys.readouterr()
+    assert rc == 2
+    assert "broken.safetensors" in out.err and "'layers.0.weight' holds 1 NaN" in out.err
+    assert "teleport" not in out.out

@@ -25,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     nav.add_argument("--time-step", type=float, default=0.5)
     nav.add_argument("--max-steps", type=int, default=400)
     nav.add_argument("--no-feasibility", action="store_true", help="skip the per-frame feasibility check")
-    nav.add_argument("--model", default=None, help="ARMP weights (.pt) for --motion armp (default: the shipped model)")
+    nav.add_argument("--model", default=None, help="ARMP model file (.safetensors) for --motion armp (default: the shipped model)")
     nav.add_argument("--out", default=None, help="write per-episode results and the summary as JSON")
     nav.set_defaults(func=run_nav)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])

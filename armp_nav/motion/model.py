@@ -177,6 +177,12 @@ MODEL_FORMAT = "armp-model-v2"
 and ``manifest`` (how it was made), each JSON (:mod:`armp_nav.motion.safefile`)."""
 LEGACY_MODEL_FORMAT = "armp-model-v1"
 """The old ``torch.save`` pickle of the same four entries (read only with ``trust_pickle=True``)."""
+CHECKPOINT_FORMAT = "armp-checkpoint-v2"
+"""A training checkpoint (:mod:`armp_nav.motion.train`): a safetensors file with tensors
+``model/<name>``, ``best/<name>`` (best-validation weights), ``optimizer/<param index>/<name>``
+and ``torch_rng``; JSON metadata ``config``, ``layout``, ``optimizer`` (param groups, and
+which state entries are tensors), ``scheduler`` (its state dict) and ``progress`` (epoch,
+history, best, library sha256, settings, commands)."""
 
 
 def layout_record(input_layout=None) -> dict:
@@ -389,13 +395,12 @@ def load_model(path: str, *, trust_pickle: bool = False) -> tuple[MANN, dict]:
             raise ModelFileError(f"{path!r} is not an ARMP model (format {fmt!r}, expected {LEGACY_MODEL_FORMAT!r})")
         state = payload.get("state_dict") if "state_dict" in payload else payload.get("model")
         return build_model(path, payload.get("config"), payload.get("layout"), state, payload.get("manifest"))
-    from armp_nav.motion.train import CHECKPOINT_FORMAT, _load_checkpoint
-
     fmt, tensors, meta = safefile.read(path, "model", (MODEL_FORMAT, CHECKPOINT_FORMAT))
-    if fmt == CHECKPOINT_FORMAT:  # a training checkpoint (every part checked): its current (not best) weights
-        tensors = _load_checkpoint(path)["model"]
+    if fmt == CHECKPOINT_FORMAT:  # a training checkpoint: its current (not best) weights
+        safefile.check_finite(tensors, path)  # a corrupt part anywhere refuses the file
+        tensors = {k[len("model/"):]: v for k, v in tensors.items() if k.startswith("model/")}
     return build_model(path, meta.get("config"), meta.get("layout"), tensors, meta.get("manifest"))
 
 
-__all__ += ["MODEL_FORMAT", "LEGACY_MODEL_FORMAT", "layout_record", "check_layout", "expected_shapes",
+__all__ += ["MODEL_FORMAT", "LEGACY_MODEL_FORMAT", "CHECKPOINT_FORMAT", "layout_record", "check_layout", "expected_shapes",
             "check_state", "config_from_record", "build_model", "save_model", "load_model"]

@@ -55,7 +55,7 @@ from armp_nav.motion.commands import (
 )
 from armp_nav.motion.dataset import SMOOTH_FRAMES, heading_vec
 from armp_nav.motion.jump import MIN_RISE, JumpTemplate, plan_jumps
-from armp_nav.motion.validate import check_planner_config, check_reset
+from armp_nav.motion.validate import check_optional, check_reset
 from armp_nav.motion.features import (
     DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, STATE,
     TERRAIN_LATERAL, input_layout,
@@ -303,7 +303,7 @@ class ARMP:
     """Autoregressive motion planner over a trained :class:`~armp_nav.motion.model.MANN`."""
 
     def __init__(self, model, manifest: dict | None = None, config: ARMPConfig | None = None):
-        check_planner_config(config)
+        check_optional("config", config, ARMPConfig)
         self.model = model.eval()
         try:
             self.input_layout = input_layout(model.cfg.n_in)
@@ -341,7 +341,7 @@ class ARMP:
         also unpickle an old ``torch.save`` file, which can run code — see there)."""
         from armp_nav.motion.model import load_model
 
-        check_planner_config(config)
+        check_optional("config", config, ARMPConfig)
         model, manifest = load_model(SHIPPED_MODEL if path is None else path, trust_pickle=trust_pickle)
         return cls(model, manifest, config)
 

@@ -16,7 +16,6 @@ code you run. Convert it once (:mod:`armp_nav.motion.convert`) and load the resu
 from __future__ import annotations
 
 import json
-import math
 import os
 import uuid
 import warnings
@@ -167,14 +166,13 @@ def read_pickle(path: str, what: str, trust_pickle: bool):
         raise ModelFileError(f"{path!r} is not a readable ARMP {what} (pickle): {exc}") from exc
 
 
-def finite_float(v, where: str) -> float:
-    """A plain real number (not bool) from file metadata; ModelFileError otherwise."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ModelFileError(f"{where} must be a number, got {v!r}")
-    if isinstance(v, float) and math.isnan(v):
-        raise ModelFileError(f"{where} is NaN")
-    return float(v)
+def check_finite(tensors: dict[str, torch.Tensor], path: str) -> None:
+    """ModelFileError naming ``path`` and the tensor when a floating tensor holds NaN / inf."""
+    for k, v in tensors.items():
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            raise ModelFileError(f"{path!r}: tensor {k!r} holds {int((~torch.isfinite(v)).sum())} NaN / inf "
+                                 "value(s); the file is corrupt")
 
 
 __all__ = ["PickleLoadWarning", "plain", "is_pickle", "write", "read", "read_pickle", "check_exists",
-           "finite_float", "CONVERT_HINT"]
+           "check_finite", "CONVERT_HINT"]

@@ -37,14 +37,9 @@ from armp_nav.motion import safefile
 from armp_nav.motion.dataset import build_dataset, split_by_trajectory
 from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
 from armp_nav.motion.model import (
-    MANN, ModelConfig, check_layout, check_state, config_from_record, layout_record, save_model,
+    CHECKPOINT_FORMAT, MANN, ModelConfig, check_layout, check_state, config_from_record, layout_record, save_model,
 )
 
-CHECKPOINT_FORMAT = "armp-checkpoint-v2"
-"""A safetensors file: tensors ``model/<name>``, ``best/<name>`` (best-validation weights),
-``optimizer/<param index>/<name>`` and ``torch_rng``; JSON metadata ``config``, ``layout``,
-``optimizer`` (param groups, and which state entries are tensors), ``scheduler``
-(its state dict) and ``progress`` (epoch, history, best, library sha256, settings, commands)."""
 LEGACY_CHECKPOINT_FORMAT = "armp-checkpoint-v1"
 """The old ``torch.save`` pickle checkpoint (convert with ``armp-nav convert-model``)."""
 
@@ -438,10 +433,7 @@ def _load_checkpoint(path: str, expect: ModelConfig | None = None) -> dict:
     from armp_nav.errors import FeatureLayoutError
 
     fmt, tensors, meta = safefile.read(path, "training checkpoint", (CHECKPOINT_FORMAT,))
-    for k, v in tensors.items():
-        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
-            raise ModelFileError(f"checkpoint {path!r}: tensor {k!r} holds {int((~torch.isfinite(v)).sum())} "
-                                 "NaN / inf value(s); the checkpoint is corrupt")
+    safefile.check_finite(tensors, path)
     lay = check_layout(meta.get("layout"), path)
     if lay is not INPUT:
         raise FeatureLayoutError(f"checkpoint {path!r} was saved with input layout {lay.name}; "

@@ -90,13 +90,12 @@ def check_reset(position, yaw, navmesh=None, scene=None, index=None) -> None:
             raise InvalidStartError(f"reset(index=...) must be robot indices (ints), got {index!r:.60}")
 
 
-def check_planner_config(config) -> None:
-    """``ARMP(..., config=)``: None or an :class:`ARMPConfig`; InvalidConfigError otherwise."""
-    from armp_nav.motion.planner import ARMPConfig
-
-    if config is not None and not isinstance(config, ARMPConfig):
-        raise InvalidConfigError(f"config must be an ARMPConfig or None, got {type(config).__name__} {config!r:.60}")
+def check_optional(name: str, value, cls: type, error=InvalidConfigError) -> None:
+    """``value`` is None or a ``cls``; ``error`` naming ``name`` otherwise (e.g. ARMP's ``config``)."""
+    if value is not None and not isinstance(value, cls):
+        article = "an" if cls.__name__[0] in "AEIOU" else "a"
+        raise error(f"{name} must be {article} {cls.__name__} or None, got {type(value).__name__} {value!r:.60}")
 
 
 __all__ = ["MAX_SPEED", "MAX_YAW_RATE", "MAX_ANGLE", "MAX_COORDINATE", "real", "real_array", "check_reset",
-           "check_planner_config"]
+           "check_optional"]
