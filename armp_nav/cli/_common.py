@@ -84,7 +84,7 @@ def progress_enabled(args: argparse.Namespace, stream=None) -> bool:
 
 def add_model_flag(p: argparse.ArgumentParser, what: str = "for --motion armp") -> None:
     p.add_argument("--model", default=None, metavar="FILE",
-                   help=f"ARMP weights (.pt) {what} (default: the shipped model)")
+                   help=f"ARMP model file (.safetensors) {what} (default: the shipped model)")
     deprecated_alias(p, "--armp-model", "--model", dest="model")
 
 

@@ -65,7 +65,7 @@ from armp_nav.motion.commands import (
     HORIZON, HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
 )
 from armp_nav.motion.jump import MIN_RISE, JumpTemplate, plan_jumps
-from armp_nav.motion.validate import check_planner_config, check_reset
+from armp_nav.motion.validate import check_optional, check_reset
 from armp_nav.motion.features import (
     DT, FUTURE_OFFSETS, FUTURE_Z, GROUND_SAMPLES, N_PAST, OUTPUT, PROBE_AHEAD, SAMPLE_OFFSETS, SMOOTH_FRAMES, STATE,
     TERRAIN_LATERAL, heading_vec, input_layout,
@@ -305,7 +305,7 @@ class ARMP:
     """Autoregressive motion planner over a trained :class:`~armp_nav.motion.model.MANN`."""
 
     def __init__(self, model, manifest: dict | None = None, config: ARMPConfig | None = None):
-        check_planner_config(config)
+        check_optional("config", config, ARMPConfig)
         self.model = model.eval()
         try:
             self.input_layout = input_layout(model.cfg.n_in)
@@ -343,7 +343,7 @@ class ARMP:
         also unpickle an old ``torch.save`` file, which can run code — see there)."""
         from armp_nav.motion.model import load_model
 
-        check_planner_config(config)
+        check_optional("config", config, ARMPConfig)
         model, manifest = load_model(SHIPPED_MODEL if path is None else path, trust_pickle=trust_pickle)
         return cls(model, manifest, config)
 

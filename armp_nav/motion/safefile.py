@@ -16,7 +16,6 @@ code you run. Convert it once (:mod:`armp_nav.motion.convert`) and load the resu
 from __future__ import annotations
 
 import json
-import math
 import os
 import uuid
 import warnings
@@ -61,10 +60,14 @@ def plain(obj, where: str = "value"):
 
 
 def is_pickle(path: str) -> bool:
-    """True when ``path`` starts like a ``torch.save`` file (a zip, or a bare pickle)."""
+    """True when ``path`` starts like a ``torch.save`` file (a zip, or a bare pickle of
+    protocol 2-5) and not like a safetensors file (an 8-byte header length, then ``{``)."""
     with open(path, "rb") as f:
-        head = f.read(4)
-    return head[:4] == b"PK\x03\x04" or head[:1] == b"\x80"
+        head = f.read(9)
+    size = os.path.getsize(path)
+    if len(head) == 9 and head[8:9] == b"{" and 8 + int.from_bytes(head[:8], "little") <= size:
+        return False
+    return head[:4] == b"PK\x03\x04" or (head[:1] == b"\x80" and head[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05"))
 
 
 def _canonical(blob: bytes) -> bytes:
@@ -163,14 +166,13 @@ def read_pickle(path: str, what: str, trust_pickle: bool):
         raise ModelFileError(f"{path!r} is not a readable ARMP {what} (pickle): {exc}") from exc
 
 
-def finite_float(v, where: str) -> float:
-    """A plain real number (not bool) from file metadata; ModelFileError otherwise."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ModelFileError(f"{where} must be a number, got {v!r}")
-    if isinstance(v, float) and math.isnan(v):
-        raise ModelFileError(f"{where} is NaN")
-    return float(v)
+def check_finite(tensors: dict[str, torch.Tensor], path: str) -> None:
+    """ModelFileError naming ``path`` and the tensor when a floating tensor holds NaN / inf."""
+    for k, v in tensors.items():
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            raise ModelFileError(f"{path!r}: tensor {k!r} holds {int((~torch.isfinite(v)).sum())} NaN / inf "
+                                 "value(s); the file is corrupt")
 
 
 __all__ = ["PickleLoadWarning", "plain", "is_pickle", "write", "read", "read_pickle", "check_exists",
-           "finite_float", "CONVERT_HINT"]
+           "check_finite", "CONVERT_HINT"]
