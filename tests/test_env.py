@@ -448,3 +448,14 @@ def test_unconnectable_position_keeps_rewards_finite(room):
     r = task.update(np.array([[50.0, 50.0, 0.0]]), np.array([False]), np.array([False]), np.array([1]))
     assert np.isfinite(r).all() and r[0] == pytest.approx(-0.01)
     assert task.unreachable[0] == 1 and task.distance[0] == pytest.approx(2.0)
+
+
+def test_render_fps_is_the_simulated_rate_of_rendered_frames():
+    """One rendered frame per ``env.step``, ``time_step`` simulated seconds apart."""
+    import gymnasium as gym
+
+    for dt in (0.5, 0.25):
+        env = gym.make("armp_nav/PointNav-v0", scene="apartment", motion="teleport", time_step=dt,
+                       render_mode="rgb_array", width=32, height=32)
+        assert env.metadata["render_fps"] == pytest.approx(1.0 / dt)
+        env.close()

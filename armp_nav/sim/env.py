@@ -70,6 +70,8 @@ class PointNavEnv(gym.Env):
         self.config = EnvConfig.from_kwargs(**kwargs)
         self.render_mode = self.config.render_mode
         self.sim = PointNavSim(self.config, n=1)
+        # one rendered frame per step: ``time_step`` simulated seconds apart (velocity / waypoint actions)
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.config.time_step}
         self.action_space = self.sim.actions.space
         self.observation_space = self.sim.observation_space
         self._needs_reset = True

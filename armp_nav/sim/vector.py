@@ -45,6 +45,8 @@ class PointNavVectorEnv(VectorEnv):
         self.max_episode_steps = max_episode_steps
         self.render_mode = self.config.render_mode
         self.sim = PointNavSim(self.config, n=self.num_envs)
+        # one rendered frame per step: ``time_step`` simulated seconds apart (velocity / waypoint actions)
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.config.time_step}
         self.single_action_space = self.sim.actions.space
         self.single_observation_space = self.sim.observation_space
         if isinstance(self.single_action_space, ActionBox):  # batch_space's Box, with the cheaper sample()
