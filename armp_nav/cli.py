@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "armp_nav.commands.library",
     "armp_nav.commands.episodes",
     "armp_nav.commands.train",
+    "armp_nav.physics.cli",
 )
 
 

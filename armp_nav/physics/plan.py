@@ -134,7 +134,7 @@ def make_plan(frames, fps: float = 1.0 / DT, rate_tol: float = 1e-3) -> Plan:
         if k != "contacts":
             x = a[k].astype(float)
             if not np.isfinite(x).all():
-                i = int(np.argwhere(~np.isfinite(x.reshape(T, -1)).any(1))[0, 0])
+                i = int(np.flatnonzero((~np.isfinite(x.reshape(T, -1))).any(1))[0])
                 raise InvalidPlanError(f"frames[{i}].{k} holds NaN or inf: {x[i].tolist()}")
     if a["contacts"].dtype != bool and not np.isin(a["contacts"], (0, 1)).all():
         raise InvalidPlanError("frames contacts must be booleans (or 0 / 1)")

@@ -42,7 +42,8 @@ class TrackConfig:
     com_kp / com_kd : COM PD gains per axis (1/s^2, 1/s); ori_kp / ori_kd : trunk
     orientation gains; foot_placement : s, a swing foot's target moves by this x the COM's
     horizontal velocity error (capture-point feedback, at most foot_placement_max m;
-    0: the planned feet exactly); max_pos_error : COM error the PD sees at most, m (a controller
+    0: the planned feet exactly); contact_gate : only planned stance feet that touch the
+    scene carry QP forces (else every planned stance foot); max_pos_error : COM error the PD sees at most, m (a controller
     saturation, not a change of the plan). swing_kp/kd, stance_kp/kd : joint PD gains
     (N m/rad, N m s/rad); pd_kp/kd : the "pd" controller's gains.
     fall_height : m the trunk may sink below the plan; fall_tilt_deg : largest tilt;
@@ -62,6 +63,7 @@ class TrackConfig:
     ori_kd: float = 16.0
     max_pos_error: float = 0.15
     foot_placement: float = 0.0
+    contact_gate: bool = False
     foot_placement_max: float = 0.1
     swing_kp: float = 60.0
     swing_kd: float = 1.5
@@ -98,6 +100,8 @@ class TrackConfig:
             raise InvalidConfigError(f"TrackConfig.fall_tilt_deg must be in (0, 90), got {self.fall_tilt_deg}")
         if isinstance(self.control_every, bool) or not isinstance(self.control_every, int) or self.control_every < 1:
             raise InvalidConfigError(f"TrackConfig.control_every must be an int >= 1, got {self.control_every!r}")
+        if not isinstance(self.contact_gate, bool):
+            raise InvalidConfigError(f"TrackConfig.contact_gate must be True or False, got {self.contact_gate!r}")
         if not isinstance(self.stop_on_fall, bool):
             raise InvalidConfigError(f"TrackConfig.stop_on_fall must be True or False, got {self.stop_on_fall!r}")
 
@@ -175,6 +179,7 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
     slips: list[float] = []
     prev_xy, prev_touch = None, None
     other_links: set[str] = set()
+    all_feet = np.ones(4, bool)
     j = 0  # next sample
     wall0, cpu0 = time.perf_counter(), time.process_time()
     step = 0
@@ -183,7 +188,8 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
         com_in, orn_in, v_in, w, q, dq = world.raw_state()
         toe_f, _, others = world.contacts()
         touching = toe_f > 1e-6
-        cmd, f_qp, p, quat, R, feet_w, planned_z = comp.update(t, com_in, orn_in, v_in, w, q, dq, touching)
+        gate = touching if cfg.contact_gate else all_feet
+        cmd, f_qp, p, quat, R, feet_w, planned_z = comp.update(t, com_in, orn_in, v_in, w, q, dq, gate)
         # foot slip: horizontal travel of a toe while it touches the scene
         xy = feet_w[:, :2].copy()
         if prev_xy is not None:

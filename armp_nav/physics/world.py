@@ -114,6 +114,7 @@ class World:
         pb.resetBaseVelocity(self.robot, (v + np.cross(w, off)).tolist(), w.tolist(), physicsClientId=c)
         for j, q in zip(self.joints, joints):
             pb.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
+        pb.performCollisionDetection(physicsClientId=c)  # contacts of the initial pose
 
     def close(self) -> None:
         if self.cid is not None:
