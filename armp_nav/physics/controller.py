@@ -9,7 +9,10 @@ inside the cone) match it in weighted least squares (``scipy.optimize.nnls`` on 
 stacked, regularised system: the small QP); each stance leg's torques are
 ``-J_i^T R^T f_i``. Every leg also gets a joint PD toward the joint angles that put
 its toe at the planned world foot from the *measured* trunk pose (leg IK; the plan's
-own angles where IK cannot reach), stiff for swing legs, light for stance legs.
+own angles where IK cannot reach), stiff for swing legs, light for stance legs; a
+swing foot's target is moved by ``foot_placement`` x the COM's horizontal velocity
+error (capture-point stepping: with two diagonal feet down nothing the feet push can
+turn the trunk about their diagonal, only where the next feet land can).
 
 ``"pd"`` (a baseline): joint PD toward the planned joint angles only -- what a
 kinematic playback with position servos does. ``benchmarks/physics_bench.py`` compares
@@ -80,8 +83,16 @@ class QPController:
         q, dq = joints
         R = quat_to_matrix(quat)
         feet_b, J = leg_jacobians(q, self.r)
-        # joint targets: the planned world feet seen from the measured trunk
-        body_t = (ref["feet"] - p) @ R
+        c_off_w = R @ self.c_off
+        com = p + c_off_w
+        vcom = v + np.cross(w, c_off_w)
+        # joint targets: the planned world feet seen from the measured trunk; swing feet
+        # moved by the capture-point term (foot_placement x the COM velocity error)
+        tgt = ref["feet"].copy()
+        shift = np.clip(cfg.foot_placement * (vcom[:2] - ref["com_vel"][:2]), -cfg.foot_placement_max,
+                        cfg.foot_placement_max)
+        tgt[~ref["contacts"], :2] += shift
+        body_t = (tgt - p) @ R
         q_ik, close, far, out = _ik_arrays(body_t, **self.leg)
         bad = close | far | out.any(-1)
         q_des = np.where(bad[:, None], ref["joints"].reshape(4, 3), q_ik).reshape(12)
@@ -92,9 +103,6 @@ class QPController:
         self.last_forces[:] = 0.0
         if not stance.any():
             return tau
-        c_off_w = R @ self.c_off
-        com = p + c_off_w
-        vcom = v + np.cross(w, c_off_w)
         e_p = np.clip(ref["com"] - com, -cfg.max_pos_error, cfg.max_pos_error)
         acc = ref["com_acc"] + self.kp_c * e_p + self.kd_c * (ref["com_vel"] - vcom)
         e_R = rotvec(ref["R"] @ R.T)

@@ -57,12 +57,12 @@ class TrackConfig:
     qp_friction: float = 0.5
     qp_weights: tuple = (1.0, 1.0, 1.0, 20.0, 20.0, 20.0)
     qp_reg: float = 1e-4
-    com_kp: tuple = (60.0, 60.0, 80.0)
-    com_kd: tuple = (12.0, 12.0, 14.0)
+    com_kp: tuple = (150.0, 150.0, 250.0)
+    com_kd: tuple = (25.0, 25.0, 30.0)
     ori_kp: float = 120.0
     ori_kd: float = 16.0
     max_pos_error: float = 0.15
-    foot_placement: float = 0.0
+    foot_placement: float = 0.15
     contact_gate: bool = False
     foot_placement_max: float = 0.1
     swing_kp: float = 60.0
