@@ -291,3 +291,17 @@ def test_shipped_planner_scenarios_tracked(name):
     assert rep["com_err_max_m"] <= sc.target["com_err_max_m"]
     if "yaw_err_max_deg" in sc.target:
         assert rep["yaw_err_max_deg"] <= sc.target["yaw_err_max_deg"]
+
+
+def test_track_subcommand_is_registered():
+    from armp_nav.cli import build_parser
+    from armp_nav.physics import cli, scenarios
+
+    args = build_parser().parse_args(["track", "--scenario", "turn360", "--controller", "pd"])
+    assert args.func is cli.run and args.scenario == "turn360" and args.controller == "pd"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["track", "--scenario", "moonwalk"])
+    from armp_nav.errors import InvalidCommandError
+
+    with pytest.raises(InvalidCommandError, match="unknown physics scenario 'moonwalk'"):
+        scenarios.make("moonwalk")
