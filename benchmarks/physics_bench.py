@@ -42,6 +42,9 @@ def _args():
                     choices=sorted(scenarios.SCENARIOS))
     ap.add_argument("--compare-pd", action="store_true", help="also track with the joint-PD-only baseline")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--report-only", action="store_true", help="rewrite physics.md from physics.json")
+    ap.add_argument("--fresh", action="store_true",
+                    help="drop the scenarios of an earlier run (default: results/physics.json is updated)")
     return ap.parse_args()
 
 
@@ -65,13 +68,16 @@ def _fmt(v) -> str:
 def main() -> int:
     a = _args()
     a.out.mkdir(parents=True, exist_ok=True)
-    results = {}
+    old = a.out / "physics.json"
+    results = {} if a.fresh or not old.exists() else json.loads(old.read_text())
     t0 = time.perf_counter()
-    for name in a.scenarios:
+    for name in ([] if a.report_only else a.scenarios):
         tp = time.perf_counter()
         sc = scenarios.make(name)
         plan_s = time.perf_counter() - tp
-        entry = dict(description=sc.description, target=sc.target, plan=plan_feasibility(sc.frames), plan_s=plan_s)
+        entry = dict(description=sc.description, target=sc.target, plan=plan_feasibility(sc.frames), plan_s=plan_s,
+                     command=f"python benchmarks/physics_bench.py --scenarios {name}"
+                             f"{' --compare-pd' if a.compare_pd else ''}", machine=machine())
         for ctl in (("qp", "pd") if a.compare_pd else ("qp",)):
             res = physics.track(sc.frames, scene=sc.scene, config=physics.TrackConfig(controller=ctl))
             rep = {k: v for k, v in res.report.items() if k != "config"}
@@ -90,9 +96,11 @@ def main() -> int:
 def report(results: dict, a, total: float) -> str:
     first = next(iter(results.values()))
     phys = first["qp"]["physics"]
+    runs = sorted({(e.get("command", ""), e.get("machine", "")) for e in results.values()})
     L = ["# Physics tracking benchmark", "",
-         f"`python benchmarks/physics_bench.py --scenarios {' '.join(results)}"
-         f"{' --compare-pd' if a.compare_pd else ''}` on {machine()}; {total:.0f} s in all.", "",
+         "Made by " + "; ".join(f"`{c}` on {m}" for c, m in runs) + f" (the last run {total:.0f} s).", "",
+         "The machine was shared (load average ~10-18 on its 2 cores): steps per CPU second is the speed of "
+         "one robot on one core; per wall second is what the shared machine gave.", "",
          "Plans from the shipped model (`armp_nav.physics.scenarios`), tracked by `armp_nav.physics.track` "
          "with the default `TrackConfig`. Physics: " + "; ".join(f"{k} {v}" for k, v in phys.items()) + ".", "",
          "A run is *feasible* when the robot never falls (trunk > 0.15 m below the plan, tilt > 40 deg, or a "
