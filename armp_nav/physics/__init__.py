@@ -11,4 +11,12 @@ See :mod:`.track` (API, falls, report), :mod:`.world` (the physics as stated),
 from armp_nav.physics.plan import Plan, make_plan
 from armp_nav.physics.track import TrackConfig, TrackResult, track
 
-__all__ = ["Plan", "TrackConfig", "TrackResult", "make_plan", "track"]
+
+def tracking_plot(result, path, title: str = ""):
+    """The paper-style tracking PNG of a :class:`TrackResult` (:mod:`.plot`; needs matplotlib)."""
+    from armp_nav.physics.plot import tracking_plot as _plot
+
+    return _plot(result, path, title)
+
+
+__all__ = ["Plan", "TrackConfig", "TrackResult", "make_plan", "track", "tracking_plot"]
