@@ -27,7 +27,7 @@ from scipy.optimize import nnls
 from armp_nav.physics.legs import leg_jacobians
 from armp_nav.physics.plan import Plan, rotvec, slerp
 from armp_nav.robot import _ik_arrays, aliengo
-from armp_nav.motion.frames import quat_to_matrix
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.physics.world import GRAVITY
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from armp_nav.errors import InvalidPlanError
 from armp_nav.motion.features import DT
-from armp_nav.motion.frames import quat_to_matrix
+from armp_nav.geometry import quat_to_matrix
 from armp_nav.robot import aliengo
 
 FIELDS = {"base_pos": (3,), "base_quat": (4,), "feet_pos": (4, 3), "contacts": (4,), "joint_angles": (12,)}

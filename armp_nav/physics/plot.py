@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from armp_nav.motion.frames import heading_of, quat_to_matrix
+from armp_nav.geometry import quat_to_matrix
+from armp_nav.motion.frames import heading_of
 from armp_nav.robot import LEG_NAMES
 
 

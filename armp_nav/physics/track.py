@@ -19,7 +19,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError
-from armp_nav.motion.frames import heading_of, quat_to_matrix, wrap
+from armp_nav.geometry import quat_to_matrix, wrap_angle
+from armp_nav.motion.frames import heading_of
 from armp_nav.physics.controller import CONTROLLERS
 from armp_nav.physics.plan import Plan, make_plan
 from armp_nav.physics.world import World
@@ -263,7 +264,7 @@ def summarise(res: dict, plan: Plan, cfg: TrackConfig, run: dict) -> dict:
     com_err = np.linalg.norm(res["com"] - plan.com[:n], axis=1)
     yaw_t = heading_of(quat_to_matrix(res["base_quat"]))
     yaw_p = heading_of(plan.R[:n])
-    yaw_err = np.abs(wrap(yaw_t - yaw_p))
+    yaw_err = np.abs(wrap_angle(yaw_t - yaw_p))
     Rt = quat_to_matrix(res["base_quat"])
     rel = np.einsum("tji,tjk->tik", plan.R[:n], Rt)
     ori_err = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))
