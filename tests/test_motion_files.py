@@ -370,8 +370,9 @@ def test_train_stops_on_a_signal_and_resumes_bit_for_bit(lib_path, tmp_path, sig
     proc = subprocess.Popen([sys.executable, "-c", _TRAIN, lib_path, out, str(epochs)], env=env,
                             stderr=subprocess.PIPE, text=True)
     t0 = time.monotonic()
-    while not os.path.exists(out + ".ckpt") and proc.poll() is None and time.monotonic() - t0 < 120:
-        time.sleep(0.005)
+    while not os.path.exists(out + ".ckpt") and proc.poll() is None and time.monotonic() - t0 < 900:
+        time.sleep(0.005)  # (a loaded machine can take minutes to import torch and build the dataset)
+    assert proc.poll() is None and os.path.exists(out + ".ckpt"), "the run ended or wrote no checkpoint"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig, err
