@@ -53,7 +53,7 @@ class NavBenchConfig:
 
             if not Path(self.armp_model).is_file():
                 raise InvalidConfigError(f"NavBenchConfig.armp_model={self.armp_model!r} is not a file; "
-                                         "give a .pt written by `armp-nav train`, or None for the shipped model")
+                                         "give a .safetensors written by `armp-nav train`, or None for the shipped model")
         if self.motion not in ("armp", "teleport"):
             raise InvalidConfigError(f"motion={self.motion!r} is not valid; choose 'armp' or 'teleport'")
         for name in ("time_step", "lookahead", "speed"):

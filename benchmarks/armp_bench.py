@@ -19,7 +19,7 @@ Runs the planner (the shipped model unless ``--model``) and writes
   robot-frames/s for 256 batched, in apartment.
 
     python benchmarks/armp_bench.py                          # everything, shipped model
-    python benchmarks/armp_bench.py --model /tmp/m.pt --out /tmp/armp.md --random-minutes 0.5
+    python benchmarks/armp_bench.py --model /tmp/m.safetensors --out /tmp/armp.md --random-minutes 0.5
 
 BLAS and torch threads are set to ``--threads`` (default 1: this box's 2 cores are shared)
 before numpy loads.

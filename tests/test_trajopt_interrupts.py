@@ -132,7 +132,7 @@ def test_interrupted_build_caches_nothing_false_and_resumes_bit_for_bit(monkeypa
 
 
 def test_cli_exit_code_after_sigterm(monkeypatch, tmp_path, capsys):
-    from armp_nav.commands import library as cmd
+    from armp_nav.cli import library as cmd
 
     parser = argparse.ArgumentParser()
     cmd.register(parser.add_subparsers(dest="command"))
