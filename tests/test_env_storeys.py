@@ -14,8 +14,10 @@ import pytest
 import trimesh
 from gymnasium.utils.env_checker import check_env
 
+from _helpers import export_scene
+
 import armp_nav  # noqa: F401  (registers the env)
-from armp_nav import scenes, topdown
+from armp_nav import topdown
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.env import PointNavEnv
 
@@ -54,9 +56,7 @@ def build_storeys() -> trimesh.Scene:
 
 @pytest.fixture(scope="module")
 def storey_scene(tmp_path_factory) -> str:
-    path = tmp_path_factory.mktemp("storeys") / "storeys.glb"
-    scenes.to_y_up(build_storeys()).export(str(path), file_type="glb")
-    return str(path)
+    return export_scene(tmp_path_factory, build_storeys(), "storeys.glb")
 
 
 @pytest.fixture(scope="module")

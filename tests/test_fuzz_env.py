@@ -11,9 +11,7 @@ The default run draws a few dozen inputs per test; ``pytest -m slow`` many more.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
 
 import numpy as np
 import pytest
@@ -22,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from armp_nav import scenes
+from _helpers import export_scene, no_hang
 from armp_nav.errors import ArmpNavError, EpisodeFileError, InvalidCommandError, InvalidConfigError
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.config import EnvConfig
@@ -34,22 +32,6 @@ TIME_LIMIT_S = 20.0  # per call: a hang detector, not a speed check (speed lives
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
                 derandomize=True)
 SLOW = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-
-
-@contextlib.contextmanager
-def time_limit(seconds: float = TIME_LIMIT_S):
-    """Fail (TimeoutError) when the block runs longer than ``seconds`` (SIGALRM)."""
-
-    def on_alarm(signum, frame):
-        raise TimeoutError(f"call ran past {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def tiny_room() -> trimesh.Scene:
@@ -67,9 +49,7 @@ def tiny_room() -> trimesh.Scene:
 
 @pytest.fixture(scope="module")
 def room(tmp_path_factory) -> str:
-    path = tmp_path_factory.mktemp("fuzz") / "tiny_room.glb"
-    scenes.to_y_up(tiny_room()).export(str(path), file_type="glb")
-    return str(path)
+    return export_scene(tmp_path_factory, tiny_room(), "tiny_room.glb")
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +114,7 @@ def step_or_refuse(env, action) -> None:
     if env._needs_reset:
         env.reset(seed=0)
     try:
-        with time_limit():
+        with no_hang(TIME_LIMIT_S):
             out = env.step(action)
     except InvalidCommandError as exc:
         assert "action" in str(exc) and "action space" in str(exc)
@@ -239,7 +219,7 @@ def reset_or_refuse(env, opts, room) -> None:
     if isinstance(opts, dict) and isinstance(opts.get("episode"), dict) and opts["episode"].get("scene_id") == "ROOM":
         opts = {**opts, "episode": {**opts["episode"], "scene_id": room}}
     try:
-        with time_limit():
+        with no_hang(TIME_LIMIT_S):
             obs, info = env.reset(seed=0, options=opts)
     except (InvalidConfigError, EpisodeFileError) as exc:
         assert isinstance(exc, ValueError) and str(exc)
@@ -306,7 +286,7 @@ _fields = st.sampled_from(["time_step", "forward_step_size", "turn_angle", "lin_
 @given(kw=st.dictionaries(_fields, _config_values, max_size=3))
 def test_fuzz_config(kw):
     try:
-        with time_limit():
+        with no_hang(TIME_LIMIT_S):
             cfg = EnvConfig.from_kwargs(scene="obstacle_corridor", **kw)
     except InvalidConfigError:
         return

@@ -10,12 +10,10 @@ The default run takes a few examples of each; ``pytest -m slow`` runs many more.
 from __future__ import annotations
 
 import builtins
-import contextlib
 import itertools
 import json
 import math
 import pickle
-import signal
 import zipfile
 
 import numpy as np
@@ -23,6 +21,8 @@ import pytest
 import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from _helpers import no_hang
 
 import armp_nav
 from armp_nav.errors import InvalidCommandError, InvalidStartError, ModelFileError
@@ -37,22 +37,6 @@ SLOW = settings(max_examples=400, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 HANG_S = 60.0  # far above any answer's time: only a hang reaches it
 MAX_SPEED, MAX_YAW_RATE, MAX_ANGLE = 2.0, math.pi, 1e6  # the documented command ranges (commands.py)
-
-
-@contextlib.contextmanager
-def no_hang(seconds: float = HANG_S):
-    """TimeoutError if the block runs longer than ``seconds`` (a hang guard, not a speed test)."""
-
-    def fire(signum, frame):
-        raise TimeoutError(f"no answer within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, fire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 class Payload:
@@ -107,7 +91,7 @@ def _check_velocity(vx, vy, wz, planner):
     assert ok, f"accepted ({vx!r}, {vy!r}, {wz!r})"
     assert all(type(getattr(cmd, n)) is float for n in ("vx", "vy", "yaw_rate"))
     planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
-    with no_hang():
+    with no_hang(HANG_S):
         for _ in range(3):
             f = planner.step(cmd)
     assert np.isfinite(f.base_pos).all() and np.isfinite(f.joint_angles).all()
@@ -123,7 +107,7 @@ def _check_heading(h, speed, rate, planner):
         return
     assert ok, f"accepted ({h!r}, {speed!r}, {rate!r})"
     planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
-    with no_hang():
+    with no_hang(HANG_S):
         f = planner.step(cmd)
     assert np.isfinite(f.base_pos).all() and np.isfinite(f.joint_angles).all()
 
@@ -186,7 +170,7 @@ def _reset_ok(position, yaw, nm) -> bool:
 def test_planner_resets(shipped, position, yaw, nm):
     ok = _reset_ok(position, yaw, nm)
     try:
-        with no_hang():
+        with no_hang(HANG_S):
             f = shipped.reset(position=position, yaw=yaw, navmesh=nm)
     except InvalidStartError as exc:
         assert not ok, f"refused a valid start {position!r} {yaw!r}: {exc}"
@@ -232,7 +216,7 @@ def _try_all(files, blob: bytes, marker=None):
     path.write_bytes(blob)
     for name, load in LOADERS.items():
         try:
-            with no_hang():
+            with no_hang(HANG_S):
                 out = load(str(path))
         except ModelFileError as exc:
             assert path.name in str(exc), (name, str(exc))
