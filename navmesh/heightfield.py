@@ -97,6 +97,22 @@ class Spans:
 # --------------------------------------------------------------------------- voxelise
 
 
+def _corners(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each triangle's corners (A, B, C) (m, 3), A the vertex opposite the longest edge,
+    B and C the next ones in the triangle's order."""
+    e = np.stack(
+        [
+            np.linalg.norm(tri[:, 2] - tri[:, 1], axis=1),  # opposite vertex 0
+            np.linalg.norm(tri[:, 0] - tri[:, 2], axis=1),  # opposite vertex 1
+            np.linalg.norm(tri[:, 1] - tri[:, 0], axis=1),  # opposite vertex 2
+        ],
+        axis=1,
+    )
+    a_idx = np.argmax(e, axis=1)
+    r = np.arange(len(tri))
+    return tri[r, a_idx], tri[r, (a_idx + 1) % 3], tri[r, (a_idx + 2) % 3]
+
+
 def sample_triangles(tri: np.ndarray, spacing: float, spacing_z: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Points covering each triangle with gaps no larger than ``spacing`` in xy and
     ``spacing_z`` in z (default: ``spacing``) between lattice neighbours.
@@ -108,20 +124,8 @@ def sample_triangles(tri: np.ndarray, spacing: float, spacing_z: float | None = 
     """
     if spacing_z is None:
         spacing_z = spacing
-    m = len(tri)
-    e = np.stack(
-        [
-            np.linalg.norm(tri[:, 2] - tri[:, 1], axis=1),  # opposite vertex 0
-            np.linalg.norm(tri[:, 0] - tri[:, 2], axis=1),  # opposite vertex 1
-            np.linalg.norm(tri[:, 1] - tri[:, 0], axis=1),  # opposite vertex 2
-        ],
-        axis=1,
-    )
-    a_idx = np.argmax(e, axis=1)
-    r = np.arange(m)
-    A = tri[r, a_idx]
-    B = tri[r, (a_idx + 1) % 3]
-    C = tri[r, (a_idx + 2) % 3]
+    r = np.arange(len(tri))
+    A, B, C = _corners(tri)
     u, v = B - A, C - A
     w = C - B
     k1, k2, kb = (k.astype(np.int64) for k in _edge_parts(tri, spacing, spacing_z))
@@ -163,19 +167,7 @@ class BakeSize:
 
 def _edge_parts(tri: np.ndarray, spacing: float, spacing_z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Subdivisions (k1, k2, kb) (m,) int64 of the lattice :func:`sample_triangles` lays on each triangle."""
-    e = np.stack(
-        [
-            np.linalg.norm(tri[:, 2] - tri[:, 1], axis=1),  # opposite vertex 0
-            np.linalg.norm(tri[:, 0] - tri[:, 2], axis=1),  # opposite vertex 1
-            np.linalg.norm(tri[:, 1] - tri[:, 0], axis=1),  # opposite vertex 2
-        ],
-        axis=1,
-    )
-    a_idx = np.argmax(e, axis=1)
-    r = np.arange(len(tri))
-    A = tri[r, a_idx]
-    B = tri[r, (a_idx + 1) % 3]
-    C = tri[r, (a_idx + 2) % 3]
+    A, B, C = _corners(tri)
     u, v, w = B - A, C - A, C - B
 
     def parts(d: np.ndarray) -> np.ndarray:
