@@ -23,23 +23,24 @@ import numpy as np
 from armp_nav.sim import _kernels as K
 
 
+def _elementwise(kernel, a, start_distance, path_length) -> np.ndarray:
+    """Runs ``kernel(a, l, p, out)`` over the three inputs as float, broadcast together."""
+    a, l, p = np.broadcast_arrays(np.asarray(a, float), np.asarray(start_distance, float),
+                                  np.asarray(path_length, float))
+    out = np.empty(a.shape)
+    kernel(a.ravel(), l.ravel(), p.ravel(), out.reshape(-1))
+    return out
+
+
 def spl(success: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
     """Success weighted by path length (Anderson et al. 2018): ``success * l / max(p, l)``
     (``l`` floored at 1e-12); arrays broadcast."""
-    s, l, p = np.broadcast_arrays(np.asarray(success, float), np.asarray(start_distance, float),
-                                  np.asarray(path_length, float))
-    out = np.empty(s.shape)
-    K.spl(s.ravel(), l.ravel(), p.ravel(), out.reshape(-1))
-    return out
+    return _elementwise(K.spl, success, start_distance, path_length)
 
 
 def soft_spl(distance: np.ndarray, start_distance: np.ndarray, path_length: np.ndarray) -> np.ndarray:
     """Habitat's SoftSPL: ``max(0, 1 - d / l) * l / max(l, p)`` (``l`` floored at 1e-12)."""
-    d, l, p = np.broadcast_arrays(np.asarray(distance, float), np.asarray(start_distance, float),
-                                  np.asarray(path_length, float))
-    out = np.empty(d.shape)
-    K.soft_spl(d.ravel(), l.ravel(), p.ravel(), out.reshape(-1))
-    return out
+    return _elementwise(K.soft_spl, distance, start_distance, path_length)
 
 
 def pointgoal_polar(position: np.ndarray, yaw: np.ndarray, goal: np.ndarray) -> np.ndarray:
