@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from armp_nav.errors import UnreachableTargetError
+from armp_nav.geometry import wrap_angle
 
 LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
 STANDING_LEG_RATIO = 0.72
@@ -202,7 +203,7 @@ def _ik_arrays(feet, hip_offsets, hip_length, thigh_length, calf_length, side_si
     too_close_yz = ryz2 < 0.0
     zp = -np.sqrt(np.maximum(ryz2, 0.0))
     q0 = np.arctan2(pz, py) - np.arctan2(zp, side_sign * l1)
-    q0 = (q0 + np.pi) % (2 * np.pi) - np.pi
+    q0 = wrap_angle(q0)
     cos_k = (x**2 + zp**2 - l2**2 - l3**2) / (2 * l2 * l3)
     out_of_reach = np.abs(cos_k) > 1.0
     q2 = -np.arccos(np.clip(cos_k, -1.0, 1.0))
