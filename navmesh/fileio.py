@@ -88,19 +88,26 @@ def _detour_error(path: Path, kind: str) -> NavMeshFileError:
     )
 
 
+def npy_header(fh, what: str) -> tuple[tuple[int, ...], np.dtype]:
+    """(shape, dtype) of the ``.npy`` stream ``fh`` (read from its start; left just past the
+    header).  ValueError, naming ``what``, for a format version other than 1.0 or 2.0."""
+    major, minor = np.lib.format.read_magic(fh)
+    if (major, minor) == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+    elif (major, minor) == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+    else:
+        raise ValueError(f"{what} has .npy format version {major}.{minor} (expected 1.0 or 2.0)")
+    return shape, dtype
+
+
 def _read_member(zf: zipfile.ZipFile, name: str) -> np.ndarray:
     """One ``.npy`` member: header checked against the member's size first, no pickles."""
     info = zf.getinfo(name + ".npy")
     if info.file_size > MAX_MEMBER_BYTES:
         raise ValueError(f"array {name!r} claims {info.file_size} bytes (more than {MAX_MEMBER_BYTES})")
     with zf.open(info) as fh:
-        major, minor = np.lib.format.read_magic(fh)
-        if (major, minor) == (1, 0):
-            shape, fortran, dtype = np.lib.format.read_array_header_1_0(fh)
-        elif (major, minor) == (2, 0):
-            shape, fortran, dtype = np.lib.format.read_array_header_2_0(fh)
-        else:
-            raise ValueError(f"array {name!r} has .npy format version {major}.{minor}")
+        shape, dtype = npy_header(fh, f"array {name!r}")
         if dtype.hasobject:
             raise ValueError(f"array {name!r} holds Python objects (dtype {dtype}); refusing to unpickle")
         need = math.prod(shape) * dtype.itemsize

@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navmesh.fileio import npy_header
 from armp_nav.errors import InvalidConfigError, LibraryFileError
 from armp_nav.trajopt.terrain import Terrain
 
@@ -149,7 +150,8 @@ def _read_npz(path: str) -> dict[str, np.ndarray]:
                 if not name.endswith(".npy") or name[:-4] in arrays:
                     raise LibraryFileError(f"{path!r} is not a numpy .npz archive: it holds {name!r}")
                 with zf.open(info) as f:
-                    shape, dtype, offset = _npy_header(f)
+                    shape, dtype = npy_header(f, f"array {name[:-4]!r}")
+                    shape, offset = tuple(int(n) for n in shape), f.tell()
                 if dtype.hasobject:
                     raise LibraryFileError(f"{path!r}: array {name[:-4]!r} holds Python objects; "
                                            "a library holds only numbers and strings (pickles are never loaded)")
@@ -163,18 +165,6 @@ def _read_npz(path: str) -> dict[str, np.ndarray]:
     except _READ_ERRORS as exc:
         raise LibraryFileError(f"{path!r} is not a readable npz library: {type(exc).__name__}: {exc}") from exc
     return arrays
-
-
-def _npy_header(f) -> tuple[tuple[int, ...], np.dtype, int]:
-    """(shape, dtype, header bytes) of the ``.npy`` stream ``f``, positioned at its start."""
-    major, minor = np.lib.format.read_magic(f)
-    if (major, minor) == (1, 0):
-        shape, _, dtype = np.lib.format.read_array_header_1_0(f)
-    elif (major, minor) == (2, 0):
-        shape, _, dtype = np.lib.format.read_array_header_2_0(f)
-    else:
-        raise ValueError(f"unsupported .npy version {major}.{minor}")
-    return tuple(int(n) for n in shape), dtype, f.tell()
 
 
 def _check_arrays(path: str, a: dict[str, np.ndarray]) -> tuple[list[dict], dict]:
