@@ -418,6 +418,17 @@ def _best_rate(fn, count: int, blocks: int) -> float:
     return count / best
 
 
+def _step_rate(planner, cmd, steps: int, blocks: int, robots: int = 1) -> float:
+    """Robot-steps per second of ``planner.step(cmd)`` (``robots`` robots a step, ``steps``
+    steps a block), by :func:`_best_rate`."""
+
+    def block():
+        for _ in range(steps):
+            planner.step(cmd)
+
+    return _best_rate(block, steps * robots, blocks)
+
+
 PATH_POINTS = 4000  # points of the speed run's PathCommand
 
 
@@ -433,11 +444,7 @@ def bench_speed(model, batch: int = 256) -> dict:
         planner.step(cmd)
     n1 = 300
 
-    def single_block():
-        for _ in range(n1):
-            planner.step(cmd)
-
-    single = _best_rate(single_block, n1, 5)
+    single = _step_rate(planner, cmd, n1, 5)
     # the same single robot following a PathCommand of 4,000 points (the navmesh path from the
     # start to simple_nav, resampled evenly by arc length): a step's cost must not grow with them
     pts = nm.find_path(np.array(info["start"]["position"], float), np.array(info["goals"]["simple_nav"], float)).points
@@ -449,11 +456,7 @@ def bench_speed(model, batch: int = 256) -> dict:
     for _ in range(30):
         pp.step(path_cmd)
 
-    def path_block():
-        for _ in range(n1):
-            pp.step(path_cmd)
-
-    path_single = _best_rate(path_block, n1, 5)
+    path_single = _step_rate(pp, path_cmd, n1, 5)
     # the network alone, single sample (the compiled float32 MANN the step uses), for scale
     X = np.random.default_rng(0).normal(size=(1, planner.model.cfg.n_in))
 
@@ -470,11 +473,7 @@ def bench_speed(model, batch: int = 256) -> dict:
         bp.step(cmd)
     nb = 20
 
-    def batch_block():
-        for _ in range(nb):
-            bp.step(cmd)
-
-    batched = _best_rate(batch_block, nb * batch, 4)
+    batched = _step_rate(bp, cmd, nb, 4, robots=batch)
     Xb = torch.randn(batch, planner.model.cfg.n_in)
 
     def net_batch_block():
