@@ -80,36 +80,42 @@ def shipped():
     return ARMP.load()
 
 
+def _command_or_refusal(cls, args: tuple, ok: bool):
+    """``cls(*args)``, or None when it raised InvalidCommandError; either must agree with
+    ``ok`` (whether ``args`` lie in the documented ranges)."""
+    try:
+        cmd = cls(*args)
+    except InvalidCommandError as exc:
+        assert not ok, f"refused a documented-valid command {args!r}: {exc}"
+        return None
+    assert ok, f"accepted {args!r}"
+    return cmd
+
+
+def _steps_stay_finite(planner, cmd, steps: int) -> None:
+    planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
+    with no_hang(HANG_S):
+        for _ in range(steps):
+            f = planner.step(cmd)
+    assert np.isfinite(f.base_pos).all() and np.isfinite(f.joint_angles).all()
+
+
 def _check_velocity(vx, vy, wz, planner):
     ok = (_within(vx, -MAX_SPEED, MAX_SPEED) and _within(vy, -MAX_SPEED, MAX_SPEED)
           and _within(wz, -MAX_YAW_RATE, MAX_YAW_RATE) and math.hypot(float(vx), float(vy)) <= MAX_SPEED)
-    try:
-        cmd = armp_nav.VelocityCommand(vx, vy, wz)
-    except InvalidCommandError as exc:
-        assert not ok, f"refused a documented-valid command ({vx!r}, {vy!r}, {wz!r}): {exc}"
+    cmd = _command_or_refusal(armp_nav.VelocityCommand, (vx, vy, wz), ok)
+    if cmd is None:
         return
-    assert ok, f"accepted ({vx!r}, {vy!r}, {wz!r})"
     assert all(type(getattr(cmd, n)) is float for n in ("vx", "vy", "yaw_rate"))
-    planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
-    with no_hang(HANG_S):
-        for _ in range(3):
-            f = planner.step(cmd)
-    assert np.isfinite(f.base_pos).all() and np.isfinite(f.joint_angles).all()
+    _steps_stay_finite(planner, cmd, 3)
 
 
 def _check_heading(h, speed, rate, planner):
     ok = (_within(h, -MAX_ANGLE, MAX_ANGLE) and _within(speed, 0.0, MAX_SPEED)
           and _within(rate, 0.0, MAX_YAW_RATE) and float(rate) > 0)
-    try:
-        cmd = armp_nav.HeadingCommand(h, speed, rate)
-    except InvalidCommandError as exc:
-        assert not ok, f"refused a documented-valid command ({h!r}, {speed!r}, {rate!r}): {exc}"
-        return
-    assert ok, f"accepted ({h!r}, {speed!r}, {rate!r})"
-    planner.reset(position=(0.0, 0.0, 0.0), yaw=0.0)
-    with no_hang(HANG_S):
-        f = planner.step(cmd)
-    assert np.isfinite(f.base_pos).all() and np.isfinite(f.joint_angles).all()
+    cmd = _command_or_refusal(armp_nav.HeadingCommand, (h, speed, rate), ok)
+    if cmd is not None:
+        _steps_stay_finite(planner, cmd, 1)
 
 
 @FAST
