@@ -216,6 +216,16 @@ def _component_of(free, ij):
     return labels == lab
 
 
+def _assert_rooms_reached(reach, rooms, floor: str, x0, y0) -> None:
+    """Every room of ``floor`` has a cell in the reachable set ``reach``."""
+    for room in rooms:
+        if room["floor"] != floor:
+            continue
+        i0, j0 = _cell((room["xmin"], room["ymin"]), x0, y0)
+        i1, j1 = _cell((room["xmax"], room["ymax"]), x0, y0)
+        assert reach[i0:i1, j0:j1].any(), room["name"]
+
+
 @pytest.mark.parametrize("radius", [AGENT_RADIUS, 0.45])
 def test_apartment_all_rooms_reachable(built, radius):
     """With the agent's 0.3 m radius, and with a 0.9 m wide body (>= 1 m passages
@@ -302,23 +312,13 @@ def test_house_floors_connected(built):
     reach0 = _component_of(free0, _cell(b.info["start"]["position"], x0, y0))
     foot = (st["bottom_xy"][0] - 0.35, st["bottom_xy"][1])
     assert reach0[_cell(foot, x0, y0)], "stair foot not reachable on the ground floor"
-    for room in feats["rooms"]:
-        if room["floor"] != "ground":
-            continue
-        i0, j0 = _cell((room["xmin"], room["ymin"]), x0, y0)
-        i1, j1 = _cell((room["xmax"], room["ymax"]), x0, y0)
-        assert reach0[i0:i1, j0:j1].any(), room["name"]
+    _assert_rooms_reached(reach0, feats["rooms"], "ground", x0, y0)
     up = b.info["floors"][1]["height"]
     free1, x0, y0 = _free_grid(b, up, AGENT_RADIUS)
     top = (st["top_xy"][0] + 0.1, st["top_xy"][1])
     reach1 = _component_of(free1, _cell(top, x0, y0))
     assert reach1[_cell(b.info["goals"]["upper_room"], x0, y0)]
-    for room in feats["rooms"]:
-        if room["floor"] != "upper":
-            continue
-        i0, j0 = _cell((room["xmin"], room["ymin"]), x0, y0)
-        i1, j1 = _cell((room["xmax"], room["ymax"]), x0, y0)
-        assert reach1[i0:i1, j0:j1].any(), room["name"]
+    _assert_rooms_reached(reach1, feats["rooms"], "upper", x0, y0)
 
 
 # --------------------------------------------------------------------------- #
