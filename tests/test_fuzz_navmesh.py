@@ -137,6 +137,24 @@ def _as_pts(p) -> np.ndarray:
 # ----------------------------------------------------------------------------- point queries
 
 
+def _fast_and_slow(check, fast, slow):
+    """The default-run test (``fast`` settings) and the ``slow``-marked one (``slow`` settings)
+    of ``check(data)``, hypothesis drawing its inputs through ``data``."""
+
+    @fast
+    @given(st.data())
+    def test(data):
+        check(data)
+
+    @pytest.mark.slow
+    @slow
+    @given(st.data())
+    def test_slow(data):
+        check(data)
+
+    return test, test_slow
+
+
 def _check_point_queries(data):
     nm = _navmesh()
     p = data.draw(_points(), "p")
@@ -175,17 +193,7 @@ def _check_point_queries(data):
         assert ok_r and (np.atleast_1d(r) >= 0).all() and np.isfinite(r).all()
 
 
-@FAST
-@given(st.data())
-def test_point_queries(data):
-    _check_point_queries(data)
-
-
-@pytest.mark.slow
-@SLOW
-@given(st.data())
-def test_point_queries_slow(data):
-    _check_point_queries(data)
+test_point_queries, test_point_queries_slow = _fast_and_slow(_check_point_queries, FAST, SLOW)
 
 
 # ----------------------------------------------------------------------------- steps and paths
@@ -240,17 +248,7 @@ def _check_steps(data):
                 assert d >= 0  # inf when unreachable, never NaN
 
 
-@FAST
-@given(st.data())
-def test_steps_and_paths(data):
-    _check_steps(data)
-
-
-@pytest.mark.slow
-@SLOW
-@given(st.data())
-def test_steps_and_paths_slow(data):
-    _check_steps(data)
+test_steps_and_paths, test_steps_and_paths_slow = _fast_and_slow(_check_steps, FAST, SLOW)
 
 
 # ----------------------------------------------------------------------------- sampling, pictures
@@ -276,17 +274,7 @@ def _check_sampling_and_pictures(data):
         assert np.all(np.diff(fh) > 0)
 
 
-@FAST
-@given(st.data())
-def test_sampling_and_pictures(data):
-    _check_sampling_and_pictures(data)
-
-
-@pytest.mark.slow
-@SLOW
-@given(st.data())
-def test_sampling_and_pictures_slow(data):
-    _check_sampling_and_pictures(data)
+test_sampling_and_pictures, test_sampling_and_pictures_slow = _fast_and_slow(_check_sampling_and_pictures, FAST, SLOW)
 
 
 # ----------------------------------------------------------------------------- settings and bakes
@@ -345,17 +333,7 @@ def _check_bake(data):
     assert nm.navigable_area <= (hi[0] - lo[0] + 2 * s.cell_size) * (hi[1] - lo[1] + 2 * s.cell_size) * 2 + 1e-9
 
 
-@FAST_BAKE
-@given(st.data())
-def test_bake(data):
-    _check_bake(data)
-
-
-@pytest.mark.slow
-@SLOW_BAKE
-@given(st.data())
-def test_bake_slow(data):
-    _check_bake(data)
+test_bake, test_bake_slow = _fast_and_slow(_check_bake, FAST_BAKE, SLOW_BAKE)
 
 
 @FAST
