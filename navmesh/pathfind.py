@@ -246,27 +246,26 @@ def funnel(start: np.ndarray, goal: np.ndarray, lefts: list, rights: list) -> li
     npts = len(pl)
     while i < npts:
         l, r = pl[i], pr[i]
+        corner = None  # (index, point) where the funnel closes, if it does at portal i
         if _triarea2(apex, right, r) <= 0.0:
             if _same(apex, right) or _triarea2(apex, left, r) > 0.0:
                 right, right_i = r, i
             else:
-                path.append((left_i, left))
-                apex, apex_i = left, left_i
-                left, right = apex, apex
-                left_i = right_i = apex_i
-                i = apex_i + 1
-                continue
-        if _triarea2(apex, left, l) >= 0.0:
+                corner = (left_i, left)
+        if corner is None and _triarea2(apex, left, l) >= 0.0:
             if _same(apex, left) or _triarea2(apex, right, l) < 0.0:
                 left, left_i = l, i
             else:
-                path.append((right_i, right))
-                apex, apex_i = right, right_i
-                left, right = apex, apex
-                left_i = right_i = apex_i
-                i = apex_i + 1
-                continue
-        i += 1
+                corner = (right_i, right)
+        if corner is None:
+            i += 1
+            continue
+        # the corner becomes the new apex; the funnel restarts from the portal after it
+        path.append(corner)
+        apex_i, apex = corner
+        left = right = apex
+        left_i = right_i = apex_i
+        i = apex_i + 1
     if not _same(path[-1][1], goal):
         path.append((npts - 1, goal))
     return path
