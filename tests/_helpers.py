@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import signal
 
+import pytest
 import trimesh
 
 from armp_nav import scenes
@@ -31,3 +32,13 @@ def export_scene(tmp_path_factory, scene: trimesh.Scene, filename: str) -> str:
     path = tmp_path_factory.mktemp(filename.split(".")[0]) / filename
     scenes.to_y_up(scene).export(str(path), file_type="glb")
     return str(path)
+
+
+def scene_file_fixture(name: str, build, filename: str):
+    """A module-scoped fixture ``name``: the path of ``build()`` exported by :func:`export_scene`."""
+
+    @pytest.fixture(scope="module", name=name)
+    def scene_file(tmp_path_factory) -> str:
+        return export_scene(tmp_path_factory, build(), filename)
+
+    return scene_file

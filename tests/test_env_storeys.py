@@ -14,7 +14,7 @@ import pytest
 import trimesh
 from gymnasium.utils.env_checker import check_env
 
-from _helpers import export_scene
+from _helpers import scene_file_fixture
 
 import armp_nav  # noqa: F401  (registers the env)
 from armp_nav import topdown
@@ -54,9 +54,7 @@ def build_storeys() -> trimesh.Scene:
     return s
 
 
-@pytest.fixture(scope="module")
-def storey_scene(tmp_path_factory) -> str:
-    return export_scene(tmp_path_factory, build_storeys(), "storeys.glb")
+storey_scene = scene_file_fixture("storey_scene", build_storeys, "storeys.glb")
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from _helpers import export_scene, no_hang
+from _helpers import no_hang, scene_file_fixture
 from armp_nav.errors import ArmpNavError, EpisodeFileError, InvalidCommandError, InvalidConfigError
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.config import EnvConfig
@@ -47,9 +47,7 @@ def tiny_room() -> trimesh.Scene:
     return s
 
 
-@pytest.fixture(scope="module")
-def room(tmp_path_factory) -> str:
-    return export_scene(tmp_path_factory, tiny_room(), "tiny_room.glb")
+room = scene_file_fixture("room", tiny_room, "tiny_room.glb")
 
 
 @pytest.fixture(scope="module")
