@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from navmesh.errors import NavMeshError
+from armp_nav.interrupts import Interrupted
 
 
 class ArmpNavError(Exception):
@@ -93,14 +94,11 @@ class PickleFileError(ModelFileError):
     ``armp-nav convert-model OLD NEW --trust-pickle`` converts it once to the safe format."""
 
 
-class TrainingInterrupted(ArmpNavError):
+class TrainingInterrupted(Interrupted):
     """``train`` stopped on SIGINT / SIGTERM; the last checkpoint is the last complete epoch.
-    ``signum`` : the signal; ``exit_code`` : 128 + signum (130 for Ctrl-C, 143 for SIGTERM)."""
-
-    def __init__(self, signum: int, message: str = ""):
-        super().__init__(message or f"training stopped by signal {signum}")
-        self.signum = int(signum)
-        self.exit_code = 128 + self.signum
+    ``signum`` : the signal; ``exit_code`` : 128 + signum (130 for Ctrl-C, 143 for SIGTERM).
+    An :class:`armp_nav.interrupts.Interrupted` (a ``KeyboardInterrupt``, so ``except
+    Exception`` does not swallow it), like every job stopped by a signal."""
 
 
 __all__ += ["PickleFileError", "TrainingInterrupted"]

@@ -37,16 +37,24 @@ class Interrupted(KeyboardInterrupt):
     A ``KeyboardInterrupt`` (not an ``Exception``), so ``except Exception`` does not swallow it.
     """
 
-    def __init__(self, signum: int):
+    def __init__(self, signum: int, message: str = ""):
         self.signum = int(signum)
-        super().__init__(f"interrupted by {signal.Signals(self.signum).name}")
+        super().__init__(message or f"interrupted by {signal_name(self.signum)}")
 
     @property
     def exit_code(self) -> int:
         return 128 + self.signum
 
     def __reduce__(self):  # from a pool worker back to the parent
-        return (Interrupted, (self.signum,))
+        return (type(self), (self.signum, str(self)))
+
+
+def signal_name(signum: int) -> str:
+    """``"SIGINT"`` for 2 ...; the number itself for a signal Python does not name."""
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return str(signum)
 
 
 _received: list[int] = []  # signals received inside the innermost active context, oldest first
@@ -97,4 +105,4 @@ def stop_on_signals(signals: tuple[int, ...] = STOP_SIGNALS) -> Iterator[None]:
             _received.clear()
 
 
-__all__ = ["Interrupted", "STOP_SIGNALS", "interrupted", "raise_if_interrupted", "stop_on_signals"]
+__all__ = ["Interrupted", "signal_name", "STOP_SIGNALS", "interrupted", "raise_if_interrupted", "stop_on_signals"]

@@ -17,9 +17,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import uuid
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import NamedTuple
+from typing import Iterator, NamedTuple
 
 import numpy as np
 
@@ -50,13 +53,32 @@ class NavMeshData(NamedTuple):
     source: str
 
 
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; on a normal exit it is flushed to disk
+    and renamed onto ``path`` (``os.replace``: readers see the old file or the new one,
+    never half of one, and an interrupted write leaves no partial file); on an exception
+    (an interrupt included) it is removed."""
+    path = Path(path)
+    # the same suffix: writers that pick the format by the file name (cv2.imwrite) still work
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write(path: str | Path, grid: Grid, spans: Spans, island: np.ndarray, settings: NavMeshSettings,
           source: str) -> Path:
-    """Write a navmesh file (format 1); returns the path written."""
+    """Write a navmesh file (format 1), atomically (:func:`atomic_path`); returns the path written."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     g, s = grid, spans
-    with open(path, "wb") as fh:
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez_compressed(
             fh,
             magic=np.array(MAGIC),

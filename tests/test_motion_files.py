@@ -116,11 +116,11 @@ def test_no_loader_runs_a_pickle_payload(payload_files, lib_path, tmp_path):
         assert not marker.exists(), name
         rc = cli.main(["train", "--library", lib_path, "--out", str(out), "--epochs", "1", "--resume",
                        "--no-progress"])
-        assert rc == 2 and not marker.exists()
+        assert rc == 1 and not marker.exists()
     # demo --armp-model fails with the error (no teleport fallback), and convert-model needs the opt-in
     rc = cli.main(["demo", "--armp-model", str(files["manifest_payload"]), "--no-video", "--out", str(tmp_path)])
-    assert rc == 2 and not marker.exists()
-    assert cli.main(["convert-model", str(files["manifest_payload"]), str(tmp_path / "c.safetensors")]) == 2
+    assert rc == 1 and not marker.exists()
+    assert cli.main(["convert-model", str(files["manifest_payload"]), str(tmp_path / "c.safetensors")]) == 1  # a typed error: exit 1 (2 is a usage error)
     assert not marker.exists() and not (tmp_path / "c.safetensors").exists()
 
 
@@ -474,6 +474,6 @@ def test_demo_with_a_broken_model_fails_instead_of_teleporting(tmp_path, capsys)
     bad = _write(tmp_path / "broken.safetensors", t, meta)
     rc = cli.main(["demo", "--armp-model", str(bad), "--no-video", "--out", str(tmp_path / "out")])
     out = capsys.readouterr()
-    assert rc == 2
+    assert rc == 1
     assert "broken.safetensors" in out.err and "'layers.0.weight' holds 1 NaN" in out.err
     assert "teleport" not in out.out

@@ -9,7 +9,9 @@ imported only when the command line is built, so ``import armp_nav`` stays cheap
 Exit codes: 0 success; 1 failure (a typed error of the project, printed as one line
 ``armp-nav: error: ...``; or the command's own "not reached" / "no path" answer);
 2 usage error (argparse's, or an argument value the command cannot use);
-130 interrupted (Ctrl-C).
+130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM: every command runs under
+:func:`armp_nav.interrupts.stop_on_signals`, files are written atomically (temp file +
+``os.replace``), and the same command run again resumes where that job can.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Sequence
 
 from armp_nav.cli._common import UsageError
 from armp_nav.errors import ArmpNavError
+from armp_nav.interrupts import Interrupted, stop_on_signals
 from navmesh.errors import NavMeshError
 
 COMMAND_MODULES: tuple[str, ...] = (
@@ -44,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="armp-nav",
         description="Quadruped navigation simulator with ARMP motion (no teleporting).",
-        epilog="exit codes: 0 success, 1 failure, 2 usage error, 130 interrupted",
+        epilog="exit codes: 0 success, 1 failure, 2 usage error, 130 / 143 interrupted (SIGINT / SIGTERM)",
     )
     parser.add_argument("--version", action="version", version=f"armp-nav {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -74,7 +77,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return int(args.func(args) or 0)
+        with stop_on_signals():  # SIGINT / SIGTERM stop any command promptly, also inside native solvers
+            return int(args.func(args) or 0)
+    except Interrupted as exc:
+        print(f"armp-nav: {exc}", file=sys.stderr)
+        return exc.exit_code
     except UsageError as exc:
         sub = getattr(args, "_parser", parser)
         sub.print_usage(sys.stderr)

@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 from armp_nav.errors import InvalidConfigError, ModelFileError, TrainingInterrupted
+from armp_nav.interrupts import signal_name
 from armp_nav.motion import safefile
 from armp_nav.motion.dataset import build_dataset, split_by_trajectory
 from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
@@ -197,7 +198,7 @@ def train(library_path: str, out: str, cfg: TrainConfig, resume: bool = False, p
         try:
             return _train(library_path, out, cfg, resume, progress, command, stop)
         except TrainingInterrupted as exc:
-            name = signal.Signals(exc.signum).name if exc.signum in signal.valid_signals() else str(exc.signum)
+            name = signal_name(exc.signum)
             ck = out + ".ckpt"
             where = (f"the checkpoint {ck!r} holds the {stop.epochs_done} complete epoch(s); continue with "
                      "--resume (resume=True)" if stop.epochs_done else "no epoch was complete, no checkpoint written")

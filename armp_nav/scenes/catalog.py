@@ -24,6 +24,7 @@ import trimesh
 from armp_nav.errors import ArmpNavError, SceneFileError, UnknownSceneError
 from armp_nav.scenes.builders import NAMES, BuiltScene, build, unknown_scene_message
 from navmesh.errors import SceneNotFoundError
+from navmesh.fileio import atomic_path
 from navmesh.meshio import MESH_SUFFIXES, Y_UP_TO_Z_UP
 
 #: the shipped scene names
@@ -148,13 +149,14 @@ def to_y_up(scene: trimesh.Scene) -> trimesh.Scene:
 
 
 def write(built: BuiltScene, out_dir: Path) -> dict[str, Path]:
-    """Write ``<name>.glb`` (y-up) and ``<name>.json`` into ``out_dir``."""
+    """Write ``<name>.glb`` (y-up) and ``<name>.json`` into ``out_dir``, each atomically."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     glb = out_dir / f"{built.name}.glb"
     side = out_dir / f"{built.name}.json"
-    to_y_up(built.scene).export(str(glb), file_type="glb")
-    with open(side, "w", encoding="utf-8") as fh:
+    with atomic_path(glb) as tmp:  # an interrupted build leaves the old file or none, never half of one
+        to_y_up(built.scene).export(str(tmp), file_type="glb")
+    with atomic_path(side) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         json.dump(built.info, fh, indent=1)
         fh.write("\n")
     return {"glb": glb, "json": side}

@@ -27,6 +27,7 @@ import numpy as np
 
 from armp_nav.geometry import quat_to_matrix
 from armp_nav.sim.backends import RobotState
+from navmesh.fileio import atomic_path
 
 #: egocentric camera in the trunk frame: just ahead of the head, looking along +x
 HEAD_CAMERA_OFFSET = np.array([0.34, 0.0, 0.05])
@@ -124,9 +125,8 @@ def _palette(colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _write_atomic(path: Path, write) -> None:
-    tmp = path.with_name(f"{path.stem}.tmp{os.getpid()}{path.suffix}")
-    write(tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        write(tmp)
 
 
 def scene_obj_files(scene) -> list[ObjPart]:
