@@ -167,15 +167,17 @@ def parse_goal(goal: Sequence[str] | None, info: dict, scene: str) -> tuple[np.n
 
 
 def parse_start(start: Sequence[float] | None, info: dict, scene: str) -> tuple[np.ndarray | None, float | None]:
-    """``--start`` -> ((3,) float or None when the scene has no start either, the scene's yaw or None)."""
+    """``--start`` -> ((3,) float, or None when the scene has no start either; the scene's
+    start yaw, or None when it names no start)."""
     start_info = info.get("start") or {}
+    yaw = float(start_info.get("yaw", 0.0)) if start_info else None
     if start is not None:
         xyz = np.asarray(start, float)
         if not np.isfinite(xyz).all():
             raise UsageError(f"--start expects three finite numbers X Y Z, got {list(start)}")
-        return xyz, None
+        return xyz, yaw
     if start_info:
-        return np.asarray(start_info["position"], float), float(start_info.get("yaw", 0.0))
+        return np.asarray(start_info["position"], float), yaw
     return None, None
 
 
