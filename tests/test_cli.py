@@ -348,3 +348,14 @@ def test_ci_runs_the_readme_install_and_test_commands():
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert install.group(1) in ci and test.group(1).strip() in ci
     assert re.search(r"pip install torch==[\d.]+", quick).group(0) in ci
+
+
+def test_demo_auto_with_a_broken_model_fails_instead_of_teleporting(tmp_path, capsys):
+    """--motion auto falls back only when ARMP is absent (no model file, no dependency): a model
+    file that exists but does not load is an error, never a reason to teleport."""
+    bad = tmp_path / "broken.safetensors"
+    bad.write_bytes(b"not a model at all")
+    rc = main(["demo", "--scene", "obstacle_corridor", "--motion", "auto", "--model", str(bad), "--no-video",
+               "--out", str(tmp_path / "out")])
+    cap = capsys.readouterr()
+    assert rc == 1 and "broken.safetensors" in cap.err and "falls back to teleport" not in cap.err

@@ -16,6 +16,7 @@ from gymnasium.utils.env_checker import check_env
 
 import armp_nav  # noqa: F401  (registers the env)
 from armp_nav import scenes, topdown
+from armp_nav.scenes import floors as storey
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.env import PointNavEnv
 
@@ -67,17 +68,17 @@ def env(storey_scene):
 
 
 def test_storey_heights_group_levels_closer_than_a_storey():
-    np.testing.assert_allclose(topdown.storey_heights([0.0, 0.15, 0.4, 2.0, 2.1, 4.5]), [0.0, 2.0, 4.5])
+    np.testing.assert_allclose(storey.storey_heights([0.0, 0.15, 0.4, 2.0, 2.1, 4.5]), [0.0, 2.0, 4.5])
     # a chain of levels each under a storey above the last is one storey until the gap adds up
-    np.testing.assert_allclose(topdown.storey_heights([0.0, 0.6, 1.2, 1.8]), [0.0, 1.2])
-    assert topdown.floor_index([0.0, 0.15, 1.9, 2.0, 9.0, -3.0], [0.0, 2.0]).tolist() == [0, 0, 1, 1, 1, 0]
+    np.testing.assert_allclose(storey.storey_heights([0.0, 0.6, 1.2, 1.8]), [0.0, 1.2])
+    assert storey.floor_index([0.0, 0.15, 1.9, 2.0, 9.0, -3.0], [0.0, 2.0]).tolist() == [0, 0, 1, 1, 1, 0]
     for z in (-1.0, 0.0, 0.15, 1.69, 1.71, 2.0, 5.0):
-        assert topdown.floor_of(z, [0.0, 2.0]) == int(topdown.floor_index([z], [0.0, 2.0])[0])
+        assert storey.floor_of(z, [0.0, 2.0]) == int(storey.floor_index([z], [0.0, 2.0])[0])
 
 
 def test_a_platform_is_not_a_storey_and_the_upper_slab_is(env):
     nm = env.sim.navmesh
-    levels = np.asarray(nm.floor_heights(min_area=topdown.MIN_FLOOR_AREA))
+    levels = np.asarray(nm.floor_heights(min_area=storey.MIN_FLOOR_AREA))
     assert np.isclose(levels, PLATFORM[4], atol=0.06).any()  # the platform is a flat level of its own
     floors = env.sim.floors
     assert len(floors) == 2

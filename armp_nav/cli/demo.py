@@ -16,6 +16,7 @@ the teleport backend only with a warning on stderr and a ``fallback`` line in th
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -130,12 +131,16 @@ class PathFollower:
 
 
 def _armp_available(model) -> tuple[bool, str]:
-    """Does the ARMP model load?  (for ``--motion auto``; the reason when it does not)."""
+    """Is ARMP there?  (for ``--motion auto``; the reason when it is not): False for a missing
+    dependency or a model file that does not exist; a model file that exists but does not
+    load raises its typed error (a broken file is never a reason to teleport)."""
+    if model is not None and not os.path.exists(model):
+        return False, f"model file {str(model)!r} does not exist"
     try:
         from armp_nav.motion.planner import ARMP
 
         ARMP.load(model)
-    except ImportError as exc:  # a missing dependency; a bad model file raises its typed error
+    except ImportError as exc:
         return False, f"{type(exc).__name__}: {exc}"
     return True, ""
 
