@@ -25,7 +25,7 @@ from __future__ import annotations
 import signal
 import threading
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Any, Callable, Iterator, Sequence
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -105,4 +105,36 @@ def stop_on_signals(signals: tuple[int, ...] = STOP_SIGNALS) -> Iterator[None]:
             _received.clear()
 
 
-__all__ = ["Interrupted", "signal_name", "STOP_SIGNALS", "interrupted", "raise_if_interrupted", "stop_on_signals"]
+def ignore_sigint() -> None:
+    """Pool-worker initializer: Ctrl-C reaches the whole process group; the parent, not
+    each worker, decides what stops (:func:`pool_map` kills its workers at once)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def pool_map(fn: Callable[..., Any], calls: Sequence[tuple], workers: int) -> Iterator[tuple[int, Any]]:
+    """``fn(*calls[i])`` in a pool of ``workers`` spawned processes; yields ``(i, result)``
+    in the order the calls finish. When the caller stops early, a call fails or a signal
+    interrupts the parent, the pending calls are cancelled and the workers SIGKILLed at
+    once (not waited for: a long call would delay the stop by its whole length), so
+    results only ever come from calls that finished. Workers ignore SIGINT."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    before = set(mp.active_children())
+    ex = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=ignore_sigint)
+    try:
+        futs = {ex.submit(fn, *args): i for i, args in enumerate(calls)}
+        for f in as_completed(futs):
+            yield futs[f], f.result()
+    except BaseException:
+        ex.shutdown(wait=False, cancel_futures=True)
+        left = [p for p in mp.active_children() if p not in before]
+        for p in left:
+            p.kill()
+        for p in left:
+            p.join()
+        raise
+    ex.shutdown()
+
+
+__all__ = ["Interrupted", "signal_name", "ignore_sigint", "pool_map", "STOP_SIGNALS", "interrupted", "raise_if_interrupted", "stop_on_signals"]

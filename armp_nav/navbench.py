@@ -267,15 +267,13 @@ def run(episodes: Sequence, cfg: NavBenchConfig, executor: str = "local", worker
                                                    on_done=lambda: bar.update(1))):
                 results[i] = r
     else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+        from armp_nav.interrupts import pool_map
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            futs = {pool.submit(_run_chunk, scene, [e for _, e in items], cfg_dict): items for scene, items in jobs}
-            for f in futs:
-                for (i, _), r in zip(futs[f], f.result()):
-                    results[i] = r
-                bar.update(len(futs[f]))
+        calls = [(scene, [e for _, e in items], cfg_dict) for scene, items in jobs]
+        for j, chunk in pool_map(_run_chunk, calls, workers):  # an interrupt stops the workers at once
+            for (i, _), r in zip(jobs[j][1], chunk):
+                results[i] = r
+            bar.update(len(jobs[j][1]))
     bar.close()
     return results  # type: ignore[return-value]
 

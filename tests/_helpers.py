@@ -42,3 +42,4 @@ def scene_file_fixture(name: str, build, filename: str):
         return export_scene(tmp_path_factory, build(), filename)
 
     return scene_file
+

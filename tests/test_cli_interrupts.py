@@ -70,3 +70,27 @@ def test_a_signal_during_a_file_write_stops_the_build_without_a_partial_file(
     for k in want:
         np.testing.assert_array_equal(got[k], want[k], err_msg=k)
     assert signal.getsignal(signum) in (signal.default_int_handler, signal.SIG_DFL)  # handlers restored
+
+
+def test_a_signal_stops_a_process_pool_at_once_not_after_its_calls():
+    """``pool_map`` (build-library's and benchmark nav's pools): a SIGTERM while workers run
+    60 s calls ends the map within seconds, with the workers gone, not after the calls."""
+    import threading
+    import time
+
+    from _pool_calls import sleep_and_return
+
+    from armp_nav.interrupts import Interrupted, pool_map, stop_on_signals
+
+    assert list(pool_map(sleep_and_return, [(0.0, 1), (0.0, 2)], 2)) in ([(0, 1), (1, 2)], [(1, 2), (0, 1)])
+    timer = threading.Timer(5.0, os.kill, (os.getpid(), signal.SIGTERM))
+    t0 = time.monotonic()
+    with pytest.raises(Interrupted, match="SIGTERM"):
+        with stop_on_signals():
+            timer.start()
+            for _ in pool_map(sleep_and_return, [(60.0, i) for i in range(4)], 2):
+                pass
+    assert time.monotonic() - t0 < 30.0
+    import multiprocessing as mp
+
+    assert not mp.active_children()

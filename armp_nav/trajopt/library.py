@@ -30,16 +30,14 @@ import dataclasses
 import hashlib
 import json
 import os
-import signal
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from armp_nav.errors import InvalidConfigError, LibraryFileError
 from armp_nav.geometry import matrix_to_quat
-from armp_nav.interrupts import stop_on_signals
+from armp_nav.interrupts import pool_map, stop_on_signals
 from armp_nav.robot import aliengo
 from armp_nav.trajopt.check import CheckLimits, check_motion
 from armp_nav.trajopt.gaits import GAIT_NAMES, jump_schedule, periodic_schedule
@@ -440,35 +438,14 @@ def _ray_map(specs, tcfg, cache_dir, cfg: LibraryConfig):
             ray.shutdown()
 
 
-def _ignore_sigint() -> None:
-    """Pool-worker initializer: Ctrl-C reaches the whole process group; the parent stops the
-    workers (SIGKILL, which leaves the cache consistent: entries are written atomically)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _process_map(specs, tcfg, cache_dir, workers: int):
     if workers == 1:
         for s in specs:
             yield build_trajectory(s, tcfg, cache_dir)
         return
-    import multiprocessing as mp
-
     os.environ["OMP_NUM_THREADS"] = "1"
-    before = set(mp.active_children())
-    ex = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_ignore_sigint)
-    try:
-        futs = [ex.submit(build_trajectory, s, tcfg, cache_dir) for s in specs]
-        for f in as_completed(futs):
-            yield f.result()
-    except BaseException:  # interrupted (or closed early, or a worker failed): stop the workers now
-        ex.shutdown(wait=False, cancel_futures=True)
-        workers_left = [p for p in mp.active_children() if p not in before]
-        for p in workers_left:
-            p.kill()
-        for p in workers_left:
-            p.join()
-        raise
-    ex.shutdown()
+    for _, result in pool_map(build_trajectory, [(s, tcfg, cache_dir) for s in specs], workers):
+        yield result  # an interrupt kills the workers at once; the cache stays consistent (atomic entries)
 
 
 def build_library(out: str, cfg: LibraryConfig, tcfg: TrajOptConfig | None = None,
