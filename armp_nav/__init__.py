@@ -19,6 +19,7 @@ _LAZY = {
     # name -> module that defines it; imported on first access so `import armp_nav` stays cheap
     "ARMP": "armp_nav.motion.planner",
     "VelocityCommand": "armp_nav.motion.commands",
+    "VelocityCommands": "armp_nav.motion.commands",
     "HeadingCommand": "armp_nav.motion.commands",
     "PathCommand": "armp_nav.motion.commands",
 }
@@ -42,6 +43,7 @@ __all__ = [
     "__version__",
     "ARMP",
     "VelocityCommand",
+    "VelocityCommands",
     "HeadingCommand",
     "PathCommand",
     "scenes",

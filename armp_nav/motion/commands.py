@@ -8,6 +8,8 @@ predicted future (:mod:`armp_nav.motion.blending`).
 
 * :class:`VelocityCommand` (vx, vy, yaw_rate): local-frame velocity, integrated as a
   unicycle (exactly: the arc's chord).
+* :class:`VelocityCommands` (v (n, 3)): n velocity commands as one array (no
+  per-robot objects; the same targets as the n :class:`VelocityCommand`).
 * :class:`HeadingCommand` (heading, speed): face a world heading (turning at most
   ``max_turn_rate``) and walk forward at ``speed``.
 * :class:`PathCommand` (points (m, 3), speed): follow a polyline (e.g. RRT* or
@@ -21,6 +23,7 @@ documented ranges (:mod:`armp_nav.motion.validate`), refused, never clipped, out
 =====================================  ==========================================
 ``VelocityCommand.vx``, ``vy``         ``hypot(vx, vy) <= MAX_SPEED`` (2 m/s)
 ``VelocityCommand.yaw_rate``           ``|yaw_rate| <= MAX_YAW_RATE`` (pi rad/s)
+``VelocityCommands.v`` (n, 3)          the same, per row (the error names the row)
 ``HeadingCommand.heading``             ``|heading| <= MAX_ANGLE`` (1e6 rad)
 ``HeadingCommand.speed``               ``0 <= speed <= MAX_SPEED`` (2 m/s)
 ``HeadingCommand.max_turn_rate``       ``0 < max_turn_rate <= MAX_YAW_RATE`` (pi rad/s)
@@ -73,6 +76,62 @@ class VelocityCommand:
         if np.hypot(self.vx, self.vy) > MAX_SPEED:
             raise InvalidCommandError(f"VelocityCommand planar speed hypot(vx, vy) must be <= {MAX_SPEED:g} m/s, "
                                       f"got {np.hypot(self.vx, self.vy):g} (vx={self.vx}, vy={self.vy})")
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityCommands:
+    """``n`` body-frame velocity commands as one array: ``v (n, 3)`` float, per robot
+    (vx forward m/s, vy left m/s, yaw_rate rad/s), robot frame. What ``[VelocityCommand(*row)
+    for row in v]`` asks, without the per-robot objects: :meth:`ARMP.step` feeds the
+    columns straight to the target computation (the same frames, bit for bit).
+
+    The ranges of :class:`VelocityCommand`, checked for every row at once; a bad row gives
+    :class:`InvalidCommandError` naming the first such robot index. ``v`` is copied
+    (float64, read-only)."""
+
+    v: np.ndarray
+
+    def __post_init__(self) -> None:
+        try:
+            a = np.asarray(self.v)
+        except (TypeError, ValueError) as exc:
+            raise InvalidCommandError(f"VelocityCommands.v must be numbers of shape (n, 3): {exc}") from None
+        if a.dtype.kind not in "iuf":
+            raise InvalidCommandError(f"VelocityCommands.v must hold real numbers (int or float), got dtype {a.dtype}")
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise InvalidCommandError(f"VelocityCommands.v must have shape (n, 3) (vx, vy, yaw_rate per robot), "
+                                      f"got {a.shape}")
+        a = np.array(a, dtype=np.float64)
+        bad = ~np.isfinite(a).all(1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InvalidCommandError(f"VelocityCommands.v[{i}] must be finite, got {a[i].tolist()}")
+        checks = (
+            (np.abs(a[:, 0]) > MAX_SPEED, 0, "vx", MAX_SPEED, "m/s"),
+            (np.abs(a[:, 1]) > MAX_SPEED, 1, "vy", MAX_SPEED, "m/s"),
+            (np.abs(a[:, 2]) > MAX_YAW_RATE, 2, "yaw_rate", MAX_YAW_RATE, "rad/s"),
+        )
+        for bad, j, name, hi, unit in checks:
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise InvalidCommandError(f"VelocityCommands.v[{i}] {name} must be >= {-hi:g} and <= {hi:g} {unit}, "
+                                          f"got {a[i, j]!r} (robot {i})")
+        speed = np.hypot(a[:, 0], a[:, 1])
+        bad = speed > MAX_SPEED
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InvalidCommandError(f"VelocityCommands.v[{i}] planar speed hypot(vx, vy) must be <= {MAX_SPEED:g} "
+                                      f"m/s, got {speed[i]:g} (vx={a[i, 0]}, vy={a[i, 1]}, robot {i})")
+        a.setflags(write=False)
+        object.__setattr__(self, "v", a)
+
+    def __len__(self) -> int:
+        return len(self.v)
+
+    @classmethod
+    def of(cls, commands) -> "VelocityCommands":
+        """The array form of a sequence of :class:`VelocityCommand`."""
+        return cls(np.array([(c.vx, c.vy, c.yaw_rate) for c in commands], dtype=np.float64).reshape(-1, 3))
 
 
 @dataclass(frozen=True)
@@ -303,5 +362,5 @@ def path_targets(cmd: PathCommand, yaw0: float, s: float, lookahead: float = 0.3
     return pos[None], yaw[None], vel[None]
 
 
-__all__ = ["VelocityCommand", "HeadingCommand", "PathCommand", "Command", "COMMAND_TYPES", "as_commands",
+__all__ = ["VelocityCommand", "VelocityCommands", "HeadingCommand", "PathCommand", "Command", "COMMAND_TYPES", "as_commands",
            "velocity_targets", "heading_targets", "path_targets", "HORIZON"]
