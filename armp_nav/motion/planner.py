@@ -5,8 +5,9 @@
     frame = planner.step(armp_nav.VelocityCommand(0.3, 0.0, 0.0))   # one 30 Hz frame
 
 ``reset`` with ``position (n, 3)`` and ``yaw (n,)`` steps n robots in one forward
-pass; ``step`` then takes one command for all or a list of n, and the frame's
-arrays gain a leading n. One step:
+pass; ``step`` then takes one command for all, a list of n, or n velocity commands
+as one array (``VelocityCommands(v (n, 3))``: no per-robot objects, the same frames),
+and the frame's arrays gain a leading n. One step:
 
 1. the command's target trajectory (:mod:`.commands`) at the 6 future samples -- timed
    to the library's mean jump where the forward probes see a box like the library's
@@ -56,13 +57,14 @@ from pathlib import Path
 import numpy as np
 from navmesh import kernels as nmk
 
-from armp_nav.errors import InvalidConfigError, InvalidStartError
+from armp_nav.errors import InvalidCommandError, InvalidConfigError, InvalidStartError
 from armp_nav.geometry import matrix_to_quat
 from armp_nav.motion import _kernels as _k
 from armp_nav.motion import frames as fr
 from armp_nav.motion.blending import BlendSigmas, blend_weight
 from armp_nav.motion.commands import (
-    HORIZON, HeadingCommand, PathCommand, VelocityCommand, as_commands, heading_targets, path_targets,
+    HORIZON, HeadingCommand, PathCommand, VelocityCommand, VelocityCommands, as_commands, heading_targets,
+    path_targets,
 )
 from armp_nav.motion.jump import MIN_RISE, JumpTemplate, plan_jumps
 from armp_nav.motion.validate import check_optional, check_reset
@@ -587,6 +589,24 @@ class ARMP:
             self._jump_targets(cmds, pos, tyaw, vel)
         return pos, tyaw, vel
 
+    def _velocity_array_targets(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_targets` for :class:`VelocityCommands` ``v (n, 3)``: its columns go straight
+        to the compiled ``velocity_targets`` (the values the n VelocityCommand objects give)."""
+        n = self._n
+        xy, yaw = self._robots.origin[:, :2], self._robots.yaw
+        pos = np.empty((n, _NF, 2))
+        tyaw = np.empty((n, _NF))
+        vel = np.empty((n, _NF, 2))
+        self._on_path[:] = False
+        cvx, cvy, wz = (np.ascontiguousarray(v[:, j]) for j in range(3))
+        vx, vy = self._feedback(cvx, cvy, slice(None))
+        _k.velocity_targets(xy, yaw, vx, vy, wz, _FUTURE_T, pos, tyaw, vel)
+        if self.jump_template is not None:
+            # _straight_speed, per row: walking straight on at vx, else NaN
+            cruise = np.where((np.abs(cvy) <= 0.1) & (np.abs(wz) <= 0.3), cvx, np.nan)
+            self._jump_targets(None, pos, tyaw, vel, cruise)
+        return pos, tyaw, vel
+
     def _check_paths(self, idx: np.ndarray) -> None:
         """``Frame.path_unreachable`` of robots ``idx``, which have just taken up a new
         PathCommand (at progress ``_path_s``): its end has no navigable surface within 0.5 m
@@ -617,21 +637,24 @@ class ARMP:
         miss = np.linalg.norm(walk - np.column_stack([end[:, :2], h]), axis=1)
         self._path_bad[idx] = ~(np.isfinite(h) & (miss <= PATH_END_TOLERANCE))
 
-    def _jump_targets(self, cmds: list, pos: np.ndarray, tyaw: np.ndarray, vel: np.ndarray) -> None:
+    def _jump_targets(self, cmds: list | None, pos: np.ndarray, tyaw: np.ndarray, vel: np.ndarray,
+                      cruise: np.ndarray | None = None) -> None:
         """The jump (``ARMPConfig.jump``): robots walking straight at a box the probes see
         get their take-off frame planned from the distance to its edge, their commanded
         speed up to the template's first frame and the template's run-up after it
         (replanned each frame until the template starts, then kept; ``jump.plan_jumps``)
         and, while the template's frames reach into the 1 s horizon, targets at its
-        speeds along the heading (VelocityCommand) or the path."""
+        speeds along the heading (VelocityCommand) or the path. ``cmds`` None: every
+        robot has a velocity command, ``cruise (n,)`` their straight-on speeds."""
         tpl = self.jump_template
         c = self._count
         t0, on = self._jump_t0, self._jump_on
-        first = cmds[0]
-        if all(cmd is first for cmd in cmds):
-            cruise = np.full(self._n, _straight_speed(first))
-        else:
-            cruise = np.array([_straight_speed(cmd) for cmd in cmds])
+        if cmds is not None:
+            first = cmds[0]
+            if all(cmd is first for cmd in cmds):
+                cruise = np.full(self._n, _straight_speed(first))
+            else:
+                cruise = np.array([_straight_speed(cmd) for cmd in cmds])
         if not plan_jumps(self._inputs.probes, PROBE_AHEAD, MIN_RISE, self._jump_limits, cruise, t0, on, c,
                           *self._jump_timing, DT, HORIZON):
             return
@@ -640,7 +663,7 @@ class ARMP:
         rb = self._robots
         for i in np.nonzero(np.isfinite(t0) & (t0 + tpl.first - c <= HORIZON))[0]:
             sp = tpl.speeds(c + rel - t0[i], float(cruise[i]))
-            cmd = cmds[i]
+            cmd = cmds[i] if cmds is not None else None
             if isinstance(cmd, PathCommand):
                 p, w, v = path_targets(cmd, float(rb.yaw[i]), float(self._path_s[i]), speeds=sp)
                 pos[i], tyaw[i], vel[i] = p[0, at], w[0, at], v[0, at]
@@ -674,18 +697,25 @@ class ARMP:
 
     # ------------------------------------------------------------------ the step
     def step(self, command) -> Frame:
-        """Advance every robot one frame (1/30 s) under ``command`` (one for all, or n)."""
+        """Advance every robot one frame (1/30 s) under ``command``: one command for all, a
+        list of n, or a :class:`VelocityCommands` of n rows (the array form: no per-robot
+        objects, the same frames as the list of n VelocityCommand)."""
         if self._n == 0:
             raise InvalidStartError("call reset(position=..., yaw=..., navmesh=...) before step()")
-        cmds = as_commands(command, self._n)
+        # 1. the command's target at the future samples
+        if isinstance(command, VelocityCommands):
+            if len(command) != self._n:
+                raise InvalidCommandError(f"got VelocityCommands of {len(command)} rows for {self._n} robots; "
+                                          f"give one row per robot")
+            targets = self._velocity_array_targets(command.v)
+        else:
+            targets = self._targets(as_commands(command, self._n))
         cfg = self._step_config()
         layout, legs = self._fixed_args
         c = self._count
 
-        # 1. the command's target at the future samples; held on the navmesh (slide or stop
-        # at its boundary), 2. blended with the previous prediction, 3. the features (past
+        # 1. (cont.) the target held on the navmesh (slide or stop at its boundary), 2. blended with the previous prediction, 3. the features (past
         # samples from the history, terrain heights from the navmesh): one kernel
-        targets = self._targets(cmds)
         _k.pre_step(self._state_args, self._inputs_args, targets, (c + _SLOT_OFFSETS) % _HIST,
                     (c + _SMOOTH_OFFSETS) % _HIST, cfg, layout, self._nav_args)
         X = self._inputs.X
