@@ -3,11 +3,14 @@
 (``round(duration * MOTION_HZ)`` frames).
 
 One planner steps all ``n`` robots of a (vector) env in one batched forward pass per
-frame.  A :class:`~armp_nav.sim.actions.BodyCommand` becomes, per robot:
+frame.  A :class:`~armp_nav.sim.actions.BodyCommand` becomes:
 
-* velocity / discrete / STOP -> ``VelocityCommand(vx, vy, yaw_rate)`` (zero for STOP),
-  held for the step's frames;
-* waypoint -> ``PathCommand([here, waypoint], waypoint_speed)``.
+* velocity / discrete / STOP, as arrays: ``VelocityCommands(velocity)`` with zero rows
+  for STOP, held for the step's frames -- the (n, 3) array goes straight to the planner's
+  target computation, no per-robot command objects;
+* waypoint -> per robot ``PathCommand([here, waypoint], waypoint_speed)`` (each carries
+  its own path geometry and progress), and ``VelocityCommand(0, 0, 0)`` for a robot that
+  called STOP, in one list.
 
 The planner holds its target on the navmesh itself (``ARMPConfig.constraint``, from
 ``EnvConfig.allow_sliding``) and puts the feet on the scene's real surfaces.  The
@@ -111,12 +114,16 @@ def reset(p: ArmpParams, positions: np.ndarray, yaws: np.ndarray, state: RobotSt
     return _state(p, p.frame)
 
 
-def planner_commands(p: ArmpParams, cmd: BodyCommand, state: RobotState) -> list:
-    """The planner's per-robot commands for ``cmd`` (module docstring)."""
-    from armp_nav.motion.commands import PathCommand, VelocityCommand
+def planner_commands(p: ArmpParams, cmd: BodyCommand, state: RobotState):
+    """The planner's command for ``cmd`` (module docstring): a ``VelocityCommands`` of the
+    (n, 3) velocities (zero where ``stop``) unless a moving robot uses a waypoint; then
+    the per-robot list of ``PathCommand`` / ``VelocityCommand``."""
+    from armp_nav.motion.commands import PathCommand, VelocityCommand, VelocityCommands
 
-    out = []
     wp = cmd.uses_waypoint
+    if not (wp & ~cmd.stop).any():
+        return VelocityCommands(np.where(cmd.stop[:, None], 0.0, cmd.velocity))
+    out = []
     stop = cmd.stop.tolist()
     vel = cmd.velocity.tolist()
     for i in range(p.n):
