@@ -70,6 +70,7 @@ import armp_nav  # noqa: E402
 from armp_nav import scenes  # noqa: E402
 from armp_nav.motion.planner import ARMP  # noqa: E402
 from armp_nav.robot import aliengo  # noqa: E402
+from _machine import write_text  # noqa: E402
 
 
 def _plt():
@@ -530,8 +531,8 @@ def main() -> int:
         torch.set_num_threads(a.threads)
     total = time.perf_counter() - t0
     results["load"] = results_load
-    (out.with_suffix(".json")).write_text(json.dumps(results, indent=1))
-    out.write_text(report(results, man, a, total))
+    write_text((out.with_suffix(".json")), json.dumps(results, indent=1))
+    write_text(out, report(results, man, a, total))
     print(out)
     return 0
 

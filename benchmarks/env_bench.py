@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _machine import write_text  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -290,7 +291,7 @@ def main(argv=None) -> int:
     if args.write:
         out = Path(__file__).resolve().parent / "results" / "env.md"
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text)
+        write_text(out, text)
         print(f"wrote {out}")
     return 0
 

@@ -25,6 +25,7 @@ from armp_nav import feasibility as F
 from armp_nav import navbench
 from armp_nav.scenes import SCENES_DIR
 from armp_nav.sim import episodes as ep
+from _machine import write_text  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -98,7 +99,7 @@ def main() -> None:
     for r in rows:
         lines.append(f"| {r[0]} | {r[1]} | {r[2]} | {f(r[3], '.3f')} | {f(r[4], '.3f')} | {r[5]:.3f} | {r[6]:.1f} "
                      f"| {r[7]:.2f} | {f(r[8], '.3f')} | {f(r[9], '.1f')} |")
-    Path(args.out).write_text("\n".join(lines) + "\n")
+    write_text(Path(args.out), "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -18,6 +18,7 @@ import platform
 import subprocess
 import sys
 from pathlib import Path
+from _machine import write_text  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -79,7 +80,7 @@ def main() -> None:
         for m in MOTIONS:
             run(m)
     text = render()
-    (RESULTS / "navbench.md").write_text(text)
+    write_text((RESULTS / "navbench.md"), text)
     print(text)
 
 

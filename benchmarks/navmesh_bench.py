@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "tests"))  # the old implementation, kept as the tests' oracle
 
 import navmesh  # noqa: E402
-from _machine import machine  # noqa: E402
+from _machine import machine, write_text  # noqa: E402
 from armp_nav import scenes  # noqa: E402
 from armp_nav.topdown import floors_of, plot_floors, plot_heights  # noqa: E402
 from oracles.navmesh_reference import probe_walk, reference  # noqa: E402
@@ -313,7 +313,7 @@ def main() -> None:
     else:
         query_lines = [split + old_queries] if old_queries else []
     if args.only == "queries":
-        md.write_text((old_bake.rstrip() + "\n\n" if old_bake else "") + "\n".join(query_lines))
+        write_text(md, (old_bake.rstrip() + "\n\n" if old_bake else "") + "\n".join(query_lines))
         return
     rng = np.random.default_rng(0)
     rows = []
@@ -345,7 +345,7 @@ def main() -> None:
               "Islands beyond the first are furniture tops and pockets (shipped scenes) or separate buildings (peer).", ""]
     lines += [f"![{r['scene']}]({r['png']})" for r in rows]
     lines += [""] + query_lines
-    md.write_text("\n".join(lines) + "\n")
+    write_text(md, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

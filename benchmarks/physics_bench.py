@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _machine import machine  # noqa: E402
+from _machine import machine, write_text  # noqa: E402
 
 from armp_nav import feasibility, physics  # noqa: E402
 from armp_nav.physics import scenarios  # noqa: E402
@@ -87,8 +87,8 @@ def main() -> int:
             print(name, ctl, json.dumps({k: rep[k] for k in COLS + ("fall_time_s", "fall_reason")}), flush=True)
         results[name] = entry
     total = time.perf_counter() - t0
-    (a.out / "physics.json").write_text(json.dumps(results, indent=1, default=str))
-    (a.out / "physics.md").write_text(report(results, a, total))
+    write_text((a.out / "physics.json"), json.dumps(results, indent=1, default=str))
+    write_text((a.out / "physics.md"), report(results, a, total))
     print(a.out / "physics.md")
     return 0
 

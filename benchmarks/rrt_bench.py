@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from armp_nav.planning import RRTStar, three_wall_map  # noqa: E402
-from _machine import machine  # noqa: E402
+from _machine import machine, write_text  # noqa: E402
 from armp_nav.scenes import load_navmesh  # noqa: E402
 
 BUDGETS = (0.1, 0.25, 0.5, 1.0, 2.0)
@@ -304,7 +304,7 @@ def write_report(path, cmd, scene_rows, opt, map_rows, ompl_note, seeds, wall):
                      "Python, one call per state / motion, while ours batches them in numpy. OMPL seeds: `RNG.setSeed(1)` once, "
                      "runs draw consecutive streams.")
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text("\n".join(L) + "\n")
+    write_text(Path(path), "\n".join(L) + "\n")
 
 
 def main(argv=None) -> int:

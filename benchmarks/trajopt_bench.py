@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from armp_nav.trajopt.library import LibraryConfig, build_library  # noqa: E402
-from _machine import machine  # noqa: E402
+from _machine import machine, write_text  # noqa: E402
 from armp_nav.trajopt.srbd import TrajOptConfig  # noqa: E402
 
 
@@ -133,7 +133,7 @@ def main() -> int:
         lines += ["", "## Notes", "", a.note]
     lines += ["", "Target (issue #3): >= 95 % of solves succeed; >= 2.5 motion-s per wall-s on 2 workers.", ""]
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text("\n".join(lines))
+    write_text(Path(a.out), "\n".join(lines))
     print(a.out)
     return 0
 

@@ -38,6 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_nav(args: argparse.Namespace) -> int:
+    from navmesh.fileio import atomic_path
     from armp_nav import navbench
     from armp_nav.scenes import load_navmesh
     from armp_nav.sim import episodes as ep
@@ -63,6 +64,7 @@ def run_nav(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         config = {k: v for k, v in vars(args).items() if k not in ("func", "_parser")}
-        Path(args.out).write_text(json.dumps({"config": config, "summary": summary,
-                                              "episodes": results}, indent=1, default=str))
+        with atomic_path(Path(args.out)) as tmp:  # an interrupt leaves no half-written results
+            tmp.write_text(json.dumps({"config": config, "summary": summary, "episodes": results},
+                                      indent=1, default=str))
     return 0
