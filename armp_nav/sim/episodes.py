@@ -24,7 +24,9 @@ probability ``20 (ratio - 0.98)^2``).  Split ``same_floor`` keeps Habitat's heig
 from __future__ import annotations
 
 import gzip
+import io
 import json
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -32,6 +34,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from armp_nav.errors import EpisodeFileError
+from navmesh.fileio import atomic_path
 
 ISLAND_RADIUS_LIMIT = 1.5
 SAME_FLOOR_DZ = 0.5
@@ -212,25 +215,45 @@ def save(path: str | Path, episodes: Sequence[Episode]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     data = json.dumps({"episodes": [e.to_habitat() for e in episodes]}, indent=None).encode()
     if path.suffix == ".gz":
-        path.write_bytes(gzip.compress(data, mtime=0))  # no name, no time: same bytes for the same episodes
-    else:
-        path.write_bytes(data)
+        data = gzip.compress(data, mtime=0)  # no name, no time: same bytes for the same episodes
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
     return path
+
+
+#: the most bytes an episode file may hold once decompressed (habitat's largest PointNav
+#: splits are a few hundred MB); a larger one, or a gzip bomb, is refused before it fills memory
+MAX_EPISODE_FILE_BYTES = 2**30
+
+
+def _file_bytes(path: Path) -> bytes:
+    """The file's bytes, gunzipped when it is gzip, at most :data:`MAX_EPISODE_FILE_BYTES`."""
+    with open(path, "rb") as fh:
+        raw = fh.read(MAX_EPISODE_FILE_BYTES + 1)
+    if raw[:2] == b"\x1f\x8b":
+        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as gz:
+            raw = gz.read(MAX_EPISODE_FILE_BYTES + 1)
+    if len(raw) > MAX_EPISODE_FILE_BYTES:
+        raise EpisodeFileError(f"episode file {str(path)!r} holds more than {MAX_EPISODE_FILE_BYTES} bytes "
+                               "(MAX_EPISODE_FILE_BYTES); split it into per-scene content files")
+    return raw
 
 
 def read(path: str | Path) -> list[Episode]:
     """Parse an episode file (no scene checks; see :func:`load`)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
-        if raw[:2] == b"\x1f\x8b":
-            raw = gzip.decompress(raw)
-        data = json.loads(raw)
-    except (OSError, ValueError, EOFError) as exc:
+        data = json.loads(_file_bytes(path))
+    except EpisodeFileError:
+        raise
+    except (OSError, ValueError, EOFError, RecursionError, zlib.error) as exc:
         raise EpisodeFileError(f"could not read episode file {str(path)!r}: {exc}") from exc
     if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
         raise EpisodeFileError(f"episode file {str(path)!r} holds no 'episodes' list (Habitat PointNav format)")
-    eps = [Episode.from_habitat(d) for d in data["episodes"]]
+    try:
+        eps = [Episode.from_habitat(d) for d in data["episodes"]]
+    except EpisodeFileError as exc:
+        raise EpisodeFileError(f"episode file {str(path)!r}: {exc}") from exc
     ids = [e.episode_id for e in eps]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
