@@ -36,6 +36,7 @@ from scipy.optimize import nnls
 
 from armp_nav.errors import InvalidConfigError
 from armp_nav.geometry import quat_to_matrix
+from armp_nav.motion.features import FPS
 from armp_nav.robot import aliengo, leg_ik_reachable
 
 GRAVITY = 9.81
@@ -234,7 +235,7 @@ def penetration(motion: dict, surface_below: Callable[[np.ndarray], np.ndarray])
 
 def evaluate(
     motion: dict,
-    fps: float = 30.0,
+    fps: float = FPS,
     cfg: FeasibilityConfig | None = None,
     surface_below: Callable[[np.ndarray], np.ndarray] | None = None,
     normals: np.ndarray | None = None,

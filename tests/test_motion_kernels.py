@@ -12,7 +12,7 @@ import torch
 
 from armp_nav.motion import planner as P
 from armp_nav.motion._kernels import NumbaMANN
-from armp_nav.motion.model import NumpyMANN
+from oracles.mann import NumpyMANN
 
 DATA = Path(__file__).parent / "data"
 

@@ -16,7 +16,8 @@ from armp_nav import cli
 from armp_nav.errors import FeatureLayoutError, ModelFileError
 from armp_nav.motion.features import GATING_INDEX, INPUT, OUTPUT
 from armp_nav.motion import safefile
-from armp_nav.motion.model import MODEL_FORMAT, MANN, ModelConfig, NumpyMANN, load_model, save_model
+from armp_nav.motion.model import MODEL_FORMAT, MANN, ModelConfig, load_model, save_model
+from oracles.mann import NumpyMANN
 from armp_nav.motion.train import TrainConfig, train
 from test_motion_data import synthetic_library
 

@@ -17,7 +17,8 @@ import numpy as np
 import armp_nav, navmesh
 from armp_nav import scenes
 from armp_nav.motion.planner import ARMP
-from armp_nav.motion.model import NumpyMANN
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the oracles
+from oracles.mann import NumpyMANN  # noqa: E402
 
 KEEP = ("base_pos", "base_quat", "feet_pos", "contacts", "joint_angles", "target", "guard_events",
         "reach_guarded", "locked")
