@@ -27,6 +27,7 @@ import numpy as np
 
 from armp_nav.geometry import quat_to_matrix
 from armp_nav.sim.backends import RobotState
+from armp_nav.sim.scene_geometry import DEFAULT_RGBA, Surface, face_colors, surfaces, transform
 from navmesh.fileio import atomic_path
 
 #: egocentric camera in the trunk frame: just ahead of the head, looking along +x
@@ -39,7 +40,6 @@ def cache_root() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "armp_nav"
 
 
-DEFAULT_RGBA = np.array([0.7, 0.7, 0.7, 1.0])
 #: most distinct face colours a scene's palette texture holds (more are quantized to fewer bits)
 MAX_PALETTE_COLORS = 4096
 #: texels per side of one palette colour (so the EGL renderer's filtering stays inside it)
@@ -48,49 +48,22 @@ PALETTE_BLOCK = 4
 
 class ObjPart(NamedTuple):
     """One ``.obj`` pybullet loads as a visual shape: drawn in ``rgba`` (0..1), or, when
-    ``texture`` is set, in the colours of that palette PNG (``rgba`` then white)."""
+    ``texture`` is set, in the colours of that PNG times ``rgba`` (the palette's ``rgba``
+    is white; an image texture's is its base-colour factor)."""
 
     path: Path
     rgba: np.ndarray
     texture: Path | None = None
 
 
-def _face_colors(g) -> np.ndarray:
-    """(f, 4) float 0..255 RGBA of each face: face colours as they are, vertex colours (and a
-    texture's colours at the vertices) averaged over each face's three corners."""
-    n = len(g.faces)
-    try:
-        vis = g.visual
-        if vis.kind == "texture" or (vis.kind is None and hasattr(vis, "to_color")):
-            vis = vis.to_color()
-        if vis.kind == "vertex":
-            vc = np.asarray(vis.vertex_colors, float)
-            return vc[np.asarray(g.faces)].mean(axis=1)
-        if vis.kind == "face":
-            return np.asarray(vis.face_colors, float)
-    except Exception:  # noqa: BLE001 - any odd visual keeps the default grey
-        pass
-    return np.tile(DEFAULT_RGBA * 255.0, (n, 1))
-
-
 def _world_geometries(scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """[(vertices (v, 3) world, faces (f, 3), rgba)] of a trimesh.Scene; ``rgba`` is (4,) float
-    0..1 for a geometry of one colour, else (f, 4) float 0..1 per face."""
-    out = []
-    for node in scene.graph.nodes_geometry:
-        transform, name = scene.graph[node]
-        g = scene.geometry[name]
-        if not hasattr(g, "faces") or len(g.faces) == 0:
-            continue
-        v = trimesh_transform(np.asarray(g.vertices, float), transform)
-        fc = _face_colors(g) / 255.0
-        rgba = fc[0] if np.all(fc == fc[0]) else fc
-        out.append((v, np.asarray(g.faces, np.int64), rgba))
-    return out
+    """[(vertices (v, 3) world, faces (f, 3), rgba)] of the untextured surfaces of a
+    trimesh.Scene; ``rgba`` is (4,) float 0..1 for a geometry of one colour, else (f, 4)."""
+    return [(s.vertices, s.faces, s.rgba) for s in surfaces(scene) if s.texture is None]
 
 
 def trimesh_transform(v: np.ndarray, t: np.ndarray) -> np.ndarray:
-    return v @ t[:3, :3].T + t[:3, 3]
+    return transform(v, t)
 
 
 def _obj_lines(v: np.ndarray, f: np.ndarray, base: int, nbase: int, uv: np.ndarray | None = None) -> list[str]:
@@ -135,24 +108,40 @@ def scene_obj_files(scene) -> list[ObjPart]:
     Geometries of one colour are grouped into one ``.obj`` per colour; geometries whose
     faces or vertices differ in colour go into one ``textured.obj`` whose faces point at
     their colour in a palette texture ``palette.png`` (per-vertex colours are averaged
-    over each face).
+    over each face); each image-textured geometry (glTF base-colour texture, OBJ + MTL
+    ``map_Kd``) is its own ``image<k>.obj`` with its texture coordinates and
+    ``image<k>.png`` (:mod:`armp_nav.sim.scene_geometry` reads the scene).
     """
-    geoms = _world_geometries(scene)
+    return _obj_parts(surfaces(scene))
+
+
+def _folder(surfs: list[Surface]) -> Path:
     h = hashlib.sha1(b"obj-v2 face normals")
-    for v, f, c in geoms:
-        h.update(np.round(v, 5).tobytes())
-        h.update(f.tobytes())
-        if c.ndim == 2:
+    for s in surfs:
+        h.update(np.round(s.vertices, 5).tobytes())
+        h.update(s.faces.tobytes())
+        if s.rgba.ndim == 2:
             h.update(b"per-face colours")
-        h.update(np.round(c, 4).tobytes())
-    folder = cache_root() / "render" / h.hexdigest()[:16]
+        h.update(np.round(s.rgba, 4).tobytes())
+        if s.texture is not None:
+            h.update(b"image texture")
+            h.update(np.round(s.uv, 6).tobytes())
+            h.update(np.asarray(s.texture.shape, np.int64).tobytes())
+            h.update(hashlib.sha1(s.texture.tobytes()).digest())
+    return cache_root() / "render" / h.hexdigest()[:16]
+
+
+def _obj_parts(surfs: list[Surface]) -> list[ObjPart]:
+    folder = _folder(surfs)
     groups: dict[tuple, list] = {}
-    textured = []
-    for v, f, c in geoms:
-        if c.ndim == 2:
-            textured.append((v, f, c))
+    textured, images = [], []
+    for s in surfs:
+        if s.texture is not None:
+            images.append(s)
+        elif s.rgba.ndim == 2:
+            textured.append((s.vertices, s.faces, s.rgba))
         else:
-            groups.setdefault(tuple(np.round(c, 3)), []).append((v, f))
+            groups.setdefault(tuple(np.round(s.rgba, 3)), []).append((s.vertices, s.faces))
     out = []
     for k, (color, parts) in enumerate(sorted(groups.items())):
         path = folder / f"part{k:03d}.obj"
@@ -168,7 +157,31 @@ def scene_obj_files(scene) -> list[ObjPart]:
         out.append(ObjPart(path, np.array(color)))
     if textured:
         out.append(_textured_part(folder, textured))
+    for k, s in enumerate(images):
+        out.append(_image_part(folder, k, s))
     return out
+
+
+def _image_part(folder: Path, k: int, s: Surface) -> ObjPart:
+    """One image-textured surface as ``image<k>.obj`` (a ``vt`` per vertex) + ``image<k>.png``."""
+    path, png = folder / f"image{k:03d}.obj", folder / f"image{k:03d}.png"
+    if not (path.is_file() and png.is_file()):
+        import cv2
+
+        folder.mkdir(parents=True, exist_ok=True)
+        v, f = s.vertices, s.faces
+        e1 = v[f[:, 1]] - v[f[:, 0]]
+        e2 = v[f[:, 2]] - v[f[:, 0]]
+        nrm = np.cross(e1, e2)
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+        lines = [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in v]
+        lines += [f"vt {a:.6f} {b:.6f}" for a, b in s.uv]
+        lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in nrm]
+        lines += [f"f {a + 1}/{a + 1}/{j + 1} {b + 1}/{b + 1}/{j + 1} {c + 1}/{c + 1}/{j + 1}"
+                  for j, (a, b, c) in enumerate(f)]
+        _write_atomic(png, lambda p: cv2.imwrite(str(p), s.texture[:, :, ::-1]))
+        _write_atomic(path, lambda p: p.write_text("\n".join(lines) + "\n"))
+    return ObjPart(path, np.asarray(s.rgba, float), png)
 
 
 def _textured_part(folder: Path, geoms: list) -> ObjPart:
@@ -224,7 +237,8 @@ class SceneRenderer:
         if renderer == "egl":
             self._try_egl()
         self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
-        for part in scene_obj_files(scene):
+        self.surfaces = surfaces(scene)
+        for part in _obj_parts(self.surfaces):
             vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(part.path), rgbaColor=[float(c) for c in part.rgba],
                                       physicsClientId=self.cid)
             body = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vs, physicsClientId=self.cid)
@@ -306,9 +320,17 @@ class SceneRenderer:
         """Agent ``i``'s head camera -> (rgb (H, W, 3) uint8, depth (H, W, 1) float32 m or None)."""
         if pose:
             self.pose(state, i)
-        self._show_robot(False)
         eye, fwd, up = self.head_camera(state, i)
-        view = self.pb.computeViewMatrix(eye.tolist(), (eye + fwd).tolist(), up.tolist())
+        return self.view(eye, fwd, up, depth)
+
+    def view(self, eye, forward, up, depth: bool = True):
+        """The scene (the robot hidden) from a camera at ``eye`` looking along ``forward``
+        with ``up`` (world, 3 each) and the egocentric camera's intrinsics -> (rgb (H, W, 3)
+        uint8, depth (H, W, 1) float32 m or None)."""
+        self._show_robot(False)
+        eye = np.asarray(eye, float)
+        view = self.pb.computeViewMatrix(eye.tolist(), (eye + np.asarray(forward, float)).tolist(),
+                                         np.asarray(up, float).tolist())
         return self._image(view, self._proj, self.width, self.height, depth)
 
     def third_person(self, state: RobotState, i: int = 0, width: int = 320, height: int = 240,

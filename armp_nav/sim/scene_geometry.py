@@ -1,0 +1,131 @@
+"""A trimesh scene's surfaces as the renderers draw them: world triangles, a colour per
+face and, for textured meshes, texture coordinates and the texture image.
+
+One reading of the scene for both renderers (:mod:`armp_nav.sim.render` writes it to
+``.obj`` files for pybullet, :mod:`armp_nav.sim.raster` rasterises it directly):
+
+- glTF base-colour textures (``PBRMaterial.baseColorTexture`` with ``TextureVisuals.uv``):
+  the texture, multiplied by ``baseColorFactor`` (glTF's rule);
+- OBJ + MTL textures (``SimpleMaterial.image``, ``map_Kd``): the texture as it is (``Kd``
+  is not multiplied in: exporters write ``Kd 0.8`` beside a texture meaning the texture);
+- per-vertex colours (PLY scans, OBJ ``v x y z r g b``): averaged over each face's corners;
+- per-face colours: as they are;
+- a mesh with none of these (or a texture visual without an image): its material's
+  main colour, else :data:`DEFAULT_RGBA` grey.
+
+Texture coordinates follow OBJ / OpenGL (u left to right, v bottom to top), as trimesh
+keeps them for every format (it flips glTF's v on load).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+DEFAULT_RGBA = np.array([0.7, 0.7, 0.7, 1.0])
+
+
+class Surface(NamedTuple):
+    """One geometry of the scene in world coordinates.
+
+    vertices (v, 3) float64, faces (f, 3) int64; ``rgba`` (4,) float 0..1 for a surface of
+    one colour (a texture's multiplier when ``texture`` is set) or (f, 4) per face;
+    ``uv`` (v, 2) float64 and ``texture`` (h, w, 3) uint8 (row 0 = the image's top) for a
+    textured surface, else None.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    rgba: np.ndarray
+    uv: np.ndarray | None = None
+    texture: np.ndarray | None = None
+
+
+def _image_rgb(image) -> np.ndarray | None:
+    """A PIL image (or array) -> (h, w, 3) uint8 RGB, None when there is none."""
+    if image is None:
+        return None
+    if hasattr(image, "convert"):
+        a = np.asarray(image.convert("RGB"), np.uint8)
+    else:
+        a = np.asarray(image)
+        if a.ndim == 2:
+            a = np.repeat(a[:, :, None], 3, axis=2)
+        a = a[:, :, :3].astype(np.uint8)
+    if a.ndim != 3 or a.shape[0] == 0 or a.shape[1] == 0:
+        return None
+    return np.ascontiguousarray(a)
+
+
+def _texture(vis) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(uv (v, 2), image (h, w, 3) uint8, multiplier rgba (4,) 0..1) of a textured visual, or None."""
+    uv = getattr(vis, "uv", None)
+    mat = getattr(vis, "material", None)
+    if uv is None or mat is None:
+        return None
+    if hasattr(mat, "baseColorTexture"):  # PBRMaterial (glTF)
+        image = _image_rgb(mat.baseColorTexture)
+        factor = getattr(mat, "baseColorFactor", None)
+        rgba = np.ones(4) if factor is None else np.asarray(factor, float).reshape(-1)[:4]
+        if factor is not None and rgba.max() > 1.0:  # trimesh keeps it as uint8
+            rgba = rgba / 255.0
+        if len(rgba) == 3:
+            rgba = np.append(rgba, 1.0)
+    else:  # SimpleMaterial (OBJ + MTL map_Kd)
+        image = _image_rgb(getattr(mat, "image", None))
+        rgba = np.ones(4)
+    if image is None:
+        return None
+    uv = np.asarray(uv, float)
+    if uv.ndim != 2 or uv.shape[1] != 2 or not np.all(np.isfinite(uv)):
+        return None
+    return uv, image, rgba
+
+
+def face_colors(g) -> np.ndarray:
+    """(f, 4) float 0..255 RGBA of each face of an untextured geometry: face colours as
+    they are, vertex colours averaged over each face's three corners, a texture visual
+    without an image its material's main colour."""
+    n = len(g.faces)
+    try:
+        vis = g.visual
+        if vis.kind == "texture" or (vis.kind is None and hasattr(vis, "to_color")):
+            vis = vis.to_color()
+        if vis.kind == "vertex":
+            vc = np.asarray(vis.vertex_colors, float)
+            return vc[np.asarray(g.faces)].mean(axis=1)
+        if vis.kind == "face":
+            return np.asarray(vis.face_colors, float)
+    except Exception:  # noqa: BLE001 - any odd visual keeps the default grey
+        pass
+    return np.tile(DEFAULT_RGBA * 255.0, (n, 1))
+
+
+def transform(v: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return v @ t[:3, :3].T + t[:3, 3]
+
+
+def surfaces(scene) -> list[Surface]:
+    """The :class:`Surface` of every triangle geometry of a (z-up) ``trimesh.Scene``, in the
+    scene graph's order."""
+    out = []
+    for node in scene.graph.nodes_geometry:
+        t, name = scene.graph[node]
+        g = scene.geometry[name]
+        if not hasattr(g, "faces") or len(g.faces) == 0:
+            continue
+        v = transform(np.asarray(g.vertices, float), t)
+        f = np.asarray(g.faces, np.int64)
+        tex = _texture(g.visual) if getattr(g.visual, "kind", None) == "texture" else None
+        if tex is not None and len(tex[0]) == len(v):
+            uv, image, rgba = tex
+            out.append(Surface(v, f, rgba, uv, image))
+            continue
+        fc = face_colors(g) / 255.0
+        rgba = fc[0] if np.all(fc == fc[0]) else fc
+        out.append(Surface(v, f, rgba))
+    return out
+
+
+__all__ = ["Surface", "surfaces", "face_colors", "transform", "DEFAULT_RGBA"]
