@@ -18,7 +18,7 @@ from armp_nav.errors import InvalidConfigError
 MOTIONS: tuple[str, ...] = ("armp", "teleport")
 ACTION_MODES: tuple[str, ...] = ("velocity", "discrete", "waypoint")
 SENSORS: tuple[str, ...] = ("rgb", "depth", "pointgoal_with_gps_compass", "proprio")
-RENDERERS: tuple[str, ...] = ("tiny", "egl")
+RENDERERS: tuple[str, ...] = ("raster", "tiny", "egl")
 SPLITS: tuple[str, ...] = ("same_floor", "cross_floor")
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 
@@ -56,12 +56,13 @@ RANGES: dict[str, tuple[float, float]] = {
     "slack_reward": (-1e6, 1e6),
     "hfov": (1e-3, 180.0),  # and below 180
     "max_depth": (1e-2, 1e4),
+    "min_depth": (0.0, 1e4),  # and below max_depth
 }
 UNITS: dict[str, str] = {
     "time_step": "s", "forward_step_size": "m", "turn_angle": "rad", "min_abs_lin_speed": "m/s",
     "min_abs_ang_speed": "rad/s", "waypoint_range": "m", "min_waypoint_distance": "m", "waypoint_speed": "m/s",
     "success_distance": "m", "success_reward": "", "slack_reward": "", "hfov": "degrees (below 180)",
-    "max_depth": "m",
+    "max_depth": "m", "min_depth": "m",
 }
 
 
@@ -88,8 +89,13 @@ class EnvConfig:
         never past it; ARMP: a two-point ``PathCommand`` at that speed).
     success_distance, success_reward, slack_reward : Habitat PointNav reward/success.
     width, height, hfov : egocentric camera (pixels, degrees); ``max_depth`` metres.
+    min_depth, normalize_depth : Habitat's depth sensor: depth clipped to
+        ``[min_depth, max_depth]`` and, with ``normalize_depth``, mapped to [0, 1]
+        (:mod:`armp_nav.sim.sensors`).
     sensors : observation keys to produce (subset of :data:`SENSORS`).
-    renderer : ``"tiny"`` (pybullet TinyRenderer, CPU) or ``"egl"`` (plugin, falls back).
+    renderer : ``"raster"`` (the compiled rasteriser :mod:`armp_nav.sim.raster`, TinyRenderer's
+        frames several times faster), ``"tiny"`` (pybullet TinyRenderer, CPU) or ``"egl"``
+        (plugin, falls back to TinyRenderer).  The third-person view is pybullet's always.
     episodes : an episode file (Habitat PointNav ``.json.gz``); None uses the scene's
         shipped set for ``split`` if there is one, else generates episodes on reset.
     split : ``"same_floor"`` or ``"cross_floor"`` (shipped sets and generated episodes).
@@ -109,6 +115,7 @@ class EnvConfig:
     ``min_waypoint_distance`` [0, 10] m; ``waypoint_speed`` [0.001, 5] m/s;
     ``success_distance`` [0.001, 100] m; ``success_reward``, ``slack_reward``
     [-1e6, 1e6]; ``hfov`` (0, 180) degrees; ``max_depth`` [0.01, 10000] m;
+    ``min_depth`` [0, max_depth) m; ``normalize_depth`` a bool;
     ``width``, ``height`` integers in [8, 4096] pixels.  See :data:`RANGES`.
     """
 
@@ -134,8 +141,10 @@ class EnvConfig:
     height: int = 128
     hfov: float = 90.0
     max_depth: float = 10.0
+    min_depth: float = 0.0
+    normalize_depth: bool = False
     sensors: tuple[str, ...] = SENSORS
-    renderer: str = "tiny"
+    renderer: str = "raster"
     episodes: str | None = None
     split: str = "same_floor"
     armp_model: str | None = None
@@ -164,6 +173,11 @@ class EnvConfig:
             if not lo <= v <= hi:
                 raise InvalidConfigError(f"{name}={v!r} is out of range; expected [{lo:g}, {hi:g}] {UNITS[name]}")
             object.__setattr__(self, name, float(v))
+        if not self.min_depth < self.max_depth:
+            raise InvalidConfigError(
+                f"min_depth={self.min_depth!r} must be below max_depth={self.max_depth!r} m")
+        if not isinstance(self.normalize_depth, bool):
+            raise InvalidConfigError(f"normalize_depth must be a bool, got {self.normalize_depth!r}")
         if not self.hfov < 180:
             raise InvalidConfigError(f"hfov must be in (0, 180) degrees, got {self.hfov!r}")
         for name in ("lin_vel_range", "lat_vel_range", "ang_vel_range"):

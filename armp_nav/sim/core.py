@@ -23,6 +23,7 @@ from armp_nav.sim import episodes as ep
 from armp_nav.sim.actions import make_action_mode
 from armp_nav.sim.backends import get_backend
 from armp_nav.sim.config import EnvConfig
+from armp_nav.sim.sensors import camera_spaces
 from armp_nav.sim.state import RobotState, StepOutcome
 from armp_nav.sim.tasks import PointNavTask, polar
 from armp_nav.scenes.floors import floor_index, floor_of, storeys
@@ -96,10 +97,7 @@ class PointNavSim:
     def _observation_space(self) -> spaces.Dict:
         c = self.cfg
         d: dict[str, spaces.Space] = {}
-        if "rgb" in c.sensors:
-            d["rgb"] = spaces.Box(0, 255, (c.height, c.width, 3), np.uint8)
-        if "depth" in c.sensors:
-            d["depth"] = spaces.Box(0.0, c.max_depth, (c.height, c.width, 1), np.float32)
+        d.update(camera_spaces(c))  # rgb, depth (armp_nav.sim.sensors)
         if "pointgoal_with_gps_compass" in c.sensors:
             d["pointgoal_with_gps_compass"] = spaces.Box(
                 np.array([0.0, -math.pi], np.float32), np.array([MAX_GOAL_RANGE, math.pi], np.float32), dtype=np.float32
@@ -117,7 +115,8 @@ class PointNavSim:
             from armp_nav.sim.render import SceneRenderer
 
             c = self.cfg
-            self._renderer = SceneRenderer(scenes.load(c.scene), c.width, c.height, c.hfov, c.max_depth, c.renderer)
+            self._renderer = SceneRenderer(scenes.load(c.scene), c.width, c.height, c.hfov, c.max_depth, c.renderer,
+                                           min_depth=c.min_depth, normalize_depth=c.normalize_depth)
         return self._renderer
 
     @property
@@ -212,15 +211,11 @@ class PointNavSim:
             rows = np.asarray(index).reshape(-1).tolist()
             position, yaw = st.position[rows], st.yaw[rows]
         if c.renders:
-            rgbs, depths = [], []
-            for i in rows:
-                rgb, depth = self.renderer.egocentric(st, int(i), depth="depth" in c.sensors)
-                rgbs.append(rgb)
-                depths.append(depth)
+            rgb, depth = self.renderer.egocentric_many(st, list(rows), depth="depth" in c.sensors)
             if "rgb" in c.sensors:
-                obs["rgb"] = np.stack(rgbs)
+                obs["rgb"] = rgb
             if "depth" in c.sensors:
-                obs["depth"] = np.stack(depths)
+                obs["depth"] = depth
         k = len(position)
         if self._pointgoal:
             goal = self.task.goal if index is None else self.task.goal[rows]

@@ -35,6 +35,9 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 LIGHT_DIR = np.array([-50.0, 30.0, 100.0]) / np.linalg.norm([-50.0, 30.0, 100.0])
 AMBIENT, DIFFUSE, SPECULAR = 0.6, 0.35, 0.05
 BACKGROUND = 255
+#: barycentric slack of the coverage test: a pixel centre on an edge shared by two
+#: triangles is covered by one of them despite the rounding of the incremental sums
+_EPS = 1e-7
 
 
 def face_intensity(normals: np.ndarray) -> np.ndarray:
@@ -182,7 +185,7 @@ def _draw(px, py, iz, uu, vv, w, h, tri, flat, mult, tex, intensity, tex_data, t
         b1 = (s02 * s10 - s00 * s12) * inv
         for x in range(xa, xb + 1):
             b0 = 1.0 - b1 - b2
-            if b0 < 0.0 or b1 < 0.0 or b2 < 0.0:
+            if b0 < -_EPS or b1 < -_EPS or b2 < -_EPS:  # inclusive edges, as TinyRenderer's
                 b2 += d2
                 b1 -= d1
                 continue

@@ -10,8 +10,12 @@ faces differ in colour (per-vertex colours, as OBJ ``v x y z r g b`` lines or PL
 carry them, per-face colours, textures) one shape whose faces sample their colour
 (per-vertex colours averaged over the face) from a palette texture.
 
-Renderers: ``"tiny"`` (TinyRenderer, CPU, the default) and ``"egl"`` (the EGL plugin,
-for a GPU); when EGL cannot be loaded a warning says so and TinyRenderer is used.
+Renderers of the egocentric camera: ``"raster"`` (:mod:`armp_nav.sim.raster`, a compiled
+rasteriser drawing TinyRenderer's frames), ``"tiny"`` (TinyRenderer, CPU) and ``"egl"``
+(the EGL plugin, for a GPU; when it cannot be loaded a warning says so and TinyRenderer
+is used).  The third-person view is always pybullet's.  The egocentric depth is
+Habitat's (:func:`armp_nav.sim.sensors.habitat_depth`: clipped to ``[min_depth,
+max_depth]``, optionally normalized); :meth:`SceneRenderer.view` gives metres.
 """
 
 from __future__ import annotations
@@ -217,12 +221,13 @@ class SceneRenderer:
     """One pybullet DIRECT client holding the scene and one Aliengo.
 
     scene : a z-up ``trimesh.Scene``.  width, height, hfov (degrees), max_depth (m) set the
-    egocentric camera; renderer ``"tiny"`` or ``"egl"``.  The follow camera is kept on the
+    egocentric camera; renderer ``"raster"``, ``"tiny"`` or ``"egl"``; min_depth and
+    normalize_depth the depth observation (:mod:`armp_nav.sim.sensors`).  The follow camera is kept on the
     robot's side of walls and ceilings by a ray cast on the scene mesh.
     """
 
     def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
-                 renderer: str = "tiny") -> None:
+                 renderer: str = "tiny", min_depth: float = 0.0, normalize_depth: bool = False) -> None:
         import pybullet as pb
 
         from armp_nav.robot import LEG_NAMES, urdf_path
@@ -231,6 +236,12 @@ class SceneRenderer:
         self.width, self.height = int(width), int(height)
         self.hfov = float(hfov)
         self.max_depth = float(max_depth)
+        self.min_depth = float(min_depth)
+        self.normalize_depth = bool(normalize_depth)
+        if renderer not in ("raster", "tiny", "egl"):
+            from armp_nav.errors import InvalidConfigError
+
+            raise InvalidConfigError(f"renderer={renderer!r} is not valid; choose one of 'raster', 'tiny', 'egl'")
         self.cid = pb.connect(pb.DIRECT)
         self.renderer_name = "tiny"
         self._renderer = pb.ER_TINY_RENDERER
@@ -258,6 +269,12 @@ class SceneRenderer:
         self._robot_visible = True
         self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
         self._proj = pb.computeProjectionMatrixFOV(self.vfov, self.width / self.height, NEAR_PLANE, self.max_depth)
+        self._raster = None
+        if renderer == "raster":
+            from armp_nav.sim.raster import RasterRenderer
+
+            self._raster = RasterRenderer(self.surfaces, self.width, self.height, self.hfov, self.max_depth)
+            self.renderer_name = "raster"
 
     def _try_egl(self) -> None:
         pb = self.pb
@@ -321,12 +338,42 @@ class SceneRenderer:
         if pose:
             self.pose(state, i)
         eye, fwd, up = self.head_camera(state, i)
-        return self.view(eye, fwd, up, depth)
+        rgb, d = self.view(eye, fwd, up, depth)
+        return rgb, self._sensor_depth(d)
+
+    def egocentric_many(self, state: RobotState, rows, depth: bool = True):
+        """The head cameras of agents ``rows`` (k,) -> (rgb (k, H, W, 3) uint8, depth
+        (k, H, W, 1) float32 or None); one compiled call for the ``"raster"`` renderer.
+        The robot is not posed (it is hidden from these cameras)."""
+        rows = [int(i) for i in rows]
+        if self._raster is not None:
+            r = quat_to_matrix(state.base_quat[rows]).reshape(-1, 3, 3)
+            eyes = state.base_pos[rows] + r @ HEAD_CAMERA_OFFSET
+            rgb, d = self._raster.views(eyes, r[:, :, 0], r[:, :, 2], depth)
+            return rgb, self._sensor_depth(d)
+        rgbs, depths = [], []
+        for i in rows:
+            rgb, d = self.egocentric(state, i, depth=depth, pose=False)
+            rgbs.append(rgb)
+            depths.append(d)
+        if not rows:
+            return (np.zeros((0, self.height, self.width, 3), np.uint8),
+                    np.zeros((0, self.height, self.width, 1), np.float32) if depth else None)
+        return np.stack(rgbs), (np.stack(depths) if depth else None)
+
+    def _sensor_depth(self, d):
+        if d is None:
+            return None
+        from armp_nav.sim.sensors import habitat_depth
+
+        return habitat_depth(d, self.min_depth, self.max_depth, self.normalize_depth)
 
     def view(self, eye, forward, up, depth: bool = True):
         """The scene (the robot hidden) from a camera at ``eye`` looking along ``forward``
         with ``up`` (world, 3 each) and the egocentric camera's intrinsics -> (rgb (H, W, 3)
         uint8, depth (H, W, 1) float32 m or None)."""
+        if self._raster is not None:
+            return self._raster.view(eye, forward, up, depth)
         self._show_robot(False)
         eye = np.asarray(eye, float)
         view = self.pb.computeViewMatrix(eye.tolist(), (eye + np.asarray(forward, float)).tolist(),

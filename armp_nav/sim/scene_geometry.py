@@ -90,7 +90,14 @@ def face_colors(g) -> np.ndarray:
     n = len(g.faces)
     try:
         vis = g.visual
-        if vis.kind == "texture" or (vis.kind is None and hasattr(vis, "to_color")):
+        if vis.kind == "texture":  # no usable image: the material's colour
+            color = getattr(getattr(vis, "material", None), "main_color", None)
+            if color is not None:
+                c = np.asarray(color, float).reshape(-1)
+                if len(c) in (3, 4):
+                    return np.tile(np.append(c[:3], 255.0 if len(c) == 3 else c[3]), (n, 1))
+            vis = vis.to_color()
+        elif vis.kind is None and hasattr(vis, "to_color"):
             vis = vis.to_color()
         if vis.kind == "vertex":
             vc = np.asarray(vis.vertex_colors, float)
