@@ -223,7 +223,24 @@ def render_views(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_of
     unit of x / z).  Faces whose normal points away from the eye are culled, as
     TinyRenderer culls them.  Writes ``rgb_out`` (k, h, w, 3) uint8 and ``depth_out``
     (k, h, w) float32 (z-depth, m; ``far`` where nothing is drawn)."""
-    k = eyes.shape[0]
+    for c in range(eyes.shape[0]):
+        _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+                    eyes, rots, fx, fy, near, far, rgb_out, depth_out)
+
+
+@numba.njit(parallel=True, **_JIT)
+def render_views_parallel(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+                          eyes, rots, fx, fy, near, far, rgb_out, depth_out):
+    """:func:`render_views` with the cameras spread over numba's threads (each frame is
+    drawn by one thread alone, so the frames are the same bits)."""
+    for c in numba.prange(eyes.shape[0]):
+        _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+                    eyes, rots, fx, fy, near, far, rgb_out, depth_out)
+
+
+@numba.njit(**_JIT)
+def _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+                eyes, rots, fx, fy, near, far, rgb_out, depth_out):
     h, w = rgb_out.shape[1], rgb_out.shape[2]
     nt = tris.shape[0]
     cam = np.empty((4, 3))  # up to 4 clipped corners: x, y, z (camera: right, up, forward)
@@ -236,74 +253,77 @@ def render_views(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_of
     src = np.empty((3, 3))
     izbuf = np.empty((h, w))
     izmin, izmax = 1.0 / far, 1.0 / near
-    for c in range(k):
-        rgb = rgb_out[c]
-        rgb[:] = BACKGROUND
-        izbuf[:] = 0.0
-        ex, ey, ez = eyes[c, 0], eyes[c, 1], eyes[c, 2]
-        r = rots[c]
-        for i in range(nt):
-            if (normals[i, 0] * (tris[i, 0, 0] - ex) + normals[i, 1] * (tris[i, 0, 1] - ey)
-                    + normals[i, 2] * (tris[i, 0, 2] - ez)) >= 0.0:
-                continue  # back face
-            zmin = np.inf
-            zmax = -np.inf
-            for j in range(3):
-                dx = tris[i, j, 0] - ex
-                dy = tris[i, j, 1] - ey
-                dz = tris[i, j, 2] - ez
+    rgb = rgb_out[c]
+    rgb[:] = BACKGROUND
+    izbuf[:] = 0.0
+    ex, ey, ez = eyes[c, 0], eyes[c, 1], eyes[c, 2]
+    r = rots[c]
+    for i in range(nt):
+        if (normals[i, 0] * (tris[i, 0, 0] - ex) + normals[i, 1] * (tris[i, 0, 1] - ey)
+                + normals[i, 2] * (tris[i, 0, 2] - ez)) >= 0.0:
+            continue  # back face
+        zmin = np.inf
+        zmax = -np.inf
+        for j in range(3):
+            dx = tris[i, j, 0] - ex
+            dy = tris[i, j, 1] - ey
+            dz = tris[i, j, 2] - ez
+            for a in range(3):
+                src[j, a] = r[a, 0] * dx + r[a, 1] * dy + r[a, 2] * dz
+            zmin = min(zmin, src[j, 2])
+            zmax = max(zmax, src[j, 2])
+        if zmax < near or zmin > far:
+            continue
+        # frustum: all corners beyond one side plane (|x| <= z / fx, |y| <= z / fy)
+        if (src[0, 0] * fx > src[0, 2] and src[1, 0] * fx > src[1, 2] and src[2, 0] * fx > src[2, 2]) or \
+           (-src[0, 0] * fx > src[0, 2] and -src[1, 0] * fx > src[1, 2] and -src[2, 0] * fx > src[2, 2]) or \
+           (src[0, 1] * fy > src[0, 2] and src[1, 1] * fy > src[1, 2] and src[2, 1] * fy > src[2, 2]) or \
+           (-src[0, 1] * fy > src[0, 2] and -src[1, 1] * fy > src[1, 2] and -src[2, 1] * fy > src[2, 2]):
+            continue
+        # clip at the near plane (Sutherland-Hodgman on z >= near): 3 or 4 corners
+        m = 0
+        for j in range(3):
+            jn = (j + 1) % 3
+            za, zb = src[j, 2], src[jn, 2]
+            if za >= near:
                 for a in range(3):
-                    src[j, a] = r[a, 0] * dx + r[a, 1] * dy + r[a, 2] * dz
-                zmin = min(zmin, src[j, 2])
-                zmax = max(zmax, src[j, 2])
-            if zmax < near or zmin > far:
-                continue
-            # frustum: all corners beyond one side plane (|x| <= z / fx, |y| <= z / fy)
-            if (src[0, 0] * fx > src[0, 2] and src[1, 0] * fx > src[1, 2] and src[2, 0] * fx > src[2, 2]) or \
-               (-src[0, 0] * fx > src[0, 2] and -src[1, 0] * fx > src[1, 2] and -src[2, 0] * fx > src[2, 2]) or \
-               (src[0, 1] * fy > src[0, 2] and src[1, 1] * fy > src[1, 2] and src[2, 1] * fy > src[2, 2]) or \
-               (-src[0, 1] * fy > src[0, 2] and -src[1, 1] * fy > src[1, 2] and -src[2, 1] * fy > src[2, 2]):
-                continue
-            # clip at the near plane (Sutherland-Hodgman on z >= near): 3 or 4 corners
-            m = 0
-            for j in range(3):
-                jn = (j + 1) % 3
-                za, zb = src[j, 2], src[jn, 2]
-                if za >= near:
-                    for a in range(3):
-                        cam[m, a] = src[j, a]
-                    cuv[m, 0] = uv[i, j, 0]
-                    cuv[m, 1] = uv[i, j, 1]
-                    m += 1
-                if (za >= near) != (zb >= near):
-                    s = (near - za) / (zb - za)
-                    for a in range(3):
-                        cam[m, a] = src[j, a] + s * (src[jn, a] - src[j, a])
-                    cuv[m, 0] = uv[i, j, 0] + s * (uv[i, jn, 0] - uv[i, j, 0])
-                    cuv[m, 1] = uv[i, j, 1] + s * (uv[i, jn, 1] - uv[i, j, 1])
-                    m += 1
-            for f in range(m - 2):  # a fan: (0, 1, 2), (0, 2, 3)
-                for q in range(3):
-                    j = 0 if q == 0 else f + q
-                    z = cam[j, 2]
-                    px[q] = 0.5 * w * (cam[j, 0] * fx / z) + 0.5 * w
-                    py[q] = 0.5 * h * (cam[j, 1] * fy / z) + 0.5 * h
-                    iz[q] = 1.0 / z
-                    uu[q] = cuv[j, 0]
-                    vv[q] = cuv[j, 1]
-                _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
-                      izmin, izmax, rgb, izbuf)
-        d = depth_out[c]
-        for y in range(h):
-            for x in range(w):
-                d[y, x] = far if izbuf[y, x] <= 0.0 else min(far, 1.0 / izbuf[y, x])
+                    cam[m, a] = src[j, a]
+                cuv[m, 0] = uv[i, j, 0]
+                cuv[m, 1] = uv[i, j, 1]
+                m += 1
+            if (za >= near) != (zb >= near):
+                s = (near - za) / (zb - za)
+                for a in range(3):
+                    cam[m, a] = src[j, a] + s * (src[jn, a] - src[j, a])
+                cuv[m, 0] = uv[i, j, 0] + s * (uv[i, jn, 0] - uv[i, j, 0])
+                cuv[m, 1] = uv[i, j, 1] + s * (uv[i, jn, 1] - uv[i, j, 1])
+                m += 1
+        for f in range(m - 2):  # a fan: (0, 1, 2), (0, 2, 3)
+            for q in range(3):
+                j = 0 if q == 0 else f + q
+                z = cam[j, 2]
+                px[q] = 0.5 * w * (cam[j, 0] * fx / z) + 0.5 * w
+                py[q] = 0.5 * h * (cam[j, 1] * fy / z) + 0.5 * h
+                iz[q] = 1.0 / z
+                uu[q] = cuv[j, 0]
+                vv[q] = cuv[j, 1]
+            _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
+                  izmin, izmax, rgb, izbuf)
+    d = depth_out[c]
+    for y in range(h):
+        for x in range(w):
+            d[y, x] = far if izbuf[y, x] <= 0.0 else min(far, 1.0 / izbuf[y, x])
 
 
 class RasterRenderer:
     """The egocentric RGB-D camera of :class:`~armp_nav.sim.render.SceneRenderer` drawn by
-    :func:`render_views` (same intrinsics: width, height, hfov degrees, max_depth m)."""
+    :func:`render_views` (same intrinsics: width, height, hfov degrees, max_depth m);
+    with ``parallel`` the cameras of one :meth:`views` call are spread over numba's
+    threads (``NUMBA_NUM_THREADS``, all cores by default)."""
 
-    def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0) -> None:
+    def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
+                 parallel: bool = True) -> None:
+        self.parallel = bool(parallel)  # several cameras of one call on numba's threads
         self.scene = scene if isinstance(scene, RasterScene) else RasterScene(scene)
         self.width, self.height = int(width), int(height)
         self.hfov = float(hfov)
@@ -329,7 +349,8 @@ class RasterRenderer:
         rgb = np.empty((k, self.height, self.width, 3), np.uint8)
         dep = np.empty((k, self.height, self.width), np.float32)
         sc = self.scene
-        render_views(sc.tris, sc.normals, sc.flat, sc.mult, sc.tex, sc.uv, sc.intensity, sc.tex_data, sc.tex_offset, sc.tex_w,
+        kernel = render_views_parallel if (self.parallel and len(eyes) > 1) else render_views
+        kernel(sc.tris, sc.normals, sc.flat, sc.mult, sc.tex, sc.uv, sc.intensity, sc.tex_data, sc.tex_offset, sc.tex_w,
                      sc.tex_h, eyes, rots, self.fx, self.fy, NEAR_PLANE, self.max_depth, rgb, dep)
         return rgb, (dep[..., None] if depth else None)
 
@@ -339,4 +360,4 @@ class RasterRenderer:
         return rgb[0], (dep[0] if depth else None)
 
 
-__all__ = ["RasterRenderer", "RasterScene", "render_views", "face_intensity", "LIGHT_DIR"]
+__all__ = ["RasterRenderer", "RasterScene", "render_views", "render_views_parallel", "face_intensity", "LIGHT_DIR"]
