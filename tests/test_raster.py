@@ -80,7 +80,7 @@ def test_raster_batch_and_parallel_give_the_same_bits(house):
     _, raster = house
     cams = _cameras()
     args = ([c[0] for c in cams], [c[1] for c in cams], [c[2] for c in cams])
-    rgb, dep = raster.views(*args)
+    rgb, dep = RasterRenderer(raster.scene, 96, 72, parallel=True).views(*args)
     serial = RasterRenderer(raster.scene, 96, 72, parallel=False)
     rgb1, dep1 = serial.views(*args)
     np.testing.assert_array_equal(rgb, rgb1)

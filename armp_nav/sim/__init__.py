@@ -8,6 +8,9 @@ Modules: :mod:`~armp_nav.sim.config` (``EnvConfig``), :mod:`~armp_nav.sim.action
 (generator, Habitat json.gz), :mod:`~armp_nav.sim.core` (the step of n agents),
 :mod:`~armp_nav.sim._kernels` (its compiled pieces), :mod:`~armp_nav.sim.env`
 (gymnasium env), :mod:`~armp_nav.sim.vector` (batched vector env),
-:mod:`~armp_nav.sim.render`, :mod:`~armp_nav.sim.video`, :mod:`~armp_nav.sim.registration`.
+:mod:`~armp_nav.sim.render` (pybullet; the scene read by
+:mod:`~armp_nav.sim.scene_geometry`), :mod:`~armp_nav.sim.raster` (the compiled egocentric
+renderer), :mod:`~armp_nav.sim.sensors` (camera observations and spaces),
+:mod:`~armp_nav.sim.video`, :mod:`~armp_nav.sim.registration`.
 Importing this package loads none of them.
 """

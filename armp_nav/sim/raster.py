@@ -3,7 +3,7 @@ RGB-D camera, a faster stand-in for pybullet's TinyRenderer that draws the same 
 
 It follows TinyRenderer's pipeline (bullet3 ``examples/TinyRenderer``) so that RGB and
 depth mean what they meant: the same projection (``computeProjectionMatrixFOV`` with the
-vertical fov of the egocentric camera, near plane :data:`~armp_nav.sim.render.NEAR_PLANE`,
+vertical fov of the egocentric camera, near plane :data:`~armp_nav.sim.scene_geometry.NEAR_PLANE`,
 far plane ``max_depth``), pixels sampled at the same screen points (integer viewport
 coordinates), inclusive edges, a later triangle winning a depth tie, triangles clipped at
 the near plane and fragments beyond the far plane dropped (background: white, depth
@@ -26,8 +26,7 @@ import math
 import numba
 import numpy as np
 
-from armp_nav.sim.render import NEAR_PLANE, _palette
-from armp_nav.sim.scene_geometry import surfaces
+from armp_nav.sim.scene_geometry import NEAR_PLANE, _palette, surfaces
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -153,26 +152,29 @@ def _draw(px, py, iz, uu, vv, w, h, tri, flat, mult, tex, intensity, tex_data, t
     x0, x1 = int(xmin), int(xmax)
     if x1 > xmax:
         x1 -= 1
+    # b1 = uy / uz, b2 = ux / uz, b0 = 1 - b1 - b2, each linear in x on a row: p + q x,
+    # p linear in y; the span where all three are >= 0 is found per row, then tested
+    q1, q2 = -d1, d2
+    q0 = -q1 - q2
+    r0 = 1.0 / q0 if q0 != 0.0 else 0.0  # reciprocal slopes (0: constant along the row)
+    r1 = 1.0 / q1 if q1 != 0.0 else 0.0
+    r2 = 1.0 / q2 if q2 != 0.0 else 0.0
     for y in range(int(ymin), int(ymax) + 1):
         if y > ymax:
             break
         s12 = ay - y
-        # b1 = uy / uz, b2 = ux / uz, b0 = 1 - (ux + uy) / uz, each linear in x: p + q x
-        p1 = (ax * s10 - s00 * s12) / uz
-        q1 = -s10 / uz
-        p2 = (s01 * s12 - ax * s11) / uz
-        q2 = s11 / uz
+        p1 = (ax * s10 - s00 * s12) * inv
+        p2 = (s01 * s12 - ax * s11) * inv
         p0 = 1.0 - p1 - p2
-        q0 = -q1 - q2
         lo, hi = xmin, xmax
         empty = False
         for pq in range(3):
             pp = p0 if pq == 0 else (p1 if pq == 1 else p2)
-            qq = q0 if pq == 0 else (q1 if pq == 1 else q2)
-            if qq > 0.0:
-                lo = max(lo, -pp / qq)
-            elif qq < 0.0:
-                hi = min(hi, -pp / qq)
+            rr = r0 if pq == 0 else (r1 if pq == 1 else r2)
+            if rr > 0.0:
+                lo = max(lo, -pp * rr)
+            elif rr < 0.0:
+                hi = min(hi, -pp * rr)
             elif pp < 0.0:
                 empty = True
         if empty or lo > hi + 2.0:
@@ -319,10 +321,11 @@ class RasterRenderer:
     """The egocentric RGB-D camera of :class:`~armp_nav.sim.render.SceneRenderer` drawn by
     :func:`render_views` (same intrinsics: width, height, hfov degrees, max_depth m);
     with ``parallel`` the cameras of one :meth:`views` call are spread over numba's
-    threads (``NUMBA_NUM_THREADS``, all cores by default)."""
+    threads (``NUMBA_NUM_THREADS``, all cores by default; off by default: on a box
+    whose cores other jobs share it measured slower than one thread)."""
 
     def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
-                 parallel: bool = True) -> None:
+                 parallel: bool = False) -> None:
         self.parallel = bool(parallel)  # several cameras of one call on numba's threads
         self.scene = scene if isinstance(scene, RasterScene) else RasterScene(scene)
         self.width, self.height = int(width), int(height)

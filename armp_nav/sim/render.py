@@ -31,12 +31,20 @@ import numpy as np
 
 from armp_nav.geometry import quat_to_matrix
 from armp_nav.sim.backends import RobotState
-from armp_nav.sim.scene_geometry import DEFAULT_RGBA, Surface, face_colors, surfaces, transform
+from armp_nav.sim.scene_geometry import (  # noqa: F401 - DEFAULT_RGBA, face_colors: the names render had
+    DEFAULT_RGBA,
+    MAX_PALETTE_COLORS,
+    NEAR_PLANE,
+    Surface,
+    _palette,
+    face_colors,
+    surfaces,
+    transform,
+)
 from navmesh.fileio import atomic_path
 
 #: egocentric camera in the trunk frame: just ahead of the head, looking along +x
 HEAD_CAMERA_OFFSET = np.array([0.34, 0.0, 0.05])
-NEAR_PLANE = 0.05
 
 
 def cache_root() -> Path:
@@ -44,8 +52,6 @@ def cache_root() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "armp_nav"
 
 
-#: most distinct face colours a scene's palette texture holds (more are quantized to fewer bits)
-MAX_PALETTE_COLORS = 4096
 #: texels per side of one palette colour (so the EGL renderer's filtering stays inside it)
 PALETTE_BLOCK = 4
 
@@ -86,19 +92,6 @@ def _obj_lines(v: np.ndarray, f: np.ndarray, base: int, nbase: int, uv: np.ndarr
         lines += [f"f {a + base}/{t}/{k + nbase} {b + base}/{t}/{k + nbase} {c + base}/{t}/{k + nbase}"
                   for k, ((a, b, c), t) in enumerate(zip(f, uv + 1))]
     return lines
-
-
-def _palette(colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(f, 4) float 0..1 face colours -> (palette (n, 3) uint8, index (f,) of each face), at
-    most :data:`MAX_PALETTE_COLORS` colours (channels quantized to fewer bits if needed)."""
-    c8 = np.clip(np.round(colors[:, :3] * 255.0), 0, 255).astype(np.uint8)
-    for bits in range(8, 0, -1):
-        shift = 8 - bits
-        q = (c8 >> shift << shift) + (np.uint8((1 << shift) // 2) if shift else np.uint8(0))
-        palette, index = np.unique(q, axis=0, return_inverse=True)
-        if len(palette) <= MAX_PALETTE_COLORS:
-            return palette, index.reshape(-1)
-    raise AssertionError("unreachable: 1 bit per channel gives at most 8 colours")
 
 
 def _write_atomic(path: Path, write) -> None:

@@ -24,6 +24,10 @@ from typing import NamedTuple
 import numpy as np
 
 DEFAULT_RGBA = np.array([0.7, 0.7, 0.7, 1.0])
+#: the egocentric camera's near plane, m (both renderers)
+NEAR_PLANE = 0.05
+#: most distinct face colours a scene's palette texture holds (more are quantized to fewer bits)
+MAX_PALETTE_COLORS = 4096
 
 
 class Surface(NamedTuple):
@@ -135,4 +139,18 @@ def surfaces(scene) -> list[Surface]:
     return out
 
 
-__all__ = ["Surface", "surfaces", "face_colors", "transform", "DEFAULT_RGBA"]
+def _palette(colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(f, 4) float 0..1 face colours -> (palette (n, 3) uint8, index (f,) of each face), at
+    most :data:`MAX_PALETTE_COLORS` colours (channels quantized to fewer bits if needed).
+    Both renderers draw a per-face coloured surface in these colours."""
+    c8 = np.clip(np.round(colors[:, :3] * 255.0), 0, 255).astype(np.uint8)
+    for bits in range(8, 0, -1):
+        shift = 8 - bits
+        q = (c8 >> shift << shift) + (np.uint8((1 << shift) // 2) if shift else np.uint8(0))
+        palette, index = np.unique(q, axis=0, return_inverse=True)
+        if len(palette) <= MAX_PALETTE_COLORS:
+            return palette, index.reshape(-1)
+    raise AssertionError("unreachable: 1 bit per channel gives at most 8 colours")
+
+
+__all__ = ["Surface", "surfaces", "face_colors", "transform", "DEFAULT_RGBA", "NEAR_PLANE", "MAX_PALETTE_COLORS"]

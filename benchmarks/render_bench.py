@@ -1,0 +1,213 @@
+"""Egocentric RGB-D rendering: the compiled rasteriser (``renderer="raster"``) against
+pybullet's TinyRenderer on the same frames in the same run, and the vector env with
+128 x 128 RGB-D over 16 envs (issue 17's target: >= 400 steps/s).
+
+    python benchmarks/render_bench.py                 # -> benchmarks/results/render.md, .json, render_frames.png
+
+Frames: ``--frames`` head-camera poses drawn on the scene's navmesh (seeded).  The two
+renderers are timed (CPU time of the process) in alternating rounds (tiny, raster, raster batched, ...), so load
+from other jobs falls on both alike; each number is the median round, with the load
+average (``os.getloadavg``) at the time.  Env rows: ``gym.make_vec`` with ``renderer=``
+each, ARMP (or ``--motion``) velocity actions, back to back, and the same env without
+cameras as the limit rendering can approach.  Writes a picture of some frames (tiny |
+raster | difference x 4) to look at.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+TARGET_SPS = 400.0  # issue 17: 128 x 128 RGB-D, 16 envs
+
+
+def load() -> str:
+    return "%.2f %.2f %.2f" % os.getloadavg()
+
+
+def poses(scene: str, n: int, seed: int):
+    """``n`` RobotStates (teleport stance) at random navmesh points and headings."""
+    from armp_nav.scenes import load_navmesh
+    from armp_nav.sim import teleport
+    from armp_nav.sim.config import EnvConfig
+
+    nm, _ = load_navmesh(scene)
+    rng = np.random.default_rng(seed)
+    pts = nm.sample_points(n, rng)
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    params = teleport.init(nm, n, EnvConfig(motion="teleport"))
+    return teleport.stance(params, np.asarray(pts, float), yaw)
+
+
+def frames(scene: str, width: int, n: int, rounds: int, seed: int) -> dict:
+    from armp_nav import scenes
+    from armp_nav.sim.render import SceneRenderer
+
+    st = poses(scene, n, seed)
+    sc = scenes.load(scene)
+    tiny = SceneRenderer(sc, width, width, renderer="tiny")
+    raster = SceneRenderer(sc, width, width, renderer="raster")
+    rows = list(range(n))
+    raster.egocentric_many(st, rows)  # compile / load the cache
+    clock = time.process_time  # CPU time of this process: other jobs on a shared box count less
+    timings: dict[str, list[float]] = {"tiny": [], "raster": [], "raster_batch": []}
+    loads = []
+    for _ in range(rounds):
+        loads.append(os.getloadavg()[0])
+        t = clock()
+        for i in rows:
+            tiny.egocentric(st, i, pose=False)
+        timings["tiny"].append((clock() - t) / n)
+        t = clock()
+        for i in rows:
+            raster.egocentric(st, i, pose=False)
+        timings["raster"].append((clock() - t) / n)
+        t = clock()
+        raster.egocentric_many(st, rows)
+        timings["raster_batch"].append((clock() - t) / n)
+    med = {k: statistics.median(v) * 1e3 for k, v in timings.items()}
+    # agreement on these frames
+    diff_px, depth_err = [], []
+    pics = []
+    for i in rows:
+        rt, dt = tiny.egocentric(st, i, pose=False)
+        rr, dr = raster.egocentric(st, i, pose=False)
+        cd = np.abs(rt.astype(int) - rr.astype(int)).max(axis=2)
+        dd = np.abs(dt - dr)[..., 0]
+        diff_px.append(float(((cd > 2) | (dd > 1e-3 + 1e-4 * dt[..., 0])).mean()))
+        depth_err.append(float(np.median(dd)))
+        if len(pics) < 4:
+            pics.append(np.concatenate([rt, rr, np.repeat(np.minimum(cd * 4, 255).astype(np.uint8)[..., None], 3, 2)],
+                                       axis=1))
+    tiny.close()
+    raster.close()
+    return {"ms": med, "load": statistics.median(loads), "differing_pixels_max": max(diff_px),
+            "differing_pixels_mean": float(np.mean(diff_px)), "median_depth_error_m": float(np.median(depth_err)),
+            "picture": np.concatenate(pics, axis=0)}
+
+
+def env_sps(renderer: str | None, motion: str, num_envs: int, scene: str, width: int, seconds: float) -> dict:
+    import gymnasium as gym
+
+    import armp_nav  # noqa: F401
+
+    sensors = ("rgb", "depth", "pointgoal_with_gps_compass", "proprio") if renderer else (
+        "pointgoal_with_gps_compass", "proprio")
+    kw = dict(scene=scene, motion=motion, action_mode="velocity", sensors=sensors, width=width, height=width)
+    if renderer:
+        kw["renderer"] = renderer
+    env = gym.make_vec("armp_nav/PointNav-v0", num_envs=num_envs, **kw)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    steps, load0 = 0, os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), time.process_time()
+    while True:
+        env.step(env.action_space.sample())
+        steps += 1
+        dt = time.perf_counter() - t0
+        if dt > seconds and steps >= 5:
+            break
+    cpu = time.process_time() - c0
+    env.close()
+    return {"sps": steps * num_envs / cpu, "wall_sps": steps * num_envs / dt, "steps": steps,
+            "load": (load0 + os.getloadavg()[0]) / 2}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="two_story_house")
+    ap.add_argument("--width", type=int, default=128)
+    ap.add_argument("--frames", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--motion", default="armp", choices=("armp", "teleport"))
+    ap.add_argument("--envs", type=int, default=16)
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--no-env", action="store_true", help="frames only")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch and numba threads (1: CPU time = one core's time; a shared box's load "
+                         "makes spinning worker threads cost more than they give)")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+    import cv2
+    import numba
+    import torch
+
+    torch.set_num_threads(args.threads)
+    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+
+    from navmesh.fileio import atomic_path
+
+    cmd = "python benchmarks/render_bench.py" + ("" if argv is None and len(sys.argv) == 1 else " " + " ".join(
+        sys.argv[1:] if argv is None else argv))
+    print(f"load average {load()}", flush=True)
+    f = frames(args.scene, args.width, args.frames, args.rounds, args.seed)
+    ms = f["ms"]
+    print(f"CPU time per frame, {args.width} x {args.width} RGB-D, {args.scene}, {args.frames} poses, median of {args.rounds} rounds, "
+          f"load {f['load']:.2f}")
+    for k, v in ms.items():
+        print(f"  {k:22s} {v:7.3f} ms/frame   TinyRenderer / this = {ms['tiny'] / v:5.1f}")
+    print(f"  differing pixels (rgb > 2 levels or depth > 1 mm): max {f['differing_pixels_max']:.4f}, "
+          f"mean {f['differing_pixels_mean']:.5f}; median depth error {f['median_depth_error_m']:.1e} m")
+    env_rows = []
+    if not args.no_env:
+        for r in (None, "raster", "tiny"):
+            res = env_sps(r, args.motion, args.envs, args.scene, args.width, args.seconds)
+            env_rows.append((r or "none (limit)", res))
+            print(f"  env {args.motion} {args.envs} envs, camera {r or 'none':7s}: {res['sps']:7.1f} steps per CPU s, "
+                  f"{res['wall_sps']:7.1f} per wall s (load {res['load']:.2f})", flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    pic = args.out / "render_frames.png"
+    with atomic_path(pic) as tmp:
+        cv2.imwrite(str(tmp), cv2.resize(f["picture"][:, :, ::-1], None, fx=2, fy=2,
+                                         interpolation=cv2.INTER_NEAREST))
+    lines = [
+        f"Command: `{cmd}`",
+        "",
+        f"Egocentric {args.width} x {args.width} RGB-D frames of `{args.scene}` at {args.frames} seeded navmesh poses, "
+        f"the renderers alternating in {args.rounds} rounds (median round, CPU time of one thread); load average {f['load']:.2f} "
+        f"on {os.cpu_count()} cores.",
+        "",
+        "| renderer | CPU ms / frame | TinyRenderer / this |",
+        "| --- | --- | --- |",
+    ]
+    names = {"tiny": "TinyRenderer (pybullet), one frame a call", "raster": "raster, one frame a call",
+             "raster_batch": f"raster, {args.frames} frames a call (`egocentric_many`, as the env calls it)"}
+    for k, v in ms.items():
+        lines.append(f"| {names[k]} | {v:.3f} | {ms['tiny'] / v:.1f} |")
+    lines += ["", f"Agreement on these frames: pixels with RGB > 2 levels or depth > 1 mm + 1e-4 d apart: "
+              f"max {f['differing_pixels_max'] * 100:.2f} % of a frame, mean {f['differing_pixels_mean'] * 100:.3f} %; "
+              f"median depth difference {f['median_depth_error_m']:.1e} m.  Frames: `{pic.name}` "
+              f"(TinyRenderer | raster | 4 x difference)."]
+    if env_rows:
+        lines += ["", f"Vector env, {args.motion} motion, {args.envs} envs, velocity actions, "
+                  f"{args.width} x {args.width} RGB-D (target >= {TARGET_SPS:.0f} steps/s), {args.threads} thread(s) "
+                  "(torch, numba); agent-steps per second of the process's CPU time, and of wall time:", "",
+                  "| camera | steps / CPU s | steps / wall s | load average |", "| --- | --- | --- | --- |"]
+        for name, res in env_rows:
+            lines.append(f"| {name} | {res['sps']:.1f} | {res['wall_sps']:.1f} | {res['load']:.2f} |")
+    md = args.out / "render.md"
+    with atomic_path(md) as tmp:
+        Path(tmp).write_text("\n".join(lines) + "\n")
+    js = args.out / "render.json"
+    payload = {"command": cmd, "frames_ms": ms, "frames_load": f["load"],
+               "differing_pixels_max": f["differing_pixels_max"], "env": {n: r for n, r in env_rows}}
+    with atomic_path(js) as tmp:
+        Path(tmp).write_text(json.dumps(payload, indent=1) + "\n")
+    print(f"wrote {md}, {js.name}, {pic.name}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
