@@ -95,6 +95,59 @@ def frames(scene: str, width: int, n: int, rounds: int, seed: int) -> dict:
             "picture": np.concatenate(pics, axis=0)}
 
 
+def textured_room(seed: int = 0):
+    """A 4 x 4 x 2.5 m room whose floor and walls carry seeded 8 x 8 checker textures
+    (glTF-style PBR base-colour textures) and a vertex-coloured box in it."""
+    import trimesh
+    from PIL import Image
+
+    rng = np.random.default_rng(seed)
+    s = trimesh.Scene()
+    quads = {  # corners around each quad (wound to face the room's centre below)
+        "floor": [[0, 0, 0], [4, 0, 0], [4, 4, 0], [0, 4, 0]],
+        "east": [[4, 0, 0], [4, 4, 0], [4, 4, 2.5], [4, 0, 2.5]],
+        "north": [[4, 4, 0], [0, 4, 0], [0, 4, 2.5], [4, 4, 2.5]],
+        "west": [[0, 4, 0], [0, 0, 0], [0, 0, 2.5], [0, 4, 2.5]],
+        "south": [[0, 0, 0], [4, 0, 0], [4, 0, 2.5], [0, 0, 2.5]],
+    }
+    for name, v in quads.items():
+        cells = rng.integers(30, 255, (8, 8, 3)).astype(np.uint8)
+        img = Image.fromarray(np.repeat(np.repeat(cells, 16, 0), 16, 1))
+        mat = trimesh.visual.material.PBRMaterial(baseColorTexture=img)
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+        v = np.array(v, float)
+        faces = np.array([[0, 1, 2], [0, 2, 3]])
+        if np.cross(v[1] - v[0], v[2] - v[0]) @ (np.array([2.0, 2.0, 1.25]) - v[0]) < 0:
+            faces = faces[:, ::-1]  # face the room's centre (back faces are culled)
+        m = trimesh.Trimesh(v, faces, process=False, visual=trimesh.visual.TextureVisuals(uv=uv, material=mat))
+        s.add_geometry(m, geom_name=name, node_name=name)
+    box = trimesh.creation.box(bounds=[[2.5, 1.5, 0], [3.2, 2.4, 0.8]])
+    box.visual.vertex_colors = rng.integers(0, 255, (len(box.vertices), 4)).astype(np.uint8)
+    s.add_geometry(box, geom_name="box", node_name="box")
+    return s
+
+
+def textured_frames(width: int) -> tuple[np.ndarray, float]:
+    """(tiny | raster | 4 x difference) of two views of :func:`textured_room`, and the
+    largest fraction of differing pixels."""
+    from armp_nav.sim.render import SceneRenderer
+
+    s = textured_room()
+    tiny = SceneRenderer(s, width, width, renderer="tiny")
+    raster = SceneRenderer(s, width, width, renderer="raster")
+    rows, worst = [], 0.0
+    for eye, fwd in (((0.6, 0.8, 0.45), (1.0, 0.6, -0.1)), ((3.6, 3.5, 1.2), (-0.8, -0.9, -0.4))):
+        cam = (np.array(eye), np.array(fwd), np.array([0.0, 0.0, 1.0]))
+        rt, dt = tiny.view(*cam)
+        rr, dr = raster.view(*cam)
+        cd = np.abs(rt.astype(int) - rr.astype(int)).max(axis=2)
+        worst = max(worst, float(((cd > 2) | (np.abs(dt - dr)[..., 0] > 1e-3 + 1e-4 * dt[..., 0])).mean()))
+        rows.append(np.concatenate([rt, rr, np.repeat(np.minimum(cd * 4, 255).astype(np.uint8)[..., None], 3, 2)], 1))
+    tiny.close()
+    raster.close()
+    return np.concatenate(rows, 0), worst
+
+
 def env_sps(renderer: str | None, motion: str, num_envs: int, scene: str, width: int, seconds: float) -> dict:
     import gymnasium as gym
 
@@ -160,6 +213,8 @@ def main(argv=None) -> int:
         print(f"  {k:22s} {v:7.3f} ms/frame   TinyRenderer / this = {ms['tiny'] / v:5.1f}")
     print(f"  differing pixels (rgb > 2 levels or depth > 1 mm): max {f['differing_pixels_max']:.4f}, "
           f"mean {f['differing_pixels_mean']:.5f}; median depth error {f['median_depth_error_m']:.1e} m")
+    tex_pic, tex_worst = textured_frames(args.width)
+    print(f"  textured room (glTF textures, vertex colours): differing pixels max {tex_worst:.4f}", flush=True)
     env_rows = []
     if not args.no_env:
         for r in (None, "raster", "tiny"):
@@ -172,6 +227,9 @@ def main(argv=None) -> int:
     with atomic_path(pic) as tmp:
         cv2.imwrite(str(tmp), cv2.resize(f["picture"][:, :, ::-1], None, fx=2, fy=2,
                                          interpolation=cv2.INTER_NEAREST))
+    tex_png = args.out / "render_textured.png"
+    with atomic_path(tex_png) as tmp:
+        cv2.imwrite(str(tmp), cv2.resize(tex_pic[:, :, ::-1], None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST))
     lines = [
         f"Command: `{cmd}`",
         "",
@@ -189,7 +247,8 @@ def main(argv=None) -> int:
     lines += ["", f"Agreement on these frames: pixels with RGB > 2 levels or depth > 1 mm + 1e-4 d apart: "
               f"max {f['differing_pixels_max'] * 100:.2f} % of a frame, mean {f['differing_pixels_mean'] * 100:.3f} %; "
               f"median depth difference {f['median_depth_error_m']:.1e} m.  Frames: `{pic.name}` "
-              f"(TinyRenderer | raster | 4 x difference)."]
+              f"(TinyRenderer | raster | 4 x difference).  A room with seeded checker textures on every wall "
+              f"and a vertex-coloured box (`render_textured.png`): differing pixels at most {tex_worst * 100:.2f} %."]
     if env_rows:
         lines += ["", f"Vector env, {args.motion} motion, {args.envs} envs, velocity actions, "
                   f"{args.width} x {args.width} RGB-D (target >= {TARGET_SPS:.0f} steps/s), {args.threads} thread(s) "
@@ -202,7 +261,8 @@ def main(argv=None) -> int:
         Path(tmp).write_text("\n".join(lines) + "\n")
     js = args.out / "render.json"
     payload = {"command": cmd, "frames_ms": ms, "frames_load": f["load"],
-               "differing_pixels_max": f["differing_pixels_max"], "env": {n: r for n, r in env_rows}}
+               "differing_pixels_max": f["differing_pixels_max"],
+               "textured_differing_pixels_max": tex_worst, "env": {n: r for n, r in env_rows}}
     with atomic_path(js) as tmp:
         Path(tmp).write_text(json.dumps(payload, indent=1) + "\n")
     print(f"wrote {md}, {js.name}, {pic.name}")
