@@ -1,16 +1,28 @@
 """PointNav episodes: habitat-lab's generator on our navmesh, and its ``.json.gz`` format.
 
-File format (Habitat's ``PointNavDatasetV1``, positions **z-up** world metres)::
+Files are in **Habitat's own frame** (y-up, -z forward; habitat-lab's ``PointNavDatasetV1``
+reads them and places the agent right); an :class:`Episode` in memory is in ours (z-up,
+x forward).  The conversion is :mod:`armp_nav.datasets.habitat_frame`, applied here and
+nowhere else: ``start_position`` / goal ``position`` ``(x, y, z)_h = (x, z, -y)``,
+``start_rotation = [0, sin(a/2), 0, cos(a/2)]`` with ``a = start_yaw - pi/2``::
 
     {"episodes": [
         {"episode_id": "0", "scene_id": "two_story_house",
-         "start_position": [x, y, z], "start_rotation": [qx, qy, qz, qw],
-         "goals": [{"position": [x, y, z], "radius": null}],
+         "start_position": [x_h, y_h, z_h], "start_rotation": [0, sin(a/2), 0, cos(a/2)],
+         "goals": [{"position": [x_h, y_h, z_h], "radius": 0.2}],
          "info": {"geodesic_distance": d, "euclidean_distance": e, "split": "same_floor"},
          "shortest_paths": null, "start_room": null}, ...]}
 
-``scene_id`` is a shipped scene name or a mesh path; ``start_rotation`` is a quaternion
-(x, y, z, w) about +z (Habitat's is about +y, its up axis).
+``radius`` is written as habitat-lab's generator writes it (its
+``shortest_path_success_distance``, :data:`GOAL_RADIUS`).  ``scene_id`` is a shipped
+scene name or a mesh path.  Numbers are written at full precision, and the fields of a
+read file that :class:`Episode` does not model (other goals, ``shortest_paths``,
+``scene_dataset_config``, extra ``info`` keys, the exact ``start_rotation``) are kept in
+``Episode.extra["habitat"]``, so a file read and written again is the same bytes.
+
+The project's old dialect (positions z-up, ``start_rotation`` about +z) is refused by
+:func:`read` with an :class:`~armp_nav.errors.EpisodeFileError` naming the converter
+(``armp-nav episodes convert OLD NEW --from zup``); :func:`read_zup` reads it.
 
 The generator follows habitat-lab's ``generate_pointnav_episode``: sample a goal whose
 island radius is at least ``ISLAND_RADIUS_LIMIT``; for up to ``retries`` sampled starts
@@ -26,6 +38,7 @@ from __future__ import annotations
 import gzip
 import io
 import json
+import math
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,16 +46,32 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from armp_nav.datasets import habitat_frame as hf
 from armp_nav.errors import EpisodeFileError
 from navmesh.fileio import atomic_path
 
 ISLAND_RADIUS_LIMIT = 1.5
 SAME_FLOOR_DZ = 0.5
+#: the goal ``radius`` habitat-lab's generator writes (``shortest_path_success_distance``)
+GOAL_RADIUS = 0.2
+#: the command that rewrites a file of the old z-up dialect in Habitat's frame
+CONVERT_COMMAND = "armp-nav episodes convert OLD NEW --from zup"
+
+#: the top-level episode keys habitat-lab's ``NavigationEpisode`` accepts (others make it fail)
+HABITAT_EPISODE_KEYS = ("episode_id", "scene_id", "scene_dataset_config", "additional_obj_config_paths",
+                        "start_position", "start_rotation", "info", "goals", "start_room", "shortest_paths")
+
+
+def _num(v: float) -> float:
+    """A finite float for the file (``-0.0`` written as ``0.0``)."""
+    return float(v) + 0.0
 
 
 @dataclass(frozen=True)
 class Episode:
-    """One PointNav episode (z-up world).  start_position / goal : (3,) float; start_yaw rad."""
+    """One PointNav episode (z-up world).  start_position / goal : (3,) float; start_yaw rad
+    about +z (0 faces +x).  goal_radius : the file's goal ``radius`` (m) or None.
+    extra["habitat"] : the file's own episode dict when read from one (kept for writing back)."""
 
     episode_id: str
     scene_id: str
@@ -53,75 +82,157 @@ class Episode:
     euclidean_distance: float = 0.0
     split: str = ""
     extra: dict = field(default_factory=dict, compare=False)
+    goal_radius: float | None = field(default=GOAL_RADIUS, compare=False)
 
     def to_habitat(self) -> dict:
-        y = self.start_yaw
-        return {
-            "episode_id": self.episode_id,
-            "scene_id": self.scene_id,
-            "start_position": [round(float(v), 5) for v in self.start_position],
-            "start_rotation": [0.0, 0.0, round(float(np.sin(y / 2)), 7), round(float(np.cos(y / 2)), 7)],
-            "goals": [{"position": [round(float(v), 5) for v in self.goal], "radius": None}],
-            "info": {
-                "geodesic_distance": round(float(self.geodesic_distance), 5),
-                "euclidean_distance": round(float(self.euclidean_distance), 5),
-                "split": self.split,
-            },
-            "shortest_paths": None,
-            "start_room": None,
-        }
+        """This episode as a Habitat episode dict (Habitat's frame)."""
+        raw = self.extra.get("habitat")
+        raw = raw if isinstance(raw, dict) else {}
+        d: dict = dict(raw)
+        d["episode_id"] = self.episode_id
+        sid = self.scene_id
+        if "scene_id" in raw and sid == self.extra.get("resolved_scene_id", raw["scene_id"]):
+            sid = raw["scene_id"]  # resolved against scenes_dir on reading: write back what the file said
+        d["scene_id"] = sid
+        d["start_position"] = [_num(v) for v in hf.position_to_habitat(self.start_position)]
+        q = raw.get("start_rotation")
+        try:
+            keep = q is not None and hf.yaw_from_habitat(q) == self.start_yaw
+        except ValueError:
+            keep = False
+        d["start_rotation"] = list(q) if keep else [_num(v) for v in hf.yaw_to_habitat(self.start_yaw)]
+        goals = [dict(g) if isinstance(g, dict) else g for g in raw.get("goals", [{}])] or [{}]
+        g0 = goals[0] if isinstance(goals[0], dict) else {}
+        g0["position"] = [_num(v) for v in hf.position_to_habitat(self.goal)]
+        g0["radius"] = None if self.goal_radius is None else _same(g0.get("radius"), self.goal_radius)
+        goals[0] = g0
+        d["goals"] = goals
+        info = dict(raw["info"]) if isinstance(raw.get("info"), dict) else {}
+        for key, value in (("geodesic_distance", self.geodesic_distance),
+                           ("euclidean_distance", self.euclidean_distance)):
+            if math.isfinite(value):
+                info[key] = _same(info.get(key), value)
+            else:
+                info.pop(key, None)
+        if self.split or "split" in info:
+            info["split"] = self.split
+        d["info"] = info
+        d.setdefault("shortest_paths", None)
+        d.setdefault("start_room", None)
+        return d
 
     @classmethod
     def from_habitat(cls, d: Any) -> "Episode":
-        """Parse one Habitat episode dict; a malformed one raises EpisodeFileError."""
+        """Parse one Habitat episode dict (Habitat's frame); a malformed one, or one in the
+        old z-up dialect, raises EpisodeFileError."""
         eid = str(d.get("episode_id", "?")) if isinstance(d, dict) else "?"
         try:
-            yaw = rotation_yaw(d["start_rotation"])
-            start = tuple(float(v) for v in d["start_position"])
-            goal = tuple(float(v) for v in d["goals"][0]["position"])
-            if len(start) != 3 or len(goal) != 3:
-                raise ValueError("positions need 3 numbers (x, y, z)")
-            if not np.isfinite(start + goal + (yaw,)).all():
-                raise ValueError("positions or rotation hold NaN or inf")
+            if not isinstance(d, dict):
+                raise TypeError(f"an episode must be a JSON object, got {type(d).__name__}")
+            yaw = _habitat_yaw(d["start_rotation"])
+            start, goal = _positions(d)
+            g0 = d["goals"][0]
+            radius = g0.get("radius")
+            if radius is not None and (isinstance(radius, bool) or not isinstance(radius, (int, float))
+                                       or not math.isfinite(radius) or radius < 0):
+                raise ValueError(f"goal radius must be a finite number >= 0 or null, got {radius!r}")
             info = d.get("info") or {}
+            if not isinstance(info, dict):
+                raise TypeError(f"info must be a JSON object or null, got {type(info).__name__}")
             return cls(
-                episode_id=eid, scene_id=str(d["scene_id"]), start_position=start, start_yaw=yaw, goal=goal,
+                episode_id=eid, scene_id=_scene_id(d), start_position=tuple(hf.position_from_habitat(start).tolist()),
+                start_yaw=yaw, goal=tuple(hf.position_from_habitat(goal).tolist()),
                 geodesic_distance=float(info.get("geodesic_distance", np.nan)),
                 euclidean_distance=float(info.get("euclidean_distance", np.nan)),
-                split=str(info.get("split", "")),
+                split=str(info.get("split", "")), extra={"habitat": d},
+                goal_radius=None if radius is None else float(radius),
             )
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
+        except OldDialectError as exc:
+            raise EpisodeFileError(f"episode {eid!r}: {exc}") from exc
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise EpisodeFileError(f"episode {eid!r} is malformed: {exc}") from exc
 
 
+class OldDialectError(ValueError):
+    """An episode's ``start_rotation`` is about +z: the project's old z-up dialect."""
+
+
+def _same(old: Any, new: float) -> Any:
+    """``old`` when it is the number ``new`` already (keeps ``3`` as ``3``), else ``new``."""
+    if isinstance(old, (int, float)) and not isinstance(old, bool) and float(old) == new:
+        return old
+    return _num(new)
+
+
+def _scene_id(d: dict) -> str:
+    sid = d["scene_id"]
+    if not isinstance(sid, str) or not sid:
+        raise ValueError(f"scene_id must be a non-empty string, got {sid!r}")
+    return sid
+
+
+def _positions(d: dict) -> tuple[list[float], list[float]]:
+    out = []
+    for name, v in (("start_position", d["start_position"]), ("goal position", d["goals"][0]["position"])):
+        if isinstance(v, (str, bytes, dict)) or not hasattr(v, "__len__") or len(v) != 3:
+            raise ValueError(f"{name} needs 3 numbers (x, y, z), got {v!r}")
+        if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
+            raise ValueError(f"{name} must be 3 real numbers, got {v!r}")
+        vals = [float(x) for x in v]
+        if not np.isfinite(vals).all():
+            raise ValueError(f"{name} holds NaN or inf: {vals}")
+        out.append(vals)
+    return out[0], out[1]
+
+
+def _habitat_yaw(q: Any) -> float:
+    """:func:`hf.yaw_from_habitat`, with a rotation about +z named as the old dialect."""
+    try:
+        return hf.yaw_from_habitat(q)
+    except ValueError as exc:
+        habitat_error = exc
+    try:
+        rotation_yaw(q)
+    except ValueError:
+        raise habitat_error from None
+    raise OldDialectError(
+        f"start_rotation {list(q)} is a rotation about +z: this file is in the project's old z-up dialect, "
+        f"not Habitat's frame (rotations about +y). Convert it once with `{CONVERT_COMMAND}`")
+
+
 #: how far from 1 a start_rotation's norm, and from 0 its x and y, may be
-QUAT_TOLERANCE = 1e-3
+QUAT_TOLERANCE = hf.QUAT_TOLERANCE
 
 
 def rotation_yaw(q: Any) -> float:
-    """The yaw (rad) of a ``start_rotation`` quaternion (x, y, z, w) about +z.  It must be
-    four finite numbers of norm 1 and a rotation about +z (x, y = 0), each within
+    """The yaw (rad) of an **old z-up dialect** ``start_rotation`` (x, y, z, w) about +z.  It
+    must be four finite numbers of norm 1 and a rotation about +z (x, y = 0), each within
     :data:`QUAT_TOLERANCE`; anything else raises ValueError saying which."""
-    if isinstance(q, (str, bytes)) or not hasattr(q, "__len__"):
-        raise ValueError(f"start_rotation must be 4 numbers (x, y, z, w), got {q!r}")
-    vals = []
-    for v in q:
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise ValueError(f"start_rotation must be 4 real numbers (x, y, z, w), got {q!r}")
-        vals.append(float(v))
-    if len(vals) != 4:
-        raise ValueError(f"start_rotation needs 4 numbers (x, y, z, w), got {len(vals)}")
-    x, y, z, w = vals
-    if not np.isfinite(vals).all():
-        raise ValueError(f"start_rotation holds NaN or inf: {vals}")
-    norm = float(np.sqrt(x * x + y * y + z * z + w * w))
-    if abs(norm - 1.0) > QUAT_TOLERANCE:
-        raise ValueError(f"start_rotation {vals} is not a unit quaternion (norm {norm:.6g}; expected 1 within "
-                         f"{QUAT_TOLERANCE})")
+    x, y, z, w = hf._quat_values(q)
     if abs(x) > QUAT_TOLERANCE or abs(y) > QUAT_TOLERANCE:
-        raise ValueError(f"start_rotation {vals} is not a rotation about +z (x and y must be 0 within "
+        raise ValueError(f"start_rotation {[x, y, z, w]} is not a rotation about +z (x and y must be 0 within "
                          f"{QUAT_TOLERANCE}; z-up world)")
     return float(2 * np.arctan2(z, w))
+
+
+def from_zup(d: Any) -> Episode:
+    """Parse one episode dict of the project's **old z-up dialect** (positions z-up,
+    ``start_rotation`` about +z, the format before Habitat's frame); EpisodeFileError if malformed."""
+    eid = str(d.get("episode_id", "?")) if isinstance(d, dict) else "?"
+    try:
+        if not isinstance(d, dict):
+            raise TypeError(f"an episode must be a JSON object, got {type(d).__name__}")
+        yaw = rotation_yaw(d["start_rotation"])
+        start, goal = _positions(d)
+        info = d.get("info") or {}
+        return Episode(
+            episode_id=eid, scene_id=_scene_id(d), start_position=tuple(start), start_yaw=yaw, goal=tuple(goal),
+            geodesic_distance=float(info.get("geodesic_distance", np.nan)),
+            euclidean_distance=float(info.get("euclidean_distance", np.nan)),
+            split=str(info.get("split", "")),
+        )
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise EpisodeFileError(f"episode {eid!r} is malformed (old z-up dialect): {exc}") from exc
 
 
 def check_episode(e: Any, source: str = "episode") -> None:
@@ -210,7 +321,7 @@ def generate(
 
 
 def save(path: str | Path, episodes: Sequence[Episode]) -> Path:
-    """Write Habitat's PointNav ``.json.gz`` (or plain ``.json``)."""
+    """Write Habitat's PointNav ``.json.gz`` (or plain ``.json``), in Habitat's frame."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = json.dumps({"episodes": [e.to_habitat() for e in episodes]}, indent=None).encode()
@@ -239,9 +350,8 @@ def _file_bytes(path: Path) -> bytes:
     return raw
 
 
-def read(path: str | Path) -> list[Episode]:
-    """Parse an episode file (no scene checks; see :func:`load`)."""
-    path = Path(path)
+def _episode_dicts(path: Path) -> list:
+    """The ``episodes`` list of an episode file (any frame), or EpisodeFileError naming it."""
     try:
         data = json.loads(_file_bytes(path))
     except EpisodeFileError:
@@ -250,15 +360,42 @@ def read(path: str | Path) -> list[Episode]:
         raise EpisodeFileError(f"could not read episode file {str(path)!r}: {exc}") from exc
     if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
         raise EpisodeFileError(f"episode file {str(path)!r} holds no 'episodes' list (Habitat PointNav format)")
-    try:
-        eps = [Episode.from_habitat(d) for d in data["episodes"]]
-    except EpisodeFileError as exc:
-        raise EpisodeFileError(f"episode file {str(path)!r}: {exc}") from exc
+    return data["episodes"]
+
+
+def _check_ids(path: Path, eps: list[Episode]) -> list[Episode]:
     ids = [e.episode_id for e in eps]
-    dup = sorted({i for i in ids if ids.count(i) > 1})
+    seen: set[str] = set()
+    dup = sorted({i for i in ids if i in seen or seen.add(i)})
     if dup:
         raise EpisodeFileError(f"episode file {str(path)!r} repeats episode ids {dup[:10]}")
     return eps
+
+
+def read(path: str | Path) -> list[Episode]:
+    """Parse an episode file in Habitat's frame (no scene checks; see :func:`load`).  A file
+    of the old z-up dialect raises EpisodeFileError naming :data:`CONVERT_COMMAND`."""
+    path = Path(path)
+    try:
+        eps = [Episode.from_habitat(d) for d in _episode_dicts(path)]
+    except EpisodeFileError as exc:
+        if str(path) in str(exc):
+            raise
+        raise EpisodeFileError(f"episode file {str(path)!r}: {exc}") from exc
+    return _check_ids(path, eps)
+
+
+def read_zup(path: str | Path) -> list[Episode]:
+    """Parse an episode file of the project's **old z-up dialect** (:func:`from_zup`); only
+    the converter (``armp-nav episodes convert``) needs this."""
+    path = Path(path)
+    try:
+        eps = [from_zup(d) for d in _episode_dicts(path)]
+    except EpisodeFileError as exc:
+        if str(path) in str(exc):
+            raise
+        raise EpisodeFileError(f"episode file {str(path)!r}: {exc}") from exc
+    return _check_ids(path, eps)
 
 
 def validate(episodes: Iterable[Episode], navmesh, scene: str, source: str = "episodes") -> None:
@@ -289,7 +426,9 @@ def validate(episodes: Iterable[Episode], navmesh, scene: str, source: str = "ep
             msg.append(f"starts of episodes {[eps[i].episode_id for i in np.nonzero(off_s)[0]][:20]}")
         if off_g.any():
             msg.append(f"goals of episodes {[eps[i].episode_id for i in np.nonzero(off_g)[0]][:20]}")
-        raise EpisodeFileError(f"{source}: {' and '.join(msg)} are off the navmesh of {scene!r}")
+        raise EpisodeFileError(f"{source}: {' and '.join(msg)} are off the navmesh of {scene!r} (expected every "
+                               "start and goal on it; episodes are never moved). A file written in the project's "
+                               f"old z-up dialect reads like this: convert it once with `{CONVERT_COMMAND}`")
     isl_s = np.asarray(navmesh.get_island(starts)).reshape(-1)
     isl_g = np.asarray(navmesh.get_island(goals)).reshape(-1)
     apart = np.nonzero(isl_s != isl_g)[0]
@@ -322,5 +461,6 @@ def shipped_path(scene: str, split: str) -> Path:
     return scenes.SCENES_DIR / "episodes" / scene / f"{split}.json.gz"
 
 
-__all__ = ["Episode", "generate", "save", "read", "load", "validate", "shipped_path", "check_episode", "content_id",
-           "rotation_yaw", "ISLAND_RADIUS_LIMIT", "QUAT_TOLERANCE"]
+__all__ = ["Episode", "generate", "save", "read", "read_zup", "from_zup", "load", "validate", "shipped_path",
+           "check_episode", "content_id", "rotation_yaw", "ISLAND_RADIUS_LIMIT", "QUAT_TOLERANCE", "GOAL_RADIUS",
+           "CONVERT_COMMAND", "HABITAT_EPISODE_KEYS"]
