@@ -117,3 +117,12 @@ class PhysicsSceneError(PhysicsError, ValueError):
 
 
 __all__ += ["PhysicsError", "InvalidPlanError", "PhysicsSceneError"]
+
+
+class DatasetError(EpisodeFileError):
+    """A Habitat dataset (``armp_nav.datasets``) is missing, unreadable or inconsistent: its
+    files, its scene files, its stage / scene dataset configs, or an episode off its scene's
+    navmesh.  An :class:`EpisodeFileError`, so code that catches those catches these."""
+
+
+__all__ += ["DatasetError"]

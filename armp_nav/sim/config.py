@@ -21,6 +21,8 @@ SENSORS: tuple[str, ...] = ("rgb", "depth", "pointgoal_with_gps_compass", "propr
 RENDERERS: tuple[str, ...] = ("tiny", "egl")
 SPLITS: tuple[str, ...] = ("same_floor", "cross_floor")
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+#: ``scene_up_axis`` values: None (the format's convention; glTF y-up), "y", "z", "auto"
+SCENE_UP_AXES: tuple[str | None, ...] = (None, "y", "z", "auto")
 
 
 def did_you_mean(value: Any, choices: tuple[str, ...] | list[str]) -> str:
@@ -92,7 +94,17 @@ class EnvConfig:
     renderer : ``"tiny"`` (pybullet TinyRenderer, CPU) or ``"egl"`` (plugin, falls back).
     episodes : an episode file (Habitat PointNav ``.json.gz``); None uses the scene's
         shipped set for ``split`` if there is one, else generates episodes on reset.
-    split : ``"same_floor"`` or ``"cross_floor"`` (shipped sets and generated episodes).
+    split : ``"same_floor"`` or ``"cross_floor"`` (shipped sets and generated episodes); with
+        ``dataset``, the dataset's split (``"train"``, ``"val"``, ...) that fills ``{split}``.
+    dataset : a Habitat PointNav v1 dataset's top file (``.../v1/{split}/{split}.json.gz``,
+        ``{split}`` filled with ``split``), read by ``armp_nav.datasets.PointNavDataset``;
+        its episodes and scenes replace ``scene`` / ``episodes`` (give at most one of
+        ``dataset`` and ``episodes``).
+    scenes_dir : the folder the dataset's ``scene_id`` s are relative to, as habitat-lab's
+        ``SCENES_DIR`` (a leading ``data/scene_datasets/`` is dropped); None takes them as written.
+    scene_up_axis : how scene meshes are read where no habitat stage / scene dataset
+        config says: None (glTF y-up by the spec, other formats z-up), ``"y"``, ``"z"``
+        (Gibson / MP3D scans stored z-up) or ``"auto"`` (the flattest axis).
     armp_model : ARMP weights path (None = the shipped model).
     constraint : how ARMP holds its target trajectory on the navmesh (``"slide" | "stop"``),
         derived from ``allow_sliding`` when None.
@@ -138,6 +150,9 @@ class EnvConfig:
     renderer: str = "tiny"
     episodes: str | None = None
     split: str = "same_floor"
+    dataset: str | None = None
+    scenes_dir: str | None = None
+    scene_up_axis: str | None = None
     armp_model: str | None = None
     constraint: str | None = None
     render_mode: str | None = None
@@ -150,7 +165,26 @@ class EnvConfig:
         check_choice("motion", self.motion, MOTIONS)
         check_choice("action_mode", self.action_mode, ACTION_MODES)
         check_choice("renderer", self.renderer, RENDERERS)
-        check_choice("split", self.split, SPLITS)
+        for name in ("dataset", "scenes_dir"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, (str, Path)) or not str(v)):
+                raise InvalidConfigError(f"{name} must be a path or None, got {type(v).__name__} {v!r}")
+            if v is not None:
+                object.__setattr__(self, name, str(v))
+        if self.dataset is None:
+            check_choice("split", self.split, SPLITS)
+            if self.scenes_dir is not None:
+                raise InvalidConfigError(f"scenes_dir={self.scenes_dir!r} is given without dataset=; it says where "
+                                         "a Habitat dataset's scene_ids are, so pass dataset= too")
+        elif not isinstance(self.split, str) or not self.split or "/" in self.split or "\\" in self.split:
+            raise InvalidConfigError(f"split={self.split!r} must name the dataset's split (e.g. 'train', 'val'), "
+                                     "a non-empty string without path separators")
+        elif self.episodes is not None:
+            raise InvalidConfigError(f"give dataset= or episodes=, not both (got dataset={self.dataset!r}, "
+                                     f"episodes={self.episodes!r})")
+        if self.scene_up_axis not in SCENE_UP_AXES:
+            raise InvalidConfigError(f"scene_up_axis={self.scene_up_axis!r} is not valid; choose one of None, 'y', "
+                                     f"'z', 'auto'{did_you_mean(self.scene_up_axis, ('y', 'z', 'auto'))}")
         if self.render_mode is not None:
             check_choice("render_mode", self.render_mode, RENDER_MODES)
         if self.constraint is not None:
@@ -232,4 +266,4 @@ class EnvConfig:
         return cls(**kwargs)
 
 
-__all__ = ["EnvConfig", "RANGES", "MAX_SPEED", "MAX_YAW_RATE", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "check_choice", "did_you_mean"]
+__all__ = ["EnvConfig", "RANGES", "MAX_SPEED", "MAX_YAW_RATE", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "SCENE_UP_AXES", "check_choice", "did_you_mean"]

@@ -350,8 +350,10 @@ def _file_bytes(path: Path) -> bytes:
     return raw
 
 
-def _episode_dicts(path: Path) -> list:
-    """The ``episodes`` list of an episode file (any frame), or EpisodeFileError naming it."""
+def read_document(path: str | Path) -> dict:
+    """The JSON object of an episode file (any frame) holding an ``episodes`` list (and,
+    in a dataset's top file, perhaps ``content_scenes_path``); EpisodeFileError naming it."""
+    path = Path(path)
     try:
         data = json.loads(_file_bytes(path))
     except EpisodeFileError:
@@ -360,7 +362,22 @@ def _episode_dicts(path: Path) -> list:
         raise EpisodeFileError(f"could not read episode file {str(path)!r}: {exc}") from exc
     if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
         raise EpisodeFileError(f"episode file {str(path)!r} holds no 'episodes' list (Habitat PointNav format)")
-    return data["episodes"]
+    return data
+
+
+def _episode_dicts(path: Path) -> list:
+    return read_document(path)["episodes"]
+
+
+def parse(dicts: Sequence[Any], path: str | Path) -> list[Episode]:
+    """Episodes from the episode dicts of file ``path`` (Habitat's frame); errors name the
+    file and the episode, and ids repeated within the file are an error."""
+    path = Path(path)
+    try:
+        eps = [Episode.from_habitat(d) for d in dicts]
+    except EpisodeFileError as exc:
+        raise EpisodeFileError(f"episode file {str(path)!r}: {exc}") from exc
+    return _check_ids(path, eps)
 
 
 def _check_ids(path: Path, eps: list[Episode]) -> list[Episode]:
@@ -375,14 +392,7 @@ def _check_ids(path: Path, eps: list[Episode]) -> list[Episode]:
 def read(path: str | Path) -> list[Episode]:
     """Parse an episode file in Habitat's frame (no scene checks; see :func:`load`).  A file
     of the old z-up dialect raises EpisodeFileError naming :data:`CONVERT_COMMAND`."""
-    path = Path(path)
-    try:
-        eps = [Episode.from_habitat(d) for d in _episode_dicts(path)]
-    except EpisodeFileError as exc:
-        if str(path) in str(exc):
-            raise
-        raise EpisodeFileError(f"episode file {str(path)!r}: {exc}") from exc
-    return _check_ids(path, eps)
+    return parse(_episode_dicts(Path(path)), path)
 
 
 def read_zup(path: str | Path) -> list[Episode]:
@@ -462,5 +472,5 @@ def shipped_path(scene: str, split: str) -> Path:
 
 
 __all__ = ["Episode", "generate", "save", "read", "read_zup", "from_zup", "load", "validate", "shipped_path",
-           "check_episode", "content_id", "rotation_yaw", "ISLAND_RADIUS_LIMIT", "QUAT_TOLERANCE", "GOAL_RADIUS",
+           "check_episode", "content_id", "read_document", "parse", "rotation_yaw", "ISLAND_RADIUS_LIMIT", "QUAT_TOLERANCE", "GOAL_RADIUS",
            "CONVERT_COMMAND", "HABITAT_EPISODE_KEYS"]
