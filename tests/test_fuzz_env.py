@@ -169,13 +169,17 @@ def test_out_of_box_actions_are_clipped_as_documented(envs):
 _coords = st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64) | st.floats(0.0, 3.0), min_size=0,
                    max_size=4)
 _good_xyz = st.tuples(st.floats(0.4, 2.6), st.floats(0.4, 2.6), st.just(0.0)).map(list)
+# the same points in Habitat's frame (episode dicts): (x, y, z)_h = (x, z, -y)
+_good_xyz_h = _good_xyz.map(lambda p: [p[0], p[2], -p[1]])
 
 
 @st.composite
 def quaternions(draw):
-    kind = draw(st.sampled_from(["unit_z", "zero", "scaled", "tilted", "random", "near_unit"]))
+    kind = draw(st.sampled_from(["unit_y", "zero", "scaled", "tilted", "random", "near_unit", "old_unit_z"]))
     yaw = draw(st.floats(-math.pi, math.pi))
-    q = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
+    q = [0.0, math.sin(yaw / 2), 0.0, math.cos(yaw / 2)]  # Habitat's: about +y
+    if kind == "old_unit_z":
+        return [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
     if kind == "zero":
         return [0.0, 0.0, 0.0, 0.0]
     if kind == "scaled":
@@ -194,9 +198,9 @@ def habitat_episodes(draw):
     d = {
         "episode_id": draw(st.text(max_size=5) | st.integers()),
         "scene_id": draw(st.sampled_from(["ROOM", "ROOM", "two_story_house", "", "nope.glb"])),
-        "start_position": draw(_good_xyz | _coords),
+        "start_position": draw(_good_xyz_h | _coords),
         "start_rotation": draw(quaternions()),
-        "goals": draw(st.sampled_from([None, [], [{}]]) | _good_xyz.map(lambda p: [{"position": p, "radius": None}])
+        "goals": draw(st.sampled_from([None, [], [{}]]) | _good_xyz_h.map(lambda p: [{"position": p, "radius": None}])
                       | _coords.map(lambda p: [{"position": p}])),
         "info": draw(st.sampled_from([None, {}, {"geodesic_distance": "x"}, {"geodesic_distance": 1.0}])),
     }
@@ -247,19 +251,20 @@ def test_fuzz_episode_objects(envs, room, start, yaw, goal):
     reset_or_refuse(envs["velocity"], {"episode": e}, room)
 
 
-def test_start_rotation_must_be_a_unit_quaternion_about_z(envs, room):
+def test_start_rotation_must_be_a_unit_quaternion_about_habitats_y(envs, room):
     env = envs["velocity"]
-    good = {"episode_id": "q", "scene_id": room, "start_position": [1.0, 0.7, 0.0],
-            "goals": [{"position": [2.5, 2.5, 0.0]}]}
-    for q, msg in [([0, 0, 0, 0], "not a unit quaternion"), ([0, 0, 0.5, 0.5], "not a unit quaternion"),
-                   ([0.5, 0.5, 0.5, 0.5], "not a rotation about \\+z"), ([0, 0, 1], "4 numbers"),
-                   ([0, 0, np.nan, 1], "NaN")]:
+    # Habitat's frame: our (1.0, 0.7, 0) is (1.0, 0, -0.7)
+    good = {"episode_id": "q", "scene_id": room, "start_position": [1.0, 0.0, -0.7],
+            "goals": [{"position": [2.5, 0.0, -2.5]}]}
+    for q, msg in [([0, 0, 0, 0], "not a unit quaternion"), ([0, 0.5, 0, 0.5], "not a unit quaternion"),
+                   ([0.5, 0.5, 0.5, 0.5], "not a rotation about Habitat's \\+y"), ([0, 0, 1], "4 numbers"),
+                   ([0, np.nan, 0, 1], "NaN"), ([0, 0, 0.6, 0.8], "old z-up dialect.*episodes convert")]:
         with pytest.raises(EpisodeFileError, match=msg):
             env.reset(options={"episode": {**good, "start_rotation": q}})
     s = math.sin(0.3)
     c = math.cos(0.3)
-    _, info = env.reset(options={"episode": {**good, "start_rotation": [0, 0, s * 1.0009, c * 1.0009]}})
-    assert env.sim.state.yaw[0] == pytest.approx(0.6)  # within 1e-3 of unit: accepted
+    _, info = env.reset(options={"episode": {**good, "start_rotation": [0, s * 1.0009, 0, c * 1.0009]}})
+    assert env.sim.state.yaw[0] == pytest.approx(0.6 + math.pi / 2)  # within 1e-3 of unit: accepted; a + pi/2
     still_works(env)
 
 
