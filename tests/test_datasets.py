@@ -131,6 +131,20 @@ def test_scene_dataset_config_default_attributes_give_the_up_axis(tmp_path):
         stage_up_axis(mesh, tmp_path)
 
 
+def test_the_fixture_is_what_its_script_writes(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_fixture", ROOT.parent / "make_fixture.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(tmp_path)
+    ours = sorted(p.relative_to(tmp_path / "data") for p in (tmp_path / "data").rglob("*") if p.is_file())
+    assert ours == sorted(p.relative_to(ROOT) for p in ROOT.rglob("*") if p.is_file())
+    for rel in ours:
+        assert (tmp_path / "data" / rel).read_bytes() == (ROOT / rel).read_bytes(), rel
+    assert sum((ROOT / rel).stat().st_size for rel in ours) < 64_000  # tens of KB
+
+
 # ---------------------------------------------------------------------------------- validation errors
 def _with_episode(tmp_path, d):
     root = tmp_path / "data"

@@ -136,23 +136,27 @@ def _write_json_gz(path: Path, doc: dict) -> None:
     path.write_bytes(buf.getvalue())
 
 
-def main() -> None:
-    SCENES.mkdir(parents=True, exist_ok=True)
-    build_scene(YUP_LAYOUT, y_up=True, textured_floor=True).export(str(SCENES / "room_yup.glb"), file_type="glb")
-    build_scene(ZUP_LAYOUT, y_up=False, textured_floor=False).export(str(SCENES / "room_zup.glb"), file_type="glb")
-    (SCENES / "room_zup.stage_config.json").write_text(json.dumps(
+def main(out: Path = HERE) -> None:
+    """Write the fixture under ``out`` (default: beside this script)."""
+    scenes_dir = out / SCENES.relative_to(HERE)
+    dataset = out / DATASET.relative_to(HERE)
+    scenes_dir.mkdir(parents=True, exist_ok=True)
+    build_scene(YUP_LAYOUT, y_up=True, textured_floor=True).export(str(scenes_dir / "room_yup.glb"), file_type="glb")
+    build_scene(ZUP_LAYOUT, y_up=False, textured_floor=False).export(str(scenes_dir / "room_zup.glb"),
+                                                                     file_type="glb")
+    (scenes_dir / "room_zup.stage_config.json").write_text(json.dumps(
         {"render_asset": "room_zup.glb", "up": [0.0, 0.0, 1.0], "front": [0.0, 1.0, 0.0]}, indent=2) + "\n")
     rng = np.random.default_rng(0)
     val = (habitat_episodes(YUP_LAYOUT, "data/scene_datasets/fixture/room_yup.glb", 3, rng)
            + habitat_episodes(ZUP_LAYOUT, "data/scene_datasets/fixture/room_zup.glb", 3, rng, first_id=3))
-    _write_json_gz(DATASET / "val" / "val.json.gz", {"episodes": val})
-    _write_json_gz(DATASET / "train" / "train.json.gz", {"episodes": []})
-    _write_json_gz(DATASET / "train" / "content" / "room_yup.json.gz",
+    _write_json_gz(dataset / "val" / "val.json.gz", {"episodes": val})
+    _write_json_gz(dataset / "train" / "train.json.gz", {"episodes": []})
+    _write_json_gz(dataset / "train" / "content" / "room_yup.json.gz",
                    {"episodes": habitat_episodes(YUP_LAYOUT, "fixture/room_yup.glb", 4, rng)})
-    _write_json_gz(DATASET / "train" / "content" / "room_zup.json.gz",
+    _write_json_gz(dataset / "train" / "content" / "room_zup.json.gz",
                    {"episodes": habitat_episodes(ZUP_LAYOUT, "fixture/room_zup.glb", 4, rng, full_fields=True)})
-    total = sum(f.stat().st_size for f in HERE.rglob("*") if f.is_file() and f.suffix != ".py")
-    print(f"wrote the fixture under {HERE} ({total} bytes)")
+    total = sum(f.stat().st_size for f in (out / "data").rglob("*") if f.is_file())
+    print(f"wrote the fixture under {out} ({total} bytes)")
 
 
 if __name__ == "__main__":
