@@ -24,6 +24,7 @@ from armp_nav.errors import DatasetError, EpisodeFileError, InvalidConfigError
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.config import EnvConfig
 from oracles import habitat_iterator as oracle
+from oracles import habitat_pointnav
 
 ROOT = Path(__file__).parent / "data" / "habitat" / "data"
 SCENES_DIR = ROOT / "scene_datasets"
@@ -59,6 +60,46 @@ def test_top_file_and_content_split_load_with_habitats_scene_resolution():
     assert only.scene_ids == [ZUP]
     top_only = PointNavDataset.from_habitat(DATA_PATH, scenes_dir=SCENES_DIR, split="val", content_scenes=["room_yup"])
     assert top_only.scene_ids == [YUP] and len(top_only.episodes) == 3
+
+
+def _habitat_lab_reads(data_path, split, scenes_dir, content_scenes=("*",)):
+    from types import SimpleNamespace
+
+    cfg = SimpleNamespace(data_path=str(data_path), split=split, scenes_dir=None if scenes_dir is None
+                          else str(scenes_dir), content_scenes=list(content_scenes))
+    return habitat_pointnav.PointNavDatasetV1(cfg)
+
+
+@pytest.mark.parametrize("split, content", [("val", ("*",)), ("train", ("*",)), ("train", ("room_zup",)),
+                                            ("val", ("room_yup",))])
+def test_same_episodes_scenes_and_positions_as_habitat_labs_reader(split, content):
+    ref = _habitat_lab_reads(DATA_PATH, split, SCENES_DIR, content)
+    ours = PointNavDataset.from_habitat(DATA_PATH, scenes_dir=SCENES_DIR, split=split, content_scenes=content)
+    assert ours.scene_ids == ref.scene_ids
+    assert [(e.episode_id, e.scene_id) for e in ours.episodes] == [(r.episode_id, r.scene_id) for r in ref.episodes]
+    for e, r in zip(ours.episodes, ref.episodes):
+        # Habitat's (x, y, z) is our (x, -z, y); its radius and geodesic distance as they are
+        x, y, z = r.start_position
+        assert e.start_position == (x, -z, y)
+        gx, gy, gz = r.goals[0].position
+        assert e.goal == (gx, -gz, gy) and e.goal_radius == r.goals[0].radius
+        assert e.geodesic_distance == r.info["geodesic_distance"]
+
+
+def test_habitat_labs_reader_reads_what_the_project_writes(tmp_path):
+    shutil.copytree(SCENES_DIR, tmp_path / "scene_datasets")
+    for f in sorted(Path(scenes.SCENES_DIR, "episodes").glob("*/*.json.gz")):  # the shipped sets
+        ref = _habitat_lab_reads(f, None, None)
+        ours = ep.read(f)
+        assert [r.episode_id for r in ref.episodes] == [e.episode_id for e in ours]
+        for e, r in zip(ours, ref.episodes):
+            x, y, z = r.start_position
+            assert e.start_position == (x, -z, y) and r.goals[0].radius == 0.2
+    ds = _dataset("train")
+    out = ds.save(tmp_path / "v1" / "all" / "all.json.gz")
+    ref = _habitat_lab_reads(tmp_path / "v1" / "{split}" / "{split}.json.gz", "all", tmp_path / "scene_datasets")
+    assert sorted(Path(s).name for s in ref.scene_ids) == ["room_yup.glb", "room_zup.glb"]
+    assert all(Path(r.scene_id).is_file() for r in ref.episodes) and out.is_file()
 
 
 def test_heights_come_from_habitats_y():
