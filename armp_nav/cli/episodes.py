@@ -23,8 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "episodes",
         help="generate PointNav episodes for a scene (Habitat json.gz, Habitat's frame); 'convert' old files",
         description="Sample start/goal pairs on the scene's navmesh as habitat-lab's pointnav generator does "
-        "and write them as a Habitat PointNav .json.gz file. scene_id is the shipped scene's name or the "
-        "absolute path of the mesh file.",
+        "and write them as a Habitat PointNav .json.gz file in Habitat's frame (y-up, -z forward). scene_id is "
+        "the shipped scene's name or the absolute path of the mesh file. 'armp-nav episodes convert' rewrites "
+        "files of the old z-up dialect.",
     )
     p.add_argument("--scene", default="two_story_house", help="shipped scene name or mesh path")
     p.add_argument("--split", default="same_floor", choices=("same_floor", "cross_floor"))
@@ -43,7 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Read OLD in the project's old z-up dialect (positions z-up, start_rotation about +z) and "
         "write NEW in Habitat's frame (y-up, -z forward, start_rotation about +y, goal radius 0.2 where the old "
         "file had none), as habitat-lab's PointNavDatasetV1 reads it. The episodes are the same, positions "
-        "exactly; OLD is never modified.",
+        "exactly; OLD is left as it is unless NEW is OLD.",
     )
     c.add_argument("old", metavar="OLD", help="episode file in the old dialect (.json.gz or .json)")
     c.add_argument("new", metavar="NEW", help="file to write (may equal OLD to convert in place)")
