@@ -73,8 +73,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def write(path: str | Path, grid: Grid, spans: Spans, island: np.ndarray, settings: NavMeshSettings,
-          source: str) -> Path:
-    """Write a navmesh file (format 1), atomically (:func:`atomic_path`); returns the path written."""
+          source: str, meta: str | None = None) -> Path:
+    """Write a navmesh file (format 1), atomically (:func:`atomic_path`); returns the path written.
+
+    meta : an optional string stored as the extra member ``meta`` (the navmesh cache keeps
+        its key there, :mod:`navmesh.cache`); readers of format 1 ignore it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     g, s = grid, spans
@@ -91,8 +94,26 @@ def write(path: str | Path, grid: Grid, spans: Spans, island: np.ndarray, settin
             ceil=s.ceil.astype(np.float64),
             links=s.links.astype(np.int64),
             island=np.asarray(island).astype(np.int64),
+            **({} if meta is None else {"meta": np.array(str(meta))}),
         )
     return path
+
+
+def read_meta(path: str | Path) -> str | None:
+    """The ``meta`` string of a navmesh file written with one (None when it has none).
+    Reads only that member, with the checks of :func:`read` (no pickles, sizes checked);
+    anything unreadable raises :class:`~navmesh.errors.NavMeshFileError`."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            if "meta.npy" not in zf.namelist():
+                return None
+            meta = _read_member(zf, "meta")
+    except Exception as exc:  # zip, zlib and .npy header errors of a corrupt file, whatever their type
+        raise _fail(path, f"has no readable meta member: {type(exc).__name__}: {exc}") from exc
+    if meta.shape != () or meta.dtype.kind != "U":
+        raise _fail(path, "has a meta member that is not a string")
+    return str(meta)
 
 
 def _fail(path: Path, reason: str, cls=NavMeshFileError) -> NavMeshFileError:

@@ -116,18 +116,34 @@ def load(scene: SceneArg, up_axis: str | None = None) -> trimesh.Scene:
     return out
 
 
-def load_navmesh(scene: str | Path, up_axis: str | None = None) -> tuple[Any, dict]:
+#: part of every navmesh cache key of :func:`load_navmesh`: bump when :func:`load` changes what
+#: a file turns into (the up-axis rules, the conversion)
+LOADER_VERSION = "armp_nav.scenes.load/1"
+
+
+def load_navmesh(scene: str | Path, up_axis: str | None = None, *, settings: Any = None,
+                 cache_dir: str | Path | bool | None = None) -> tuple[Any, dict]:
     """``(navmesh.NavMesh, scene info)`` for ``scene``.
 
     A shipped name uses ``SCENES_DIR/<name>.navmesh`` when it exists, else bakes the
-    scene (its ``.glb`` if written, else the procedural build, both z-up) with the
-    default ``navmesh.NavMeshSettings``.  A ``.navmesh`` path is loaded; any other
-    path is read with :func:`load` (``up_axis`` as there) and baked.  Raises the
-    scene modules' typed errors for unknown names/paths.
+    scene (its ``.glb`` if written, else the procedural build, both z-up).  A ``.navmesh``
+    path is loaded.  Any other path is a mesh file: read with :func:`load` (``up_axis`` as
+    there) and baked once per (file bytes, settings, up_axis, bake code) into the navmesh
+    cache (:mod:`navmesh.cache`: ``cache_dir`` if given, else ``$ARMP_NAV_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/armp_nav/navmesh``; ``cache_dir=False`` or ``ARMP_NAV_CACHE_DIR=off``
+    bakes every time).  A cache hit reads no mesh, so it gives no :class:`UpAxisWarning`.
+
+    settings : ``navmesh.NavMeshSettings`` (default: the Aliengo defaults).
+    Raises the scene modules' typed errors for unknown names/paths; an unusable cache
+    entry is rebaked with a ``navmesh.cache.NavMeshCacheWarning``, never an error.
     """
     import navmesh
+    from navmesh.cache import NavMeshCache, file_digest, resolve_dir
 
     _check_up_axis(up_axis)
+    settings = navmesh.NavMeshSettings() if settings is None else settings
+    if not isinstance(settings, navmesh.NavMeshSettings):
+        raise SceneFileError(f"settings must be a navmesh.NavMeshSettings, got {type(settings).__name__}")
     if isinstance(scene, (str, Path)) and Path(scene).suffix == ".navmesh":
         return navmesh.NavMesh.load(scene), {"name": Path(scene).stem, "floors": [], "start": None, "goals": {}}
     if isinstance(scene, str) and scene in catalog.SHIPPED_SCENES:
@@ -137,9 +153,15 @@ def load_navmesh(scene: str | Path, up_axis: str | None = None) -> tuple[Any, di
             return navmesh.NavMesh.load(baked), info
         glb = catalog.SCENES_DIR / f"{scene}.glb"
         mesh = load(scene) if glb.is_file() else build(scene).scene
-        return navmesh.bake(mesh, navmesh.NavMeshSettings()), info
+        return navmesh.bake(mesh, settings), info
     info = catalog.load_info(scene)
-    return navmesh.bake(load(scene, up_axis), navmesh.NavMeshSettings()), info
+    path = catalog.resolve(scene)
+    directory = resolve_dir(cache_dir)
+    if directory is None:
+        return navmesh.bake(load(path, up_axis), settings), info
+    nm, _ = NavMeshCache(directory).get_or_bake(
+        file_digest(path), settings, up_axis, lambda: navmesh.bake(load(path, up_axis), settings), extra=LOADER_VERSION)
+    return nm, info
 
 
 def scene_floors(nm: Any, info: dict | None = None) -> list[tuple[str, float]]:
@@ -148,6 +170,7 @@ def scene_floors(nm: Any, info: dict | None = None) -> list[tuple[str, float]]:
 
 
 __all__ = [
+    "LOADER_VERSION",
     "SceneArg",
     "UP_AXES",
     "UpAxisWarning",

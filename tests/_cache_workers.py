@@ -1,0 +1,44 @@
+"""Process workers of tests/test_navmesh_cache.py (module-level so spawned processes import them)."""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+
+def write_loop(cache_dir: str, source: str, key: str, parts: dict, seconds: float) -> int:
+    """Rewrite the entry ``key`` with the navmesh file ``source`` for ``seconds``; returns the count."""
+    import navmesh
+    from navmesh.cache import NavMeshCache
+
+    nm = navmesh.NavMesh.load(source)
+    cache = NavMeshCache(cache_dir)
+    n = 0
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        cache.put(key, parts, nm)
+        n += 1
+    return n
+
+
+def read_loop(cache_dir: str, key: str, parts: dict, cells: int, seconds: float) -> tuple[int, int, list[str]]:
+    """Read the entry ``key`` for ``seconds``: (whole reads, misses, problems seen)."""
+    from navmesh.cache import NavMeshCache
+
+    cache = NavMeshCache(cache_dir)
+    ok = miss = 0
+    problems: list[str] = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            nm = cache.get(key, parts)
+        problems += [str(x.message) for x in w]
+        if nm is None:
+            miss += 1
+        elif nm.num_cells != cells:
+            problems.append(f"read {nm.num_cells} cells, expected {cells}")
+        else:
+            ok += 1
+    return ok, miss, problems
