@@ -167,3 +167,26 @@ def test_depth_options_are_checked():
         EnvConfig(normalize_depth=1)
     with pytest.raises(InvalidConfigError, match="renderer='rast' is not valid.*did you mean 'raster'"):
         EnvConfig(renderer="rast")
+
+
+def test_stable_baselines3_multi_input_policy_takes_the_spaces():
+    """Where Stable-Baselines3 is installed: ``rgb`` is an image to it, the rest are boxes it
+    flattens, and PPO's ``MultiInputPolicy`` trains a few steps on the env as it is."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.preprocessing import is_image_space
+
+    import armp_nav  # noqa: F401
+
+    env = gym.make("armp_nav/PointNav-v0", scene="obstacle_corridor", motion="teleport", width=64, height=64,
+                   normalize_depth=True, max_episode_steps=20)
+    try:
+        kinds = {k: is_image_space(s) for k, s in env.observation_space.spaces.items()}
+        assert kinds == {"rgb": True, "depth": False, "pointgoal_with_gps_compass": False, "proprio": False}
+        model = PPO("MultiInputPolicy", env, n_steps=16, batch_size=8, n_epochs=1, seed=0, device="cpu")
+        model.learn(total_timesteps=16)
+        action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+        assert env.action_space.contains(action)
+    finally:
+        env.close()
