@@ -37,6 +37,8 @@ BACKGROUND = 255
 #: barycentric slack of the coverage test: a pixel centre on an edge shared by two
 #: triangles is covered by one of them despite the rounding of the incremental sums
 _EPS = 1e-7
+#: triangles per run whose bounds are tested against the view before its triangles are
+CHUNK = 64
 
 
 def face_intensity(normals: np.ndarray) -> np.ndarray:
@@ -116,6 +118,11 @@ class RasterScene:
         self.tex_offset = np.cumsum([0] + sizes[:-1]).astype(np.int64) if textures else np.zeros(0, np.int64)
         self.tex_w = np.array([t.shape[1] for t in textures], np.int64)
         self.tex_h = np.array([t.shape[0] for t in textures], np.int64)
+        m = -(-f // CHUNK)
+        self.boxes = np.zeros((m, 2, 3))
+        for k in range(m):
+            run = self.tris[k * CHUNK:(k + 1) * CHUNK].reshape(-1, 3)
+            self.boxes[k, 0], self.boxes[k, 1] = run.min(axis=0), run.max(axis=0)
         self.tex_data = (np.concatenate([t.reshape(-1) for t in textures]) if textures else np.zeros(1)).astype(np.uint8)
 
 
@@ -218,30 +225,32 @@ def _draw(px, py, iz, uu, vv, w, h, tri, flat, mult, tex, intensity, tex_data, t
 
 
 @numba.njit(**_JIT)
-def render_views(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+def render_views(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h, boxes,
                  eyes, rots, fx, fy, near, far, rgb_out, depth_out):
     """Frames of k cameras: ``eyes`` (k, 3) world, ``rots`` (k, 3, 3) rows = the camera's
     right, up and forward axes in world; fx, fy the projection's x and y scale (ndc per
     unit of x / z).  Faces whose normal points away from the eye are culled, as
-    TinyRenderer culls them.  Writes ``rgb_out`` (k, h, w, 3) uint8 and ``depth_out``
+    TinyRenderer culls them; ``boxes`` (m, 2, 3) are the bounds of each run of
+    :data:`CHUNK` consecutive triangles, skipped whole when outside the view (the
+    triangles keep their order, so depth ties resolve as without).  Writes ``rgb_out`` (k, h, w, 3) uint8 and ``depth_out``
     (k, h, w) float32 (z-depth, m; ``far`` where nothing is drawn)."""
     for c in range(eyes.shape[0]):
-        _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+        _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h, boxes,
                     eyes, rots, fx, fy, near, far, rgb_out, depth_out)
 
 
 @numba.njit(parallel=True, **_JIT)
-def render_views_parallel(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+def render_views_parallel(tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h, boxes,
                           eyes, rots, fx, fy, near, far, rgb_out, depth_out):
     """:func:`render_views` with the cameras spread over numba's threads (each frame is
     drawn by one thread alone, so the frames are the same bits)."""
     for c in numba.prange(eyes.shape[0]):
-        _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+        _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h, boxes,
                     eyes, rots, fx, fy, near, far, rgb_out, depth_out)
 
 
 @numba.njit(**_JIT)
-def _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+def _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h, boxes,
                 eyes, rots, fx, fy, near, far, rgb_out, depth_out):
     h, w = rgb_out.shape[1], rgb_out.shape[2]
     nt = tris.shape[0]
@@ -260,61 +269,93 @@ def _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_
     izbuf[:] = 0.0
     ex, ey, ez = eyes[c, 0], eyes[c, 1], eyes[c, 2]
     r = rots[c]
-    for i in range(nt):
-        if (normals[i, 0] * (tris[i, 0, 0] - ex) + normals[i, 1] * (tris[i, 0, 1] - ey)
-                + normals[i, 2] * (tris[i, 0, 2] - ez)) >= 0.0:
-            continue  # back face
-        zmin = np.inf
-        zmax = -np.inf
-        for j in range(3):
-            dx = tris[i, j, 0] - ex
-            dy = tris[i, j, 1] - ey
-            dz = tris[i, j, 2] - ez
-            for a in range(3):
-                src[j, a] = r[a, 0] * dx + r[a, 1] * dy + r[a, 2] * dz
-            zmin = min(zmin, src[j, 2])
-            zmax = max(zmax, src[j, 2])
-        if zmax < near or zmin > far:
+    for ch in range(boxes.shape[0]):
+        if _box_outside(boxes[ch], ex, ey, ez, r, fx, fy, near, far):
             continue
-        # frustum: all corners beyond one side plane (|x| <= z / fx, |y| <= z / fy)
-        if (src[0, 0] * fx > src[0, 2] and src[1, 0] * fx > src[1, 2] and src[2, 0] * fx > src[2, 2]) or \
-           (-src[0, 0] * fx > src[0, 2] and -src[1, 0] * fx > src[1, 2] and -src[2, 0] * fx > src[2, 2]) or \
-           (src[0, 1] * fy > src[0, 2] and src[1, 1] * fy > src[1, 2] and src[2, 1] * fy > src[2, 2]) or \
-           (-src[0, 1] * fy > src[0, 2] and -src[1, 1] * fy > src[1, 2] and -src[2, 1] * fy > src[2, 2]):
-            continue
-        # clip at the near plane (Sutherland-Hodgman on z >= near): 3 or 4 corners
-        m = 0
-        for j in range(3):
-            jn = (j + 1) % 3
-            za, zb = src[j, 2], src[jn, 2]
-            if za >= near:
-                for a in range(3):
-                    cam[m, a] = src[j, a]
-                cuv[m, 0] = uv[i, j, 0]
-                cuv[m, 1] = uv[i, j, 1]
-                m += 1
-            if (za >= near) != (zb >= near):
-                s = (near - za) / (zb - za)
-                for a in range(3):
-                    cam[m, a] = src[j, a] + s * (src[jn, a] - src[j, a])
-                cuv[m, 0] = uv[i, j, 0] + s * (uv[i, jn, 0] - uv[i, j, 0])
-                cuv[m, 1] = uv[i, j, 1] + s * (uv[i, jn, 1] - uv[i, j, 1])
-                m += 1
-        for f in range(m - 2):  # a fan: (0, 1, 2), (0, 2, 3)
-            for q in range(3):
-                j = 0 if q == 0 else f + q
-                z = cam[j, 2]
-                px[q] = 0.5 * w * (cam[j, 0] * fx / z) + 0.5 * w
-                py[q] = 0.5 * h * (cam[j, 1] * fy / z) + 0.5 * h
-                iz[q] = 1.0 / z
-                uu[q] = cuv[j, 0]
-                vv[q] = cuv[j, 1]
-            _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
-                  izmin, izmax, rgb, izbuf)
+        for i in range(ch * CHUNK, min(nt, (ch + 1) * CHUNK)):
+            _triangle(i, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+                      ex, ey, ez, r, fx, fy, near, far, w, h, cam, cuv, px, py, iz, uu, vv, src, izmin, izmax,
+                      rgb, izbuf)
     d = depth_out[c]
     for y in range(h):
         for x in range(w):
             d[y, x] = far if izbuf[y, x] <= 0.0 else min(far, 1.0 / izbuf[y, x])
+
+
+@numba.njit(**_JIT)
+def _box_outside(box, ex, ey, ez, r, fx, fy, near, far):
+    """Whether all 8 corners of an axis-aligned box lie beyond one plane of the view frustum."""
+    n0 = n1 = n2 = n3 = n4 = n5 = 0
+    for k in range(8):
+        dx = (box[1, 0] if k & 1 else box[0, 0]) - ex
+        dy = (box[1, 1] if k & 2 else box[0, 1]) - ey
+        dz = (box[1, 2] if k & 4 else box[0, 2]) - ez
+        x = r[0, 0] * dx + r[0, 1] * dy + r[0, 2] * dz
+        y = r[1, 0] * dx + r[1, 1] * dy + r[1, 2] * dz
+        z = r[2, 0] * dx + r[2, 1] * dy + r[2, 2] * dz
+        n0 += z < near
+        n1 += z > far
+        n2 += x * fx > z
+        n3 += -x * fx > z
+        n4 += y * fy > z
+        n5 += -y * fy > z
+    return n0 == 8 or n1 == 8 or n2 == 8 or n3 == 8 or n4 == 8 or n5 == 8
+
+
+@numba.njit(**_JIT)
+def _triangle(i, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
+              ex, ey, ez, r, fx, fy, near, far, w, h, cam, cuv, px, py, iz, uu, vv, src, izmin, izmax, rgb, izbuf):
+    """Cull, transform, clip and draw triangle ``i``."""
+    if (normals[i, 0] * (tris[i, 0, 0] - ex) + normals[i, 1] * (tris[i, 0, 1] - ey)
+            + normals[i, 2] * (tris[i, 0, 2] - ez)) >= 0.0:
+        return  # back face
+    zmin = np.inf
+    zmax = -np.inf
+    for j in range(3):
+        dx = tris[i, j, 0] - ex
+        dy = tris[i, j, 1] - ey
+        dz = tris[i, j, 2] - ez
+        for a in range(3):
+            src[j, a] = r[a, 0] * dx + r[a, 1] * dy + r[a, 2] * dz
+        zmin = min(zmin, src[j, 2])
+        zmax = max(zmax, src[j, 2])
+    if zmax < near or zmin > far:
+        return
+    # frustum: all corners beyond one side plane (|x| <= z / fx, |y| <= z / fy)
+    if (src[0, 0] * fx > src[0, 2] and src[1, 0] * fx > src[1, 2] and src[2, 0] * fx > src[2, 2]) or \
+       (-src[0, 0] * fx > src[0, 2] and -src[1, 0] * fx > src[1, 2] and -src[2, 0] * fx > src[2, 2]) or \
+       (src[0, 1] * fy > src[0, 2] and src[1, 1] * fy > src[1, 2] and src[2, 1] * fy > src[2, 2]) or \
+       (-src[0, 1] * fy > src[0, 2] and -src[1, 1] * fy > src[1, 2] and -src[2, 1] * fy > src[2, 2]):
+        return
+    # clip at the near plane (Sutherland-Hodgman on z >= near): 3 or 4 corners
+    m = 0
+    for j in range(3):
+        jn = (j + 1) % 3
+        za, zb = src[j, 2], src[jn, 2]
+        if za >= near:
+            for a in range(3):
+                cam[m, a] = src[j, a]
+            cuv[m, 0] = uv[i, j, 0]
+            cuv[m, 1] = uv[i, j, 1]
+            m += 1
+        if (za >= near) != (zb >= near):
+            s = (near - za) / (zb - za)
+            for a in range(3):
+                cam[m, a] = src[j, a] + s * (src[jn, a] - src[j, a])
+            cuv[m, 0] = uv[i, j, 0] + s * (uv[i, jn, 0] - uv[i, j, 0])
+            cuv[m, 1] = uv[i, j, 1] + s * (uv[i, jn, 1] - uv[i, j, 1])
+            m += 1
+    for f in range(m - 2):  # a fan: (0, 1, 2), (0, 2, 3)
+        for q in range(3):
+            j = 0 if q == 0 else f + q
+            z = cam[j, 2]
+            px[q] = 0.5 * w * (cam[j, 0] * fx / z) + 0.5 * w
+            py[q] = 0.5 * h * (cam[j, 1] * fy / z) + 0.5 * h
+            iz[q] = 1.0 / z
+            uu[q] = cuv[j, 0]
+            vv[q] = cuv[j, 1]
+        _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
+              izmin, izmax, rgb, izbuf)
 
 
 class RasterRenderer:
@@ -354,7 +395,7 @@ class RasterRenderer:
         sc = self.scene
         kernel = render_views_parallel if (self.parallel and len(eyes) > 1) else render_views
         kernel(sc.tris, sc.normals, sc.flat, sc.mult, sc.tex, sc.uv, sc.intensity, sc.tex_data, sc.tex_offset, sc.tex_w,
-                     sc.tex_h, eyes, rots, self.fx, self.fy, NEAR_PLANE, self.max_depth, rgb, dep)
+                     sc.tex_h, sc.boxes, eyes, rots, self.fx, self.fy, NEAR_PLANE, self.max_depth, rgb, dep)
         return rgb, (dep[..., None] if depth else None)
 
     def view(self, eye, forward, up, depth: bool = True):
