@@ -273,9 +273,56 @@ def _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_
         if _box_outside(boxes[ch], ex, ey, ez, r, fx, fy, near, far):
             continue
         for i in range(ch * CHUNK, min(nt, (ch + 1) * CHUNK)):
-            _triangle(i, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
-                      ex, ey, ez, r, fx, fy, near, far, w, h, cam, cuv, px, py, iz, uu, vv, src, izmin, izmax,
-                      rgb, izbuf)
+            if (normals[i, 0] * (tris[i, 0, 0] - ex) + normals[i, 1] * (tris[i, 0, 1] - ey)
+                    + normals[i, 2] * (tris[i, 0, 2] - ez)) >= 0.0:
+                continue  # back face
+            zmin = np.inf
+            zmax = -np.inf
+            for j in range(3):
+                dx = tris[i, j, 0] - ex
+                dy = tris[i, j, 1] - ey
+                dz = tris[i, j, 2] - ez
+                for a in range(3):
+                    src[j, a] = r[a, 0] * dx + r[a, 1] * dy + r[a, 2] * dz
+                zmin = min(zmin, src[j, 2])
+                zmax = max(zmax, src[j, 2])
+            if zmax < near or zmin > far:
+                continue
+            # frustum: all corners beyond one side plane (|x| <= z / fx, |y| <= z / fy)
+            if (src[0, 0] * fx > src[0, 2] and src[1, 0] * fx > src[1, 2] and src[2, 0] * fx > src[2, 2]) or \
+               (-src[0, 0] * fx > src[0, 2] and -src[1, 0] * fx > src[1, 2] and -src[2, 0] * fx > src[2, 2]) or \
+               (src[0, 1] * fy > src[0, 2] and src[1, 1] * fy > src[1, 2] and src[2, 1] * fy > src[2, 2]) or \
+               (-src[0, 1] * fy > src[0, 2] and -src[1, 1] * fy > src[1, 2] and -src[2, 1] * fy > src[2, 2]):
+                continue
+            # clip at the near plane (Sutherland-Hodgman on z >= near): 3 or 4 corners
+            m = 0
+            for j in range(3):
+                jn = (j + 1) % 3
+                za, zb = src[j, 2], src[jn, 2]
+                if za >= near:
+                    for a in range(3):
+                        cam[m, a] = src[j, a]
+                    cuv[m, 0] = uv[i, j, 0]
+                    cuv[m, 1] = uv[i, j, 1]
+                    m += 1
+                if (za >= near) != (zb >= near):
+                    s = (near - za) / (zb - za)
+                    for a in range(3):
+                        cam[m, a] = src[j, a] + s * (src[jn, a] - src[j, a])
+                    cuv[m, 0] = uv[i, j, 0] + s * (uv[i, jn, 0] - uv[i, j, 0])
+                    cuv[m, 1] = uv[i, j, 1] + s * (uv[i, jn, 1] - uv[i, j, 1])
+                    m += 1
+            for f in range(m - 2):  # a fan: (0, 1, 2), (0, 2, 3)
+                for q in range(3):
+                    j = 0 if q == 0 else f + q
+                    z = cam[j, 2]
+                    px[q] = 0.5 * w * (cam[j, 0] * fx / z) + 0.5 * w
+                    py[q] = 0.5 * h * (cam[j, 1] * fy / z) + 0.5 * h
+                    iz[q] = 1.0 / z
+                    uu[q] = cuv[j, 0]
+                    vv[q] = cuv[j, 1]
+                _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
+                      izmin, izmax, rgb, izbuf)
     d = depth_out[c]
     for y in range(h):
         for x in range(w):
@@ -300,62 +347,6 @@ def _box_outside(box, ex, ey, ez, r, fx, fy, near, far):
         n4 += y * fy > z
         n5 += -y * fy > z
     return n0 == 8 or n1 == 8 or n2 == 8 or n3 == 8 or n4 == 8 or n5 == 8
-
-
-@numba.njit(**_JIT)
-def _triangle(i, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_offset, tex_w, tex_h,
-              ex, ey, ez, r, fx, fy, near, far, w, h, cam, cuv, px, py, iz, uu, vv, src, izmin, izmax, rgb, izbuf):
-    """Cull, transform, clip and draw triangle ``i``."""
-    if (normals[i, 0] * (tris[i, 0, 0] - ex) + normals[i, 1] * (tris[i, 0, 1] - ey)
-            + normals[i, 2] * (tris[i, 0, 2] - ez)) >= 0.0:
-        return  # back face
-    zmin = np.inf
-    zmax = -np.inf
-    for j in range(3):
-        dx = tris[i, j, 0] - ex
-        dy = tris[i, j, 1] - ey
-        dz = tris[i, j, 2] - ez
-        for a in range(3):
-            src[j, a] = r[a, 0] * dx + r[a, 1] * dy + r[a, 2] * dz
-        zmin = min(zmin, src[j, 2])
-        zmax = max(zmax, src[j, 2])
-    if zmax < near or zmin > far:
-        return
-    # frustum: all corners beyond one side plane (|x| <= z / fx, |y| <= z / fy)
-    if (src[0, 0] * fx > src[0, 2] and src[1, 0] * fx > src[1, 2] and src[2, 0] * fx > src[2, 2]) or \
-       (-src[0, 0] * fx > src[0, 2] and -src[1, 0] * fx > src[1, 2] and -src[2, 0] * fx > src[2, 2]) or \
-       (src[0, 1] * fy > src[0, 2] and src[1, 1] * fy > src[1, 2] and src[2, 1] * fy > src[2, 2]) or \
-       (-src[0, 1] * fy > src[0, 2] and -src[1, 1] * fy > src[1, 2] and -src[2, 1] * fy > src[2, 2]):
-        return
-    # clip at the near plane (Sutherland-Hodgman on z >= near): 3 or 4 corners
-    m = 0
-    for j in range(3):
-        jn = (j + 1) % 3
-        za, zb = src[j, 2], src[jn, 2]
-        if za >= near:
-            for a in range(3):
-                cam[m, a] = src[j, a]
-            cuv[m, 0] = uv[i, j, 0]
-            cuv[m, 1] = uv[i, j, 1]
-            m += 1
-        if (za >= near) != (zb >= near):
-            s = (near - za) / (zb - za)
-            for a in range(3):
-                cam[m, a] = src[j, a] + s * (src[jn, a] - src[j, a])
-            cuv[m, 0] = uv[i, j, 0] + s * (uv[i, jn, 0] - uv[i, j, 0])
-            cuv[m, 1] = uv[i, j, 1] + s * (uv[i, jn, 1] - uv[i, j, 1])
-            m += 1
-    for f in range(m - 2):  # a fan: (0, 1, 2), (0, 2, 3)
-        for q in range(3):
-            j = 0 if q == 0 else f + q
-            z = cam[j, 2]
-            px[q] = 0.5 * w * (cam[j, 0] * fx / z) + 0.5 * w
-            py[q] = 0.5 * h * (cam[j, 1] * fy / z) + 0.5 * h
-            iz[q] = 1.0 / z
-            uu[q] = cuv[j, 0]
-            vv[q] = cuv[j, 1]
-        _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
-              izmin, izmax, rgb, izbuf)
 
 
 class RasterRenderer:
