@@ -143,3 +143,22 @@ def test_flat_colour_fallback(tmp_path, renderer):
     rgb = render(s, renderer)
     want = np.floor(np.floor(255 * intensity((-1, 0, 0))) * np.array([30, 160, 90]) / 255.0)
     assert_quarters(rgb, {c: want for c in CENTRES})
+
+
+def test_surfaces_sharing_a_texture_share_one_copy(tmp_path):
+    """Two quads with one material (a scan's texture atlas): one texture array in the
+    rasteriser, one PNG for pybullet, and both quads drawn with it."""
+    from armp_nav.sim.raster import RasterScene
+    from armp_nav.sim.render import scene_obj_files
+
+    v, f, uv = quad_geometry()
+    mat = trimesh.visual.material.PBRMaterial(baseColorTexture=checker_image())
+    s = trimesh.Scene()
+    for k, dy in enumerate((0.0, 3.0)):
+        m = trimesh.Trimesh(v + [0.0, dy, 0.0], f, process=False, visual=trimesh.visual.TextureVisuals(uv=uv, material=mat))
+        s.add_geometry(m, geom_name=f"q{k}", node_name=f"q{k}")
+    assert len(RasterScene(s).tex_w) == 1
+    parts = [p for p in scene_obj_files(s) if p.texture is not None]
+    assert len(parts) == 2 and parts[0].texture == parts[1].texture
+    for renderer in RENDERERS:
+        assert_quarters(render(s, renderer), {c: expected(CHECKER[c]) for c in CENTRES})

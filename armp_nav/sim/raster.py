@@ -89,11 +89,14 @@ class RasterScene:
                 n = len(s.faces)
                 add(s.vertices, s.faces, palette[index[start:start + n]].astype(float), np.ones((n, 3)), -1, None)
                 start += n
+        slot: dict[int, int] = {}  # one copy of a texture that several surfaces share
         for s in images:
             n = len(s.faces)
-            add(s.vertices, s.faces, np.zeros((n, 3)), np.tile(np.asarray(s.rgba, float)[:3], (n, 1)), len(textures),
-                s.uv)
-            textures.append(s.texture)
+            if id(s.texture) not in slot:
+                slot[id(s.texture)] = len(textures)
+                textures.append(s.texture)
+            add(s.vertices, s.faces, np.zeros((n, 3)), np.tile(np.asarray(s.rgba, float)[:3], (n, 1)),
+                slot[id(s.texture)], s.uv)
         if tris:
             self.tris = np.ascontiguousarray(np.concatenate(tris), np.float64)
         else:

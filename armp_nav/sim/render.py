@@ -154,17 +154,23 @@ def _obj_parts(surfs: list[Surface]) -> list[ObjPart]:
         out.append(ObjPart(path, np.array(color)))
     if textured:
         out.append(_textured_part(folder, textured))
+    pngs: dict[int, Path] = {}  # one PNG of a texture that several surfaces share
     for k, s in enumerate(images):
-        out.append(_image_part(folder, k, s))
+        out.append(_image_part(folder, k, s, pngs))
     return out
 
 
-def _image_part(folder: Path, k: int, s: Surface) -> ObjPart:
-    """One image-textured surface as ``image<k>.obj`` (a ``vt`` per vertex) + ``image<k>.png``."""
-    path, png = folder / f"image{k:03d}.obj", folder / f"image{k:03d}.png"
-    if not (path.is_file() and png.is_file()):
+def _image_part(folder: Path, k: int, s: Surface, pngs: dict) -> ObjPart:
+    """One image-textured surface as ``image<k>.obj`` (a ``vt`` per vertex) + ``image<j>.png``
+    (``j``: the first surface with that texture)."""
+    path = folder / f"image{k:03d}.obj"
+    png = pngs.setdefault(id(s.texture), folder / f"image{k:03d}.png")
+    if not png.is_file():
         import cv2
 
+        folder.mkdir(parents=True, exist_ok=True)
+        _write_atomic(png, lambda p: cv2.imwrite(str(p), s.texture[:, :, ::-1]))
+    if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True)
         v, f = s.vertices, s.faces
         e1 = v[f[:, 1]] - v[f[:, 0]]
@@ -176,7 +182,6 @@ def _image_part(folder: Path, k: int, s: Surface) -> ObjPart:
         lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in nrm]
         lines += [f"f {a + 1}/{a + 1}/{j + 1} {b + 1}/{b + 1}/{j + 1} {c + 1}/{c + 1}/{j + 1}"
                   for j, (a, b, c) in enumerate(f)]
-        _write_atomic(png, lambda p: cv2.imwrite(str(p), s.texture[:, :, ::-1]))
         _write_atomic(path, lambda p: p.write_text("\n".join(lines) + "\n"))
     return ObjPart(path, np.asarray(s.rgba, float), png)
 
@@ -242,12 +247,15 @@ class SceneRenderer:
             self._try_egl()
         self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
         self.surfaces = surfaces(scene)
+        textures: dict[Path, int] = {}
         for part in _obj_parts(self.surfaces):
             vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(part.path), rgbaColor=[float(c) for c in part.rgba],
                                       physicsClientId=self.cid)
             body = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vs, physicsClientId=self.cid)
             if part.texture is not None:
-                tex = pb.loadTexture(str(part.texture), physicsClientId=self.cid)
+                if part.texture not in textures:
+                    textures[part.texture] = pb.loadTexture(str(part.texture), physicsClientId=self.cid)
+                tex = textures[part.texture]
                 pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.cid)
         self.robot = pb.loadURDF(urdf_path(), [0, 0, 0], [0, 0, 0, 1], useFixedBase=True, physicsClientId=self.cid)
         names = {pb.getJointInfo(self.robot, j, physicsClientId=self.cid)[1].decode(): j

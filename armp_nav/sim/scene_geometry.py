@@ -62,14 +62,26 @@ def _image_rgb(image) -> np.ndarray | None:
     return np.ascontiguousarray(a)
 
 
-def _texture(vis) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(uv (v, 2), image (h, w, 3) uint8, multiplier rgba (4,) 0..1) of a textured visual, or None."""
+def _cached_rgb(image, images: dict) -> np.ndarray | None:
+    if image is None:
+        return None
+    key = id(image)
+    if key not in images:
+        images[key] = (image, _image_rgb(image))  # the object kept alive: its id stays unique
+    return images[key][1]
+
+
+def _texture(vis, images: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(uv (v, 2), image (h, w, 3) uint8, multiplier rgba (4,) 0..1) of a textured visual, or
+    None.  ``images`` maps ``id`` of an image object already converted to its array, so
+    that geometries sharing a texture (a scan's atlas) share one array."""
+    images = {} if images is None else images
     uv = getattr(vis, "uv", None)
     mat = getattr(vis, "material", None)
     if uv is None or mat is None:
         return None
     if hasattr(mat, "baseColorTexture"):  # PBRMaterial (glTF)
-        image = _image_rgb(mat.baseColorTexture)
+        image = _cached_rgb(mat.baseColorTexture, images)
         factor = getattr(mat, "baseColorFactor", None)
         rgba = np.ones(4) if factor is None else np.asarray(factor, float).reshape(-1)[:4]
         if factor is not None and rgba.max() > 1.0:  # trimesh keeps it as uint8
@@ -77,7 +89,7 @@ def _texture(vis) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         if len(rgba) == 3:
             rgba = np.append(rgba, 1.0)
     else:  # SimpleMaterial (OBJ + MTL map_Kd)
-        image = _image_rgb(getattr(mat, "image", None))
+        image = _cached_rgb(getattr(mat, "image", None), images)
         rgba = np.ones(4)
     if image is None:
         return None
@@ -119,8 +131,9 @@ def transform(v: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def surfaces(scene) -> list[Surface]:
     """The :class:`Surface` of every triangle geometry of a (z-up) ``trimesh.Scene``, in the
-    scene graph's order."""
+    scene graph's order.  Surfaces whose materials share an image share its array."""
     out = []
+    images: dict = {}
     for node in scene.graph.nodes_geometry:
         t, name = scene.graph[node]
         g = scene.geometry[name]
@@ -128,7 +141,7 @@ def surfaces(scene) -> list[Surface]:
             continue
         v = transform(np.asarray(g.vertices, float), t)
         f = np.asarray(g.faces, np.int64)
-        tex = _texture(g.visual) if getattr(g.visual, "kind", None) == "texture" else None
+        tex = _texture(g.visual, images) if getattr(g.visual, "kind", None) == "texture" else None
         if tex is not None and len(tex[0]) == len(v):
             uv, image, rgba = tex
             out.append(Surface(v, f, rgba, uv, image))
