@@ -152,6 +152,15 @@ def test_env_depth_normalized_and_spaces_checked():
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
             check_env(norm.unwrapped)
+            # gymnasium's observation wrappers take the Dict as it is
+            from gymnasium.wrappers import FilterObservation, FlattenObservation, RecordEpisodeStatistics
+
+            flat = FlattenObservation(norm)
+            o, _ = flat.reset(seed=3)
+            assert flat.observation_space.contains(o) and o.dtype == np.float32
+            cams = RecordEpisodeStatistics(FilterObservation(norm, ["rgb", "depth"]))
+            o, *_ = cams.step(cams.action_space.sample())
+            assert set(o) == {"rgb", "depth"} and cams.observation_space.contains(o)
         assert not w, [str(x.message) for x in w]
     finally:
         raw.close()
