@@ -186,6 +186,29 @@ def test_the_fixture_is_what_its_script_writes(tmp_path):
     assert sum((ROOT / rel).stat().st_size for rel in ours) < 64_000  # tens of KB
 
 
+def test_the_scene_dataset_config_an_episode_names_gives_the_up_axis(tmp_path):
+    from armp_nav.datasets.pointnav import DatasetWarning
+
+    root = tmp_path / "data"
+    shutil.copytree(ROOT, root)
+    (root / "scene_datasets" / "fixture" / "room_zup.stage_config.json").unlink()
+    content = root / "datasets/pointnav/fixture/v1/train/content/room_zup.json.gz"
+    doc = json.loads(gzip.decompress(content.read_bytes()))
+    for d in doc["episodes"]:  # HM3D-style: the episodes name their scene dataset config
+        d["scene_dataset_config"] = "./data/scene_datasets/fixture.scene_dataset_config.json"
+    content.write_bytes(gzip.compress(json.dumps(doc).encode()))
+    top = root / "datasets/pointnav/fixture/v1/train/train.json.gz"
+    ds = PointNavDataset.from_habitat(top, scenes_dir=root / "scene_datasets")
+    sid = str(root / "scene_datasets" / "fixture" / "room_zup.glb")
+    with pytest.warns(DatasetWarning, match="fixture.scene_dataset_config.json"):
+        assert ds.scene_up_axis(sid) is None  # named but nowhere: said, then the option
+    (root / "scene_datasets" / "fixture.scene_dataset_config.json").write_text(json.dumps(
+        {"stages": {"default_attributes": {"up": [0, 0, 1], "front": [0, 1, 0]}}}))
+    ds = PointNavDataset.from_habitat(top, scenes_dir=root / "scene_datasets")
+    assert ds.scene_up_axis(sid) == "z"
+    ds.validate_scene(sid, navmesh.bake(scenes.load(sid, up_axis="z"), navmesh.NavMeshSettings()))
+
+
 # ---------------------------------------------------------------------------------- validation errors
 def _with_episode(tmp_path, d):
     root = tmp_path / "data"

@@ -17,6 +17,8 @@ from typing import Any
 
 _NAMES = {
     "PointNavDataset": "armp_nav.datasets.pointnav",
+    "DatasetWarning": "armp_nav.datasets.pointnav",
+    "resolve_scene_id": "armp_nav.datasets.pointnav",
     "DEFAULT_SCENE_PATH_PREFIX": "armp_nav.datasets.pointnav",
     "CONTENT_SCENES_PATH": "armp_nav.datasets.pointnav",
     "EpisodeIterator": "armp_nav.datasets.iterator",

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
@@ -37,6 +38,10 @@ CONTENT_SCENES_PATH = "{data_path}/content/{scene}.json.gz"
 ALL_SCENES_MASK = "*"
 #: accepted ``scene_up_axis`` options (as :func:`armp_nav.scenes.load`'s ``up_axis``)
 UP_AXIS_OPTIONS: tuple[str | None, ...] = (None, "y", "z", "auto")
+
+
+class DatasetWarning(UserWarning):
+    """Something in a dataset could not be used as habitat would (e.g. a named config is missing)."""
 
 
 def resolve_scene_id(scene_id: str, scenes_dir: str | Path | None) -> str:
@@ -186,9 +191,33 @@ class PointNavDataset:
         if scene_id not in self._up_cache:
             axis = None
             if scene_id not in _shipped() or Path(scene_id).is_file():
-                axis = stage_up_axis(scene_id, self.scenes_dir)
+                axis = stage_up_axis(scene_id, self.scenes_dir, self._dataset_config(scene_id))
             self._up_cache[scene_id] = axis if axis is not None else self._up_option
         return self._up_cache[scene_id]
+
+    def _dataset_config(self, scene_id: str) -> Path | None:
+        """The scene dataset config the episodes of ``scene_id`` name (``scene_dataset_config``,
+        habitat-lab's field; ``"default"``: none), found as written or, like ``scene_id``,
+        under ``scenes_dir``; a named config that is nowhere warns (:class:`DatasetWarning`)."""
+        named = sorted({str(e.extra.get("habitat", {}).get("scene_dataset_config", "default"))
+                        for e in self._by_scene[scene_id]} - {"default", ""})
+        if not named:
+            return None
+        if len(named) > 1:
+            raise DatasetError(f"dataset {str(self.path)!r}: the episodes of scene {scene_id!r} name different "
+                               f"scene dataset configs {named}; expected one")
+        given = named[0]
+        tries = [Path(given)]
+        if self.scenes_dir is not None:
+            rel = given[2:] if given.startswith("./") else given
+            tries.append(Path(resolve_scene_id(rel, self.scenes_dir)))
+        for t in tries:
+            if t.is_file():
+                return t
+        warnings.warn(f"dataset {str(self.path)!r}: scene dataset config {given!r} named by the episodes of "
+                      f"{scene_id!r} is not at {[str(t) for t in tries]}; the scene's up axis comes from stage "
+                      "configs beside it or the scene_up_axis option instead", DatasetWarning, stacklevel=3)
+        return None
 
     def validate_scene(self, scene_id: str, navmesh: Any) -> None:
         """Every episode on ``scene_id`` must start and end on ``navmesh``, start and goal on
@@ -244,5 +273,5 @@ def _resolve(eps: list[ep.Episode], source: Path, scenes_dir: str | Path | None)
     return out
 
 
-__all__ = ["PointNavDataset", "resolve_scene_id", "DEFAULT_SCENE_PATH_PREFIX", "CONTENT_SCENES_PATH",
+__all__ = ["PointNavDataset", "DatasetWarning", "resolve_scene_id", "DEFAULT_SCENE_PATH_PREFIX", "CONTENT_SCENES_PATH",
            "ALL_SCENES_MASK", "UP_AXIS_OPTIONS"]

@@ -104,16 +104,20 @@ def dataset_configs_for(scene: Path, scenes_dir: str | Path | None) -> list[Path
     return out
 
 
-def stage_up_axis(scene: str | Path, scenes_dir: str | Path | None = None) -> str | None:
+def stage_up_axis(scene: str | Path, scenes_dir: str | Path | None = None,
+                  dataset_config: str | Path | None = None) -> str | None:
     """``"y"`` / ``"z"`` from the habitat configs that describe mesh ``scene``, or None when
-    it has none.  Precedence as habitat-sim's: the stage's own config, then the nearest
-    scene dataset config's ``stages.default_attributes``; a stage config naming neither
-    ``up`` nor ``front`` has habitat's default frame (``"y"``)."""
+    it has none.  Precedence as habitat-sim's: the stage's own config, then the scene
+    dataset config's ``stages.default_attributes`` (``dataset_config``, the episode's
+    ``scene_dataset_config``, when given; else the nearest one found from the mesh's folder
+    up to ``scenes_dir``); a stage config naming neither ``up`` nor ``front`` has habitat's
+    default frame (``"y"``)."""
     path = Path(scene)
     cfg = stage_config_for(path)
     own = _frame_keys(_read_json(cfg)) if cfg is not None else None
     defaults = None
-    for dcfg in dataset_configs_for(path, scenes_dir):
+    candidates = [Path(dataset_config)] if dataset_config is not None else dataset_configs_for(path, scenes_dir)
+    for dcfg in candidates:
         stages = _read_json(dcfg).get("stages")
         keys = _frame_keys(stages.get("default_attributes")) if isinstance(stages, dict) else None
         if keys is not None:
