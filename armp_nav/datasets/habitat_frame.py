@@ -74,6 +74,18 @@ def position_to_habitat(p: Any) -> np.ndarray:
     return np.stack([a[..., 0], a[..., 2], -a[..., 1]], axis=-1)
 
 
+def point_from_habitat(p: Any) -> tuple[float, float, float]:
+    """One Habitat position (3 numbers) -> ours as a tuple, exactly :func:`position_from_habitat`."""
+    x, y, z = (float(v) for v in p)
+    return (x, -z, y)
+
+
+def point_to_habitat(p: Any) -> tuple[float, float, float]:
+    """One position (ours) -> Habitat's frame as a tuple, exactly :func:`position_to_habitat`."""
+    x, y, z = (float(v) for v in p)
+    return (x, z, -y)
+
+
 def _quat_values(q: Any) -> list[float]:
     if isinstance(q, (str, bytes)) or not hasattr(q, "__len__"):
         raise ValueError(f"start_rotation must be 4 numbers (x, y, z, w), got {q!r}")
@@ -84,7 +96,7 @@ def _quat_values(q: Any) -> list[float]:
         vals.append(float(v))
     if len(vals) != 4:
         raise ValueError(f"start_rotation needs 4 numbers (x, y, z, w), got {len(vals)}")
-    if not np.isfinite(vals).all():
+    if not all(math.isfinite(v) for v in vals):
         raise ValueError(f"start_rotation holds NaN or inf: {vals}")
     norm = math.sqrt(sum(v * v for v in vals))
     if abs(norm - 1.0) > QUAT_TOLERANCE:
@@ -176,6 +188,8 @@ __all__ = [
     "wrap_angle",
     "position_from_habitat",
     "position_to_habitat",
+    "point_from_habitat",
+    "point_to_habitat",
     "habitat_rotation_angle",
     "yaw_from_habitat",
     "yaw_to_habitat",

@@ -18,7 +18,7 @@ whenever anything is drawn.
 
 from __future__ import annotations
 
-from itertools import groupby
+from collections import deque
 from typing import Any, Iterator, Sequence
 
 import numpy as np
@@ -90,7 +90,7 @@ class EpisodeIterator(Iterator[Any]):
         self._rep_count = -1  # 0: the first episode has been returned
         self._step_count = 0
         self._prev_scene_id: str | None = None
-        self._iterator = iter(self.episodes)
+        self._queue: deque = deque(self.episodes)  # habitat-lab's self._iterator, as a deque
         self.step_repetition_range = float(step_repetition_range)
         self._set_shuffle_intervals()
 
@@ -99,14 +99,14 @@ class EpisodeIterator(Iterator[Any]):
 
     def __next__(self) -> Any:
         self._forced_scene_switch_if()
-        nxt = next(self._iterator, None)
+        nxt = self._queue.popleft() if self._queue else None
         if nxt is None:
             if not self.cycle:
                 raise StopIteration
-            self._iterator = iter(self.episodes)
+            self._queue = deque(self.episodes)
             if self.shuffle:
                 self._shuffle()
-            nxt = next(self._iterator)
+            nxt = self._queue.popleft()
         if self._prev_scene_id != nxt.scene_id and self._prev_scene_id is not None:
             self._rep_count = 0
             self._step_count = 0
@@ -118,17 +118,15 @@ class EpisodeIterator(Iterator[Any]):
         if isinstance(episode_index, bool) or not isinstance(episode_index, (int, np.integer)) \
                 or not 0 <= episode_index < len(self.episodes):
             raise InvalidConfigError(f"episode index {episode_index!r} is out of bounds [0, {len(self.episodes)})")
-        self._iterator = iter([self.episodes[int(episode_index)]])
+        self._queue = deque([self.episodes[int(episode_index)]])
 
     def set_next_episode_by_id(self, episode_id: str) -> None:
         """Continue the queue from the first episode with ``episode_id``."""
-        self._iterator = iter(self.episodes)
-        for e in self.episodes:
+        for i, e in enumerate(self.episodes):
             if e.episode_id == episode_id:
-                break
-            next(self._iterator, None)
-        else:
-            raise InvalidConfigError(f"no episode with id {episode_id!r}")
+                self._queue = deque(self.episodes[i:])
+                return
+        raise InvalidConfigError(f"no episode with id {episode_id!r}")
 
     def step_taken(self) -> None:
         """Count one step in the current scene (for ``max_scene_repeat_steps``)."""
@@ -139,16 +137,25 @@ class EpisodeIterator(Iterator[Any]):
         return [episodes[int(i)] for i in self._rng.permutation(len(episodes))]
 
     def _forced_scene_switch(self) -> None:
-        groups = [list(g) for _, g in groupby(self._iterator, key=lambda x: x.scene_id)]
-        if len(groups) > 1:
-            groups = groups[1:] + groups[0:1]  # the current scene's rest goes to the end
-        self._iterator = iter(sum(groups, []))
+        """habitat-lab's: the leading run of one scene in the queue moves to its end (when
+        another scene follows), in O(run length) instead of rebuilding the queue."""
+        q = self._queue
+        if not q:
+            return
+        first = q[0].scene_id
+        k = 0
+        for e in q:
+            if e.scene_id != first:
+                break
+            k += 1
+        if k < len(q):
+            q.rotate(-k)
 
     def _shuffle(self) -> None:
-        episodes = self._shuffled(list(self._iterator))
+        episodes = self._shuffled(list(self._queue))
         if self.group_by_scene:
             episodes = self._group_scenes(episodes)
-        self._iterator = iter(episodes)
+        self._queue = deque(episodes)
 
     def _group_scenes(self, episodes: list) -> list:
         keys: dict[str, int] = {}

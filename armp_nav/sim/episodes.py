@@ -94,7 +94,7 @@ class Episode:
         if "scene_id" in raw and sid == self.extra.get("resolved_scene_id", raw["scene_id"]):
             sid = raw["scene_id"]  # resolved against scenes_dir on reading: write back what the file said
         d["scene_id"] = sid
-        d["start_position"] = [_num(v) for v in hf.position_to_habitat(self.start_position)]
+        d["start_position"] = [_num(v) for v in hf.point_to_habitat(self.start_position)]
         q = raw.get("start_rotation")
         try:
             keep = q is not None and hf.yaw_from_habitat(q) == self.start_yaw
@@ -103,7 +103,7 @@ class Episode:
         d["start_rotation"] = list(q) if keep else [_num(v) for v in hf.yaw_to_habitat(self.start_yaw)]
         goals = [dict(g) if isinstance(g, dict) else g for g in raw.get("goals", [{}])] or [{}]
         g0 = goals[0] if isinstance(goals[0], dict) else {}
-        g0["position"] = [_num(v) for v in hf.position_to_habitat(self.goal)]
+        g0["position"] = [_num(v) for v in hf.point_to_habitat(self.goal)]
         g0["radius"] = None if self.goal_radius is None else _same(g0.get("radius"), self.goal_radius)
         goals[0] = g0
         d["goals"] = goals
@@ -140,8 +140,8 @@ class Episode:
             if not isinstance(info, dict):
                 raise TypeError(f"info must be a JSON object or null, got {type(info).__name__}")
             return cls(
-                episode_id=eid, scene_id=_scene_id(d), start_position=tuple(hf.position_from_habitat(start).tolist()),
-                start_yaw=yaw, goal=tuple(hf.position_from_habitat(goal).tolist()),
+                episode_id=eid, scene_id=_scene_id(d), start_position=hf.point_from_habitat(start),
+                start_yaw=yaw, goal=hf.point_from_habitat(goal),
                 geodesic_distance=float(info.get("geodesic_distance", np.nan)),
                 euclidean_distance=float(info.get("euclidean_distance", np.nan)),
                 split=str(info.get("split", "")), extra={"habitat": d},
@@ -179,7 +179,7 @@ def _positions(d: dict) -> tuple[list[float], list[float]]:
         if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
             raise ValueError(f"{name} must be 3 real numbers, got {v!r}")
         vals = [float(x) for x in v]
-        if not np.isfinite(vals).all():
+        if not all(math.isfinite(x) for x in vals):
             raise ValueError(f"{name} holds NaN or inf: {vals}")
         out.append(vals)
     return out[0], out[1]
