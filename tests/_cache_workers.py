@@ -7,14 +7,25 @@ import warnings
 from pathlib import Path
 
 
-def write_loop(cache_dir: str, source: str, key: str, parts: dict, seconds: float) -> int:
-    """Rewrite the entry ``key`` with the navmesh file ``source`` for ``seconds``; returns the count."""
+def _start_together(sync: str, me: str, everyone: int) -> None:
+    """Mark ``me`` ready in the folder ``sync`` and wait (<= 120 s) until ``everyone`` is."""
+    Path(sync, me).touch()
+    end = time.monotonic() + 120
+    while len(list(Path(sync).iterdir())) < everyone and time.monotonic() < end:
+        time.sleep(0.01)
+
+
+def write_loop(cache_dir: str, source: str, key: str, parts: dict, seconds: float, sync: str, me: str,
+               everyone: int) -> int:
+    """Rewrite the entry ``key`` with the navmesh file ``source`` for ``seconds`` once all
+    workers are ready; returns the count."""
     import navmesh
     from navmesh.cache import NavMeshCache
 
     nm = navmesh.NavMesh.load(source)
     cache = NavMeshCache(cache_dir)
     n = 0
+    _start_together(sync, me, everyone)
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         cache.put(key, parts, nm)
@@ -22,11 +33,14 @@ def write_loop(cache_dir: str, source: str, key: str, parts: dict, seconds: floa
     return n
 
 
-def read_loop(cache_dir: str, key: str, parts: dict, cells: int, seconds: float) -> tuple[int, int, list[str]]:
-    """Read the entry ``key`` for ``seconds``: (whole reads, misses, problems seen)."""
+def read_loop(cache_dir: str, key: str, parts: dict, cells: int, seconds: float, sync: str, me: str,
+              everyone: int) -> tuple[int, int, list[str]]:
+    """Read the entry ``key`` for ``seconds`` once all workers are ready: (whole reads,
+    misses, problems seen)."""
     from navmesh.cache import NavMeshCache
 
     cache = NavMeshCache(cache_dir)
+    _start_together(sync, me, everyone)
     ok = miss = 0
     problems: list[str] = []
     end = time.monotonic() + seconds

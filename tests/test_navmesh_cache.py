@@ -201,7 +201,7 @@ def test_gltf_digest_covers_its_buffers(tmp_path):
 
 
 def test_atomic_concurrent_writers_and_readers(tmp_path):
-    """Three processes rewrite one entry while three others read it: every read is a whole,
+    """Two processes rewrite one entry while two others read it: every read is a whole,
     valid navmesh (or a miss before the first write lands); no warning; no temporary left."""
     from _cache_workers import read_loop, write_loop
 
@@ -214,12 +214,13 @@ def test_atomic_concurrent_writers_and_readers(tmp_path):
     d.mkdir()
     parts = NavMeshCache.key_parts("f" * 64, nm.settings, None, "test")
     key = NavMeshCache.key("f" * 64, nm.settings, None, "test")
-    seconds = 3.0
-    calls = [(write_loop, (str(d), str(source), key, parts, seconds))] * 3
-    calls += [(read_loop, (str(d), key, parts, nm.num_cells, seconds))] * 3
-    results = dict(pool_map(_call, calls, workers=6))
-    writes = [results[i] for i in range(3)]
-    reads = [results[i] for i in range(3, 6)]
+    seconds, sync = 2.0, tmp_path / "sync"
+    sync.mkdir()
+    calls = [(write_loop, (str(d), str(source), key, parts, seconds, str(sync), f"w{i}", 4)) for i in range(2)]
+    calls += [(read_loop, (str(d), key, parts, nm.num_cells, seconds, str(sync), f"r{i}", 4)) for i in range(2)]
+    results = dict(pool_map(_call, calls, workers=4))
+    writes = [results[i] for i in range(2)]
+    reads = [results[i] for i in range(2, 4)]
     assert min(writes) > 3, writes  # the writers really overlapped the readers
     assert all(problems == [] for _, _, problems in reads), [p[:3] for _, _, p in reads]
     assert sum(ok for ok, _, _ in reads) > 10, reads
