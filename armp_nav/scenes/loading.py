@@ -138,7 +138,6 @@ def load_navmesh(scene: str | Path, up_axis: str | None = None, *, settings: Any
     entry is rebaked with a ``navmesh.cache.NavMeshCacheWarning``, never an error.
     """
     import navmesh
-    from navmesh.cache import NavMeshCache, file_digest, resolve_dir
 
     _check_up_axis(up_axis)
     settings = navmesh.NavMeshSettings() if settings is None else settings
@@ -155,13 +154,25 @@ def load_navmesh(scene: str | Path, up_axis: str | None = None, *, settings: Any
         mesh = load(scene) if glb.is_file() else build(scene).scene
         return navmesh.bake(mesh, settings), info
     info = catalog.load_info(scene)
-    path = catalog.resolve(scene)
+    nm, _ = cached_navmesh(catalog.resolve(scene), up_axis, settings, cache_dir)
+    return nm, info
+
+
+def cached_navmesh(path: str | Path, up_axis: str | None = None, settings: Any = None,
+                   cache_dir: str | Path | bool | None = None) -> tuple[Any, bool]:
+    """``(navmesh, hit)`` for the mesh file ``path`` through the navmesh cache (as
+    :func:`load_navmesh`; ``hit`` False when it was baked, also when the cache is off)."""
+    import navmesh
+    from navmesh.cache import NavMeshCache, file_digest, resolve_dir
+
+    _check_up_axis(up_axis)
+    settings = navmesh.NavMeshSettings() if settings is None else settings
+    path = Path(path)
     directory = resolve_dir(cache_dir)
     if directory is None:
-        return navmesh.bake(load(path, up_axis), settings), info
-    nm, _ = NavMeshCache(directory).get_or_bake(
+        return navmesh.bake(load(path, up_axis), settings), False
+    return NavMeshCache(directory).get_or_bake(
         file_digest(path), settings, up_axis, lambda: navmesh.bake(load(path, up_axis), settings), extra=LOADER_VERSION)
-    return nm, info
 
 
 def scene_floors(nm: Any, info: dict | None = None) -> list[tuple[str, float]]:
@@ -174,6 +185,7 @@ __all__ = [
     "SceneArg",
     "UP_AXES",
     "UpAxisWarning",
+    "cached_navmesh",
     "guess_up_axis",
     "load",
     "load_navmesh",
