@@ -35,8 +35,11 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("scenes", help="build or list the shipped scenes")
+    p = subparsers.add_parser("scenes", help="build or list the shipped scenes, generate houses")
     sub = p.add_subparsers(dest="scenes_command", metavar="ACTION")
+    from armp_nav.cli import scenes_generate  # `scenes generate` (procedural houses)
+
+    scenes_generate.register(sub)
 
     b = sub.add_parser("build", help="generate scenes/<name>.glb + .json (+ .navmesh)")
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: the scenes/ folder)")
