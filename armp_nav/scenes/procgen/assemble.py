@@ -18,7 +18,7 @@ from armp_nav.scenes.procgen.layout import H2, SLAB, Plan, room_name, room_role
 COLORS: dict[str, tuple[int, int, int, int]] = {
     "floor": (205, 195, 175, 255),
     "ceiling": (240, 240, 235, 255),
-    "slab": (150, 140, 120, 255),  # slab edges
+    "slab": (170, 150, 100, 255),  # slab edges
     "wall": (125, 125, 135, 255),
     "stairs": (180, 110, 50, 255),
     "railing": (40, 40, 50, 255),
@@ -135,9 +135,9 @@ def build_scene(plan: Plan, name: str) -> tuple[trimesh.Scene, _Builder, dict]:
                 _wall(b, f"f{f}_partition_{row}_{i}", "y", s.x1, y0 + H2, y1 - H2, z, top, gaps)
         # rooms
         x_c = (H2, plan.corridor_y0 + H2, L - H2, plan.corridor_y1 - H2)
-        rooms_gt.append(_room(f"f{f}_corridor", "corridor", f, x_c, z))
+        rooms_gt.append(_room(f"f{f}_corridor", "corridor", f, x_c, z, "corridor"))
         for s in plan.slots:
-            rooms_gt.append(_room(room_name(plan, s, f), room_role(plan, s, f), f, s.clear(plan), z))
+            rooms_gt.append(_room(room_name(plan, s, f), room_role(plan, s, f), f, s.clear(plan), z, s.role))
     for stair in plan.stairs:
         stairs_gt.append(_stair(b, plan, stair))
     ramps_gt = []
@@ -177,8 +177,10 @@ def _wall(b: _Builder, name, along, at, start, end, z0, z1, gaps) -> None:
     b.wall(name, along, at, start, end, z0, z1, gaps=gaps)
 
 
-def _room(name: str, role: str, floor: int, rect, z: float) -> dict:
-    return {"name": name, "kind": role, "floor": floor, "height": z,
+def _room(name: str, role: str, floor: int, rect, z: float, slot: str) -> dict:
+    """``kind``: what the room is on this floor; ``slot``: what its place in the plan holds on some
+    floor ("stair", "ramp": sized for that, not by ``room_width``; "room"; "corridor")."""
+    return {"name": name, "kind": role, "slot": slot, "floor": floor, "height": z,
             "xmin": _r(rect[0]), "ymin": _r(rect[1]), "xmax": _r(rect[2]), "ymax": _r(rect[3])}
 
 
