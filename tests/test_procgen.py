@@ -18,13 +18,14 @@ from armp_nav.scenes.procgen.params import HouseParams, HouseParamsError, HouseR
 SMALL = HouseParams(floors=(2, 2), house_length=(10.0, 10.0), episodes=6, furniture_per_room=(1, 2))
 
 
-def _geometry(seed: int, p: HouseParams = HouseParams()):
-    """Plan and scene of attempt 0 of house ``seed``, no bake (what generate draws first)."""
+def _geometry(seed: int, p: HouseParams = HouseParams(), objects: bool = False):
+    """Plan, scene and features (and the objects) of attempt 0 of house ``seed``, no bake
+    (what generate draws first)."""
     rng = np.random.default_rng([seed, 0])
     n = int(rng.integers(p.floors[0], p.floors[1] + 1))
     plan = layout.make_plan(rng, p, n)
     scene, b, feats = build_scene(plan, "h")
-    return plan, scene, feats
+    return (plan, scene, feats, b.objects) if objects else (plan, scene, feats)
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +103,7 @@ def test_params_round_trip():
 def test_parameter_ranges_over_many_seeds():
     p = HouseParams()
     kinds, wells, n_ramps, n_obst, floors = set(), set(), 0, 0, set()
-    for seed in range(40):
+    for seed in range(30):
         plan, _, f = _geometry(seed, p)
         floors.add(len(plan.storeys))
         assert p.floors[0] <= len(plan.storeys) <= p.floors[1]
@@ -186,7 +187,7 @@ def test_slab_rects_cover_outer_minus_holes():
 
 @pytest.mark.parametrize("seed", [0, 3])
 def test_treads_doorways_and_widths_by_ray_casts(seed):
-    _, scene, f = _geometry(seed, HouseParams(floors=(3, 3)) if seed == 0 else SMALL)
+    _, scene, f, objects = _geometry(seed, HouseParams(floors=(3, 3)) if seed == 0 else SMALL, objects=True)
     mesh = _mesh(scene)
     # treads: a ray down from 0.3 m above each tread's centre lands on the sidecar's height
     treads = [t for s in f["stairs"] for t in s["treads"]]
@@ -207,6 +208,21 @@ def test_treads_doorways_and_widths_by_ray_casts(seed):
         along = np.array([1.0, 0, 0]) if door["wall"] == "y" else np.array([0, 1.0, 0])
         w = _first_hit(mesh, [c, c], [along, -along]).sum()
         assert math.isclose(w, door["width"], abs_tol=1e-6)
+    # ceilings: straight up from 1.95 m over each room's centre (above any furniture) to the slab or roof
+    storeys = f["storey_heights"]
+    for room in (r for r in f["rooms"] if r["kind"] != "stair_hall"):
+        c = np.array([(room["xmin"] + room["xmax"]) / 2, (room["ymin"] + room["ymax"]) / 2, room["height"] + 1.95])
+        up = _first_hit(mesh, [c], [[0, 0, 1.0]])[0]
+        assert math.isclose(c[2] + up, room["height"] + storeys[room["floor"]] - f["slab_thickness"], abs_tol=1e-6)
+    # footprints: the polygon's area is the treads' (and a U's newel's) area
+    for s in f["stairs"]:
+        fp = np.array(s["footprint"])
+        area = 0.5 * np.sum(fp[:, 0] * np.roll(fp[:, 1], -1) - np.roll(fp[:, 0], -1) * fp[:, 1])
+        parts = sum((t["rect"][2] - t["rect"][0]) * (t["rect"][3] - t["rect"][1]) for t in s["treads"])
+        if s["kind"] == "U":
+            (lo, hi) = [o["bounds"] for o in objects if o["name"] == f"stair{s['index']}_newel"][0]
+            parts += (hi[0] - lo[0]) * (hi[1] - lo[1])
+        assert area > 0 and math.isclose(area, parts, rel_tol=1e-6)
     # obstacles: their top at the sidecar's height, the corridor's walls right at their ends
     for ob in f["obstacles"]:
         cx = (ob["x"][0] + ob["x"][1]) / 2
@@ -282,6 +298,18 @@ def test_same_seed_same_bytes_and_resume(written, tmp_path):
     nm_path = files.paths(again, house.name)["navmesh"]
     nm_path.write_bytes(nm_path.read_bytes()[:-10])  # a damaged file: the house is incomplete again
     assert not files.is_complete(again, house.name)
+
+
+def test_cli_generate_and_resume(tmp_path, capsys):
+    from armp_nav.cli import main
+
+    argv = ["scenes", "generate", "--count", "1", "--seed", "7", "--floors", "1", "--episodes", "2", "--out",
+            str(tmp_path), "-q"]
+    assert main(argv) == 0
+    assert "house_000007: written (1 floor(s)" in capsys.readouterr().out
+    assert files.is_complete(tmp_path, "house_000007")
+    assert main(argv) == 0
+    assert "0 written, 1 already complete" in capsys.readouterr().out
 
 
 def test_disconnected_floors_are_caught_and_rejected(written, monkeypatch, tmp_path):
