@@ -31,7 +31,7 @@ def _geometry(seed: int, p: HouseParams = HouseParams(), objects: bool = False):
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
     out = tmp_path_factory.mktemp("houses")
-    house = procgen.generate(3, SMALL)
+    house = procgen.generate(3, SMALL, cache_dir=False)
     files.write_house(house, out)
     return house, out
 
@@ -287,13 +287,18 @@ def test_episodes_reachable_and_stratified(written):
 
 def test_same_seed_same_bytes_and_resume(written, tmp_path):
     house, out = written
-    again = tmp_path / "again"
-    res = files.generate_many([3], again, SMALL, progress=False)
+    again, cache = tmp_path / "again", tmp_path / "cache"
+    res = files.generate_many([3], again, SMALL, progress=False, cache_dir=cache)  # baked into the cache
     assert [r["name"] for r in res["written"]] == [house.name]
     for key, p in files.paths(out, house.name).items():
         assert p.read_bytes() == files.paths(again, house.name)[key].read_bytes(), key
     assert files.is_complete(again, house.name)
-    res = files.generate_many([3], again, SMALL, progress=False)
+    assert any(q.is_file() for q in cache.rglob("*"))
+    third = tmp_path / "third"  # the same house again: the navmesh from the cache, the same bytes
+    files.generate_many([3], third, SMALL, progress=False, cache_dir=cache)
+    for key, p in files.paths(out, house.name).items():
+        assert p.read_bytes() == files.paths(third, house.name)[key].read_bytes(), key
+    res = files.generate_many([3], again, SMALL, progress=False, cache_dir=cache)
     assert res["skipped"] == [house.name] and not res["written"]
     nm_path = files.paths(again, house.name)["navmesh"]
     nm_path.write_bytes(nm_path.read_bytes()[:-10])  # a damaged file: the house is incomplete again
@@ -304,10 +309,10 @@ def test_cli_generate_and_resume(tmp_path, capsys):
     from armp_nav.cli import main
 
     argv = ["scenes", "generate", "--count", "1", "--seed", "7", "--floors", "1", "--episodes", "2", "--out",
-            str(tmp_path), "-q"]
+            str(tmp_path / "out"), "--cache-dir", "off", "-q"]
     assert main(argv) == 0
     assert "house_000007: written (1 floor(s)" in capsys.readouterr().out
-    assert files.is_complete(tmp_path, "house_000007")
+    assert files.is_complete(tmp_path / "out", "house_000007")
     assert main(argv) == 0
     assert "0 written, 1 already complete" in capsys.readouterr().out
 
@@ -328,9 +333,10 @@ def test_disconnected_floors_are_caught_and_rejected(written, monkeypatch, tmp_p
 
     monkeypatch.setattr(house_mod, "connectivity_problem", lambda nm, info: "floors apart (test)")
     with pytest.raises(HouseRejectedError) as exc:
-        procgen.generate(4, HouseParams(floors=(1, 1), max_attempts=2, episodes=0))
+        procgen.generate(4, HouseParams(floors=(1, 1), max_attempts=2, episodes=0), cache_dir=False)
     assert len(exc.value.reasons) == 2 and "floors apart (test)" in str(exc.value)
-    res = files.generate_many([4], tmp_path, HouseParams(floors=(1, 1), max_attempts=1, episodes=0), progress=False)
+    res = files.generate_many([4], tmp_path, HouseParams(floors=(1, 1), max_attempts=1, episodes=0), progress=False,
+                              cache_dir=False)
     assert [r["name"] for r in res["rejected"]] == ["house_000004"] and not list(tmp_path.glob("*.json"))
 
 

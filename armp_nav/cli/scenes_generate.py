@@ -41,7 +41,8 @@ def _cmd(args: argparse.Namespace) -> int:
     except procgen.HouseParamsError as exc:
         raise UsageError(str(exc)) from exc
     res = generate_many(range(args.seed, args.seed + args.count), args.out, params, workers=args.workers,
-                        executor=args.executor, address=args.address, progress=progress_enabled(args))
+                        executor=args.executor, address=args.address, progress=progress_enabled(args),
+                        cache_dir=False if args.cache_dir == "off" else args.cache_dir)
     for r in res["written"]:
         print(f"{r['name']}: written ({r['floors']} floor(s), stairs {r['stairs']}, {r['episodes']} episodes, "
               f"attempt {r['attempt']}, {r['seconds']:.1f} s)")
@@ -62,6 +63,8 @@ def register(sub) -> None:
     g.add_argument("--episodes", type=int, default=20, metavar="N", help="PointNav episodes per house (default 20)")
     g.add_argument("--max-attempts", type=int, default=8, metavar="N",
                    help="sub-seeds tried before a house is rejected (default 8)")
+    g.add_argument("--cache-dir", default=None, metavar="DIR",
+                   help="navmesh cache folder, or 'off' (default: $ARMP_NAV_CACHE_DIR, else the user cache)")
     add_executor_flags(g, "houses generated at once (process pool)")
     add_progress_flags(g)
     g.set_defaults(func=_cmd)

@@ -3,9 +3,10 @@
 
 A house ``house_<seed>`` is four files in the output folder::
 
-    house_000042.glb                 the mesh, y-up as glTF requires (converted here, once:
-                                     armp_nav.scenes.catalog.to_y_up)
-    house_000042.navmesh             its navmesh (navmesh.NavMesh.load)
+    house_000042.glb                 the mesh, y-up as glTF requires (converted once, by
+                                     house.glb_bytes: armp_nav.scenes.catalog.to_y_up)
+    house_000042.navmesh             its navmesh (navmesh.NavMesh.load), baked from those glb
+                                     bytes through the navmesh cache (house.bake_glb)
     episodes/house_000042.json.gz    PointNav episodes (armp_nav.sim.episodes.save)
     house_000042.json                the sidecar: exact ground truth, generator version, seed,
                                      parameters, and the sha256 of the three files above
@@ -29,7 +30,7 @@ from typing import Iterable
 
 from navmesh.fileio import atomic_path
 
-from armp_nav.scenes.procgen.house import House, generate, house_name
+from armp_nav.scenes.procgen.house import House, generate, glb_bytes, house_name
 from armp_nav.scenes.procgen.params import HouseParams, HouseRejectedError
 
 #: the fixed timestamp of every member of a written navmesh archive
@@ -44,12 +45,6 @@ def paths(out_dir: str | Path, name: str) -> dict[str, Path]:
 
 def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def glb_bytes(house: House) -> bytes:
-    from armp_nav.scenes.catalog import to_y_up
-
-    return to_y_up(house.scene).export(file_type="glb")
 
 
 def navmesh_bytes(house: House, tmp_dir: Path) -> bytes:
@@ -78,7 +73,7 @@ def write_house(house: House, out_dir: str | Path) -> dict[str, Path]:
     p = paths(out_dir, house.name)
     p["episodes"].parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(p["glb"]) as tmp:
-        tmp.write_bytes(glb_bytes(house))
+        tmp.write_bytes(house.glb or glb_bytes(house.scene))
     data = navmesh_bytes(house, p["glb"].parent)
     with atomic_path(p["navmesh"]) as tmp:
         tmp.write_bytes(data)
@@ -102,11 +97,11 @@ def is_complete(out_dir: str | Path, name: str) -> bool:
         return False
 
 
-def _one(seed: int, out_dir: str, params: HouseParams) -> dict:
+def _one(seed: int, out_dir: str, params: HouseParams, cache_dir=None) -> dict:
     """Generate and write house ``seed``: a summary row (never raises for a rejected house)."""
     t0 = time.perf_counter()
     try:
-        house = generate(seed, params)
+        house = generate(seed, params, cache_dir)
     except HouseRejectedError as exc:
         return {"seed": seed, "name": house_name(seed), "status": "rejected", "reason": str(exc),
                 "seconds": time.perf_counter() - t0}
@@ -141,8 +136,10 @@ def _ray_map(calls, address: str | None, workers: int):
 
 
 def generate_many(seeds: Iterable[int], out_dir: str | Path, params: HouseParams | None = None, workers: int = 1,
-                  executor: str = "process", address: str | None = None, progress: bool = True) -> dict:
-    """Generate and write house ``seed`` for each seed (skipping complete ones); returns the summary
+                  executor: str = "process", address: str | None = None, progress: bool = True,
+                  cache_dir=None) -> dict:
+    """Generate and write house ``seed`` for each seed (skipping complete ones; navmeshes through the
+    navmesh cache ``cache_dir``: None the user cache, False off, or a folder); returns the summary
     ``{"written": [rows], "skipped": [names], "rejected": [rows], "seconds": wall}``."""
     from armp_nav.interrupts import pool_map
 
@@ -160,7 +157,7 @@ def generate_many(seeds: Iterable[int], out_dir: str | Path, params: HouseParams
     seeds = [int(s) for s in seeds]
     skipped = [house_name(s) for s in seeds if is_complete(out, house_name(s))]
     todo = [s for s in seeds if house_name(s) not in set(skipped)]
-    calls = [(s, str(out), params) for s in todo]
+    calls = [(s, str(out), params, cache_dir) for s in todo]
     t0 = time.perf_counter()
     from tqdm import tqdm
 
@@ -185,4 +182,4 @@ def generate_many(seeds: Iterable[int], out_dir: str | Path, params: HouseParams
             "rejected": [r for r in rows if r["status"] == "rejected"], "seconds": time.perf_counter() - t0}
 
 
-__all__ = ["paths", "write_house", "is_complete", "generate_many", "glb_bytes", "navmesh_bytes"]
+__all__ = ["paths", "write_house", "is_complete", "generate_many", "navmesh_bytes"]

@@ -9,7 +9,9 @@ and the next sub-seed tried; after ``max_attempts`` the house is rejected
 from __future__ import annotations
 
 import json
+import tempfile
 import time
+from pathlib import Path
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +44,28 @@ class House:
     navmesh: object
     episodes: list
     timings: dict  # seconds per stage of the accepted attempt (not in any file)
+    glb: bytes = b""  # the .glb file's bytes (y-up), what the navmesh was baked from
+
+
+def glb_bytes(scene: trimesh.Scene) -> bytes:
+    """The scene as ``.glb`` bytes, y-up as glTF requires (:func:`armp_nav.scenes.catalog.to_y_up`,
+    the project's one z-up -> y-up conversion)."""
+    from armp_nav.scenes.catalog import to_y_up
+
+    return to_y_up(scene).export(file_type="glb")
+
+
+def bake_glb(glb: bytes, name: str, settings, cache_dir=None):
+    """The navmesh of the ``.glb`` bytes through :func:`armp_nav.scenes.load_navmesh` and its
+    navmesh cache (keyed by the file's bytes: regenerating a house skips the bake);
+    ``cache_dir`` as there (None: the user cache, False: off)."""
+    from armp_nav.scenes.loading import load_navmesh
+
+    with tempfile.TemporaryDirectory(prefix="armp_nav_house_") as tmp:
+        path = Path(tmp) / f"{name}.glb"
+        path.write_bytes(glb)
+        nm, _ = load_navmesh(path, settings=settings, cache_dir=cache_dir)
+    return nm
 
 
 def connectivity_problem(nm, info: dict) -> str | None:
@@ -92,11 +116,10 @@ def _start(info: dict, floor: int) -> list[float]:
     return [0.8, _r(y), z]
 
 
-def generate(seed: int, params: HouseParams | None = None) -> House:
-    """House ``seed`` (module docstring).  Raises :class:`HouseRejectedError` after
-    ``params.max_attempts`` failed attempts."""
-    import navmesh
-
+def generate(seed: int, params: HouseParams | None = None, cache_dir=None) -> House:
+    """House ``seed`` (module docstring), its navmesh baked from its ``.glb`` bytes through the
+    navmesh cache (``cache_dir``: None the user cache, False off, or a folder).  Raises
+    :class:`HouseRejectedError` after ``params.max_attempts`` failed attempts."""
     from armp_nav.scenes.procgen.episodes import make_episodes
 
     params = params or HouseParams()
@@ -113,8 +136,9 @@ def generate(seed: int, params: HouseParams | None = None) -> House:
         plan = make_plan(rng, params, n_floors)
         scene, b, feats = build_scene(plan, name)
         info = _info(name, seed, attempt, params, plan, scene, b, feats, settings)
+        glb = glb_bytes(scene)
         t1 = time.perf_counter()
-        nm = navmesh.bake(scene, settings)
+        nm = bake_glb(glb, name, settings, cache_dir)
         t2 = time.perf_counter()
         why = connectivity_problem(nm, info)
         t3 = time.perf_counter()
@@ -126,7 +150,7 @@ def generate(seed: int, params: HouseParams | None = None) -> House:
         info["episodes"] = strata
         t4 = time.perf_counter()
         timings = {"build": t1 - t0, "bake": t2 - t1, "check": t3 - t2, "episodes": t4 - t3}
-        return House(name, seed, attempt, scene, info, nm, eps, timings)
+        return House(name, seed, attempt, scene, info, nm, eps, timings, glb)
     raise HouseRejectedError(f"{name} rejected after {params.max_attempts} attempts: " + "; ".join(reasons), reasons)
 
 
@@ -165,4 +189,4 @@ def _info(name, seed, attempt, params, plan, scene, b, feats, settings) -> dict:
     return json.loads(json.dumps(info))
 
 
-__all__ = ["House", "generate", "house_name", "connectivity_problem", "FORMAT_VERSION"]
+__all__ = ["House", "generate", "glb_bytes", "bake_glb", "house_name", "connectivity_problem", "FORMAT_VERSION"]
