@@ -98,6 +98,30 @@ _OUT_OFF = _k.output_offsets()
 PATH_END_TOLERANCE = 0.1  # m: a PathCommand's end counts as reached on the navmesh this close (Frame.path_unreachable)
 
 
+#: torch's CPU matmuls (MKL) take other paths for a batch of 1 or 2 rows, whose last bits
+#: differ from the same rows' in a larger batch; batches are padded to this many rows, so
+#: a robot's network output never depends on which other robots share its batch
+#: (``tests/test_multiscene.py`` checks the property on every batch size it uses)
+MIN_TORCH_ROWS = 3
+
+
+def torch_forward(model, X: np.ndarray) -> np.ndarray:
+    """The torch ``model`` on ``X (B, n_in)`` (float64 or float32; cast to float32 as
+    ``X.astype(np.float32)``) -> (B, n_out) float64, padded to :data:`MIN_TORCH_ROWS` rows."""
+    import torch
+
+    m = X.shape[0]
+    if m >= MIN_TORCH_ROWS and X.dtype == np.float32 and X.flags.c_contiguous:
+        x = X
+    else:
+        x = np.empty((max(m, MIN_TORCH_ROWS), X.shape[1]), np.float32)
+        x[:m] = X
+        x[m:] = 0.0
+    with torch.inference_mode():
+        y = model(torch.from_numpy(x)).numpy()
+    return y[:m].astype(np.float64)
+
+
 def _straight_speed(cmd) -> float:
     """The speed at which ``cmd`` walks straight on (NaN: it turns or sidesteps, or is a
     HeadingCommand): what a jump is timed with (``ARMPConfig.jump``)."""
@@ -461,6 +485,64 @@ class ARMP:
         self._last_traj, self._last_target = tgt, tgt
         return self._frame(joints, np.zeros(n, dtype=np.int64), tgt, tgt)
 
+    def _spawn(self) -> "ARMP":
+        """A planner with no robots sharing this one's model, compiled network and constants
+        (:class:`~armp_nav.motion.multiscene.MultiSceneARMP` keeps one per scene)."""
+        import copy
+
+        other = copy.copy(self)
+        other._n = 0
+        other.__dict__.pop("_surfaces", None)
+        return other
+
+    def _regroup(self, keep: np.ndarray, position: np.ndarray, yaw: np.ndarray) -> None:
+        """Keep robots ``keep (k,)`` (in that order, undisturbed) and append robots standing
+        at ``position (m, 3)`` (on this planner's navmesh) facing ``yaw (m,)``, as
+        ``reset(index=...)`` stands them (guards from zero, no clearance cached).  The
+        batch must stay non-empty; the frame count ``t`` goes on."""
+        keep = np.asarray(keep, np.int64).reshape(-1)
+        m = len(position)
+        n = keep.size + m
+        if n == 0 or self._n == 0:
+            raise InvalidStartError("_regroup needs robots before and after; use reset() for a new batch")
+        src = np.concatenate([keep, np.zeros(m, np.int64)])  # new rows: any row, then stood up
+
+        def take(group, axis=0):
+            return type(group)(*(np.take(a, src, axis=axis) for a in group))
+
+        self._robots, self._window, self._display = take(self._robots), take(self._window), take(self._display)
+        self._guards = _k.GuardState(np.take(self._guards.counts, src, axis=1),
+                                     *(np.take(a, src, axis=0) for a in self._guards[1:]))
+        self._guard = {k: self._guards.counts[j] for j, k in enumerate(GUARD_KINDS)}
+        self._ground.clearance = take(self._ground.clearance)
+        self._state = _k.PlannerState(self._robots, self._window, self._display, self._guards,
+                                      self._ground.clearance)
+        self._inputs = take(self._inputs)
+        self._path_cmd = [self._path_cmd[i] for i in keep.tolist()] + [None] * m
+        self._path_s, self._path_bad, self._on_path = self._path_s[src], self._path_bad[src], self._on_path[src]
+        self._jump_t0, self._jump_on = self._jump_t0[src], self._jump_on[src]
+        self._last_traj, self._last_target = self._last_traj[src], self._last_target[src]
+        self._n, self._single = n, False
+        self._no_bad = np.zeros(n, dtype=bool)
+        self._state_args, self._inputs_args = _k.args(self._state), _k.args(self._inputs)
+        if m:
+            new = np.arange(keep.size, n)
+            p = np.asarray(position, float).reshape(m, 3)
+            y = np.asarray(yaw, float).reshape(m)
+            for k in GUARD_KINDS:
+                self._guard[k][new] = 0
+            self._guards.events[new] = 0
+            self._guards.streak[new] = 0
+            self._guards.recover[new] = False
+            self._ground.clearance.clear[new] = -np.inf
+            self._ground.clearance.clear_at[new] = 0.0
+            self._jump_t0[new] = np.nan
+            self._jump_on[new] = False
+            self._inputs.probes[new] = np.nan
+            self._display.joints[new] = self._stand(new, p, y)
+            self._last_traj[new] = self._window.pred_pos[new]
+            self._last_target[new] = self._window.pred_pos[new]
+
     def _stand(self, idx: np.ndarray, p: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Put robots ``idx`` standing still at ``p (k, 3)`` (on the ground) facing ``y (k,)``:
         world state, predicted future, history and display; returns their joints (k, 12)."""
@@ -690,16 +772,18 @@ class ARMP:
     def _network(self, X: np.ndarray) -> np.ndarray:
         if X.shape[0] <= self.config.compiled_max_batch:
             return self._np_net(X)
-        import torch
-
-        with torch.inference_mode():
-            return self.model(torch.from_numpy(X.astype(np.float32))).numpy().astype(np.float64)
+        return torch_forward(self.model, X)
 
     # ------------------------------------------------------------------ the step
     def step(self, command) -> Frame:
         """Advance every robot one frame (1/30 s) under ``command``: one command for all, a
         list of n, or a :class:`VelocityCommands` of n rows (the array form: no per-robot
         objects, the same frames as the list of n VelocityCommand)."""
+        return self._finish(self._network(self._prepare(command)))
+
+    def _prepare(self, command) -> np.ndarray:
+        """Steps 1-3 of :meth:`step`: the network input (n, n_in) float64 (the planner's own
+        scratch array, valid until the next step)."""
         if self._n == 0:
             raise InvalidStartError("call reset(position=..., yaw=..., navmesh=...) before step()")
         # 1. the command's target at the future samples
@@ -711,17 +795,24 @@ class ARMP:
         else:
             targets = self._targets(as_commands(command, self._n))
         cfg = self._step_config()
-        layout, legs = self._fixed_args
+        layout, _ = self._fixed_args
         c = self._count
 
         # 1. (cont.) the target held on the navmesh (slide or stop at its boundary), 2. blended with the previous prediction, 3. the features (past
         # samples from the history, terrain heights from the navmesh): one kernel
         _k.pre_step(self._state_args, self._inputs_args, targets, (c + _SLOT_OFFSETS) % _HIST,
                     (c + _SMOOTH_OFFSETS) % _HIST, cfg, layout, self._nav_args)
-        X = self._inputs.X
+        return self._inputs.X
 
-        # 4. network (+ the NaN guard: a standing-still output, counted)
-        Y = self._network(X)
+    def _finish(self, Y: np.ndarray) -> Frame:
+        """Steps 4-6 of :meth:`step` from the network's output ``Y (n, n_out)`` float64 for
+        the input :meth:`_prepare` made (``Y`` may be changed in place)."""
+        X = self._inputs.X
+        cfg = self._step_config()
+        layout, legs = self._fixed_args
+        c = self._count
+
+        # 4. (+ the NaN guard: a standing-still output, counted)
         bad = self._no_bad
         if not np.isfinite(Y).all():
             bad = ~np.isfinite(Y).all(1)
@@ -811,4 +902,4 @@ class ARMP:
                      path_unreachable=bool(unreach[0]) if self._single else unreach)
 
 
-__all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS"]
+__all__ = ["ARMP", "ARMPConfig", "Frame", "SHIPPED_MODEL", "GUARD_KINDS", "MIN_TORCH_ROWS", "torch_forward"]
