@@ -21,6 +21,12 @@ teleport backend counts them), not contacts of the walking body.
 When only some sub-envs of a vector env start a new episode, only their robots are
 stood up again (``ARMP.reset(index=...)``); the others keep walking undisturbed.
 
+On a many-scene :class:`~armp_nav.sim.world.World` the planner is a
+:class:`~armp_nav.motion.multiscene.MultiSceneARMP`: each scene's robots are one group
+(its navmesh, its surfaces), the network still runs once per frame over every robot; a
+robot re-stood on another scene moves to that scene's group.  Ground points and the
+collision rule use each robot's own navmesh.
+
 The planner is the simulator here: its internal state (history, predicted future,
 stance feet) advances with each step, so :class:`ArmpParams` holds it; the
 :class:`~armp_nav.sim.state.RobotState` the env sees is read from its frames.
@@ -41,46 +47,71 @@ class ArmpParams:
     """``n`` robots driven by one :class:`armp_nav.motion.planner.ARMP`: the planner,
     the navmesh, the scene's surfaces, the last frame and the robots' last ground points."""
 
-    def __init__(self, navmesh, n: int, cfg) -> None:
-        from navmesh.raycast import SurfaceHeights
-
-        from armp_nav import scenes
+    def __init__(self, navmesh, n: int, cfg, world=None) -> None:
         from armp_nav.motion.planner import ARMP, ARMPConfig
         from armp_nav.robot import aliengo
 
         self.nm = navmesh
         self.n = int(n)
         self.waypoint_speed = float(cfg.waypoint_speed)
+        self.sliding = bool(cfg.allow_sliding)
         self.step_fn = navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding
-        self.planner = ARMP.load(cfg.armp_model, config=ARMPConfig(constraint=cfg.resolved_constraint))
-        # the scene's real surfaces for the feet: the navmesh is eroded beside walls and stair sides
-        self.surface = SurfaceHeights(scenes.load(cfg.scene))
+        planner = ARMP.load(cfg.armp_model, config=ARMPConfig(constraint=cfg.resolved_constraint))
+        self.world = world if world is not None and world.multi else None
+        if self.world is not None:
+            from armp_nav.motion.multiscene import MultiSceneARMP
+
+            self.planner = MultiSceneARMP(planner)
+            self.surface = None
+        else:
+            self.planner = planner
+            # the scene's real surfaces for the feet: the navmesh is eroded beside walls and stair sides
+            self.surface = world.groups[0].entry.surface if world is not None else _surface(cfg.scene)
         self.frame = None
         self.position = np.zeros((self.n, 3))  # the robots' last ground points
         r = aliengo()
         self.ground_offset = np.array([0.0, 0.0, r.standing_height + r.foot_radius])  # trunk origin -> ground
 
 
-def init(navmesh, n: int, cfg) -> ArmpParams:
-    return ArmpParams(navmesh, n, cfg)
+def _surface(scene):
+    from navmesh.raycast import SurfaceHeights
+
+    from armp_nav import scenes
+
+    return SurfaceHeights(scenes.load(scene))
 
 
-def ground_points(p: ArmpParams, base_pos: np.ndarray) -> np.ndarray:
-    """(n, 3) the navmesh points under the trunks ``base_pos`` (n, 3): the surface height
-    below, else the nearest navmesh point within 1 m, else the last known point."""
-    q = base_pos - p.ground_offset
-    h = np.asarray(p.nm.height_at(q), float).reshape(-1)
+def init(navmesh, n: int, cfg, world=None) -> ArmpParams:
+    return ArmpParams(navmesh, n, cfg, world)
+
+
+def _ground(nm, base_pos: np.ndarray, offset: np.ndarray, last: np.ndarray) -> np.ndarray:
+    q = base_pos - offset
+    h = np.asarray(nm.height_at(q), float).reshape(-1)
     ok = np.isfinite(h)
     if ok.all():  # the common case: every trunk above the navmesh
         q[:, 2] = h
         return q
     out = q.copy()
     out[ok, 2] = h[ok]
-    snapped = np.asarray(p.nm.snap_point(q[~ok], max_search_radius=_SNAP_RADIUS), float).reshape(-1, 3)
+    snapped = np.asarray(nm.snap_point(q[~ok], max_search_radius=_SNAP_RADIUS), float).reshape(-1, 3)
     good = np.isfinite(snapped).all(axis=1)
     fix = np.nonzero(~ok)[0]
     out[fix[good]] = snapped[good]
-    out[fix[~good]] = p.position[fix[~good]]  # keep the last known point
+    out[fix[~good]] = last[fix[~good]]  # keep the last known point
+    return out
+
+
+def ground_points(p: ArmpParams, base_pos: np.ndarray) -> np.ndarray:
+    """(n, 3) the navmesh points under the trunks ``base_pos`` (n, 3): the surface height
+    below, else the nearest navmesh point within 1 m, else the last known point (each
+    robot on its own scene's navmesh)."""
+    if p.world is None:
+        return _ground(p.nm, base_pos, p.ground_offset, p.position)
+    out = np.empty((p.n, 3))
+    for g in p.world.groups:
+        m = g.members
+        out[m] = _ground(g.entry.navmesh, base_pos[m], p.ground_offset, p.position[m])
     return out
 
 
@@ -101,17 +132,29 @@ def reset(p: ArmpParams, positions: np.ndarray, yaws: np.ndarray, state: RobotSt
     ``yaws (k,)``; the others keep walking (see the module docstring)."""
     positions = np.asarray(positions, float).reshape(-1, 3)
     yaws = np.asarray(yaws, float).reshape(-1)
+    w = p.world
     if state is None or index is None or p.frame is None:
         if len(positions) != p.n:
             raise ValueError("the first ARMP reset must place every robot")
         p.position = positions.copy()
-        p.frame = p.planner.reset(position=positions.copy(), yaw=yaws.copy(), navmesh=p.nm, scene=p.surface)
+        if w is None:
+            p.frame = p.planner.reset(position=positions.copy(), yaw=yaws.copy(), navmesh=p.nm, scene=p.surface)
+        else:
+            p.frame = p.planner.reset(positions.copy(), yaws.copy(), w.scene_of, w.navmeshes(), _surfaces(w))
     else:
         index = np.asarray(index, np.int64)
         p.position[index] = positions
-        p.frame = p.planner.reset(position=positions, yaw=yaws, index=index)
+        if w is None:
+            p.frame = p.planner.reset(position=positions, yaw=yaws, index=index)
+        else:
+            p.frame = p.planner.reset(positions, yaws, [w.scene_of[i] for i in index.tolist()], w.navmeshes(),
+                                      _surfaces(w), index=index)
     p.position = ground_points(p, np.asarray(p.frame.base_pos, float).reshape(p.n, 3))
     return _state(p, p.frame)
+
+
+def _surfaces(w) -> dict:
+    return {k: e.surface for k, e in w.scenes.items()}
 
 
 def planner_commands(p: ArmpParams, cmd: BodyCommand, state: RobotState):
@@ -149,7 +192,10 @@ def step(p: ArmpParams, state: RobotState, cmd: BodyCommand, record: bool = Fals
     collided = np.zeros(n, np.bool_)
     if moving.any():
         start, goal = state.position[moving], target[moving]
-        filtered = np.asarray(p.step_fn(start, goal), float).reshape(-1, 3)
+        if p.world is None:
+            filtered = np.asarray(p.step_fn(start, goal), float).reshape(-1, 3)
+        else:
+            filtered = p.world.try_step(start, goal, np.nonzero(moving)[0], p.sliding)
         col = np.zeros(len(start), np.bool_)
         K.collided(start, goal, filtered, COLLISION_EPS, col)
         collided[moving] = col

@@ -1,4 +1,4 @@
-"""``PointNavSim``: ``n`` PointNav episodes on one scene, stepped together.
+"""``PointNavSim``: ``n`` PointNav episodes on one scene or many, stepped together.
 
 The gymnasium facades are thin: :class:`~armp_nav.sim.env.PointNavEnv` is one agent
 (``n = 1``), :class:`~armp_nav.sim.vector.PointNavVectorEnv` is ``n`` agents.  Both run
@@ -6,6 +6,16 @@ the same step: actions -> a :class:`~armp_nav.sim.actions.BodyCommand` (arrays) 
 motion backend's ``step(params, state, command)`` -> the task's measures -> the
 observations, each piece an array function over the ``n`` agents (compiled where a
 single agent would pay numpy's per-call cost: :mod:`armp_nav.sim._kernels`).
+
+Many scenes: ``PointNavSim(cfg, n, scenes=[key per robot])`` puts robot ``i`` on scene
+``scenes[i]`` (a shipped name or a mesh / ``.navmesh`` path) in a
+:class:`~armp_nav.sim.world.World`; each scene's robots are a group with their own
+navmesh, scene surface, episode set and camera scene, and the motion backend steps all
+groups together (ARMP: one network pass per frame over every robot).  An episode whose
+``scene_id`` names another scene moves its robot there on reset (the scene is loaded
+then, through :func:`armp_nav.scenes.load_navmesh`; the ARMP model stays loaded).
+Without ``scenes`` the sim is the one-scene sim of ``cfg.scene``, and an episode's
+``scene_id`` is not read.
 """
 
 from __future__ import annotations
@@ -17,7 +27,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from armp_nav.errors import EpisodeFileError
+from armp_nav.errors import EpisodeFileError, InvalidConfigError
 from armp_nav.sim import _kernels as K
 from armp_nav.sim import episodes as ep
 from armp_nav.sim.actions import make_action_mode
@@ -25,7 +35,8 @@ from armp_nav.sim.backends import get_backend
 from armp_nav.sim.config import EnvConfig
 from armp_nav.sim.state import RobotState, StepOutcome
 from armp_nav.sim.tasks import PointNavTask, polar
-from armp_nav.scenes.floors import floor_index, floor_of, storeys
+from armp_nav.sim.world import SceneEntry, World
+from armp_nav.scenes.floors import floor_index, floor_of
 
 #: layout of the ``proprio`` observation, (23,) float32
 PROPRIO_SLICES: dict[str, slice] = {
@@ -39,35 +50,41 @@ MAX_GOAL_RANGE = 1000.0  # upper bound of rho in pointgoal_with_gps_compass, m
 
 
 class PointNavSim:
-    """``n`` PointNav episodes on ``cfg.scene`` with ``cfg.motion``.
+    """``n`` PointNav episodes on ``cfg.scene`` (or robot ``i`` on ``scenes[i]``) with
+    ``cfg.motion``.
 
     ``state`` is the robots' :class:`~armp_nav.sim.state.RobotState`; set ``record`` to
     have each step keep its per-motion-frame states in ``last_outcome.trajectory``.
+    ``navmesh``, ``info``, ``floors`` and ``episodes`` are robot 0's scene's
+    (``world.entry(i)`` any robot's).
     """
 
-    def __init__(self, cfg: EnvConfig, n: int = 1) -> None:
-        from armp_nav.scenes import load_navmesh
-
+    def __init__(self, cfg: EnvConfig, n: int = 1, scenes: list[str] | None = None) -> None:
         self.cfg = cfg
         self.n = int(n)
-        self.navmesh, self.info = load_navmesh(cfg.scene)
-        self.floors = storeys(self.navmesh, self.info)
+        if scenes is not None:
+            scenes = [str(k) for k in scenes]
+            if len(scenes) != self.n:
+                raise InvalidConfigError(f"scenes must name one scene per robot: {len(scenes)} for {self.n} robots")
+        self._multi = scenes is not None
+        self._file_episodes: list[ep.Episode] | None = None
+        self.world = World(self.n, [ep._scene_key(k) for k in scenes] if scenes else [cfg.scene] * self.n,
+                           self._load_scene, multi=self._multi)
         self.actions = make_action_mode(cfg)
-        self.episodes = self._episode_list()
         self.motion = get_backend(cfg.motion)
-        self.params = self.motion.init(self.navmesh, self.n, cfg)
+        self.params = self.motion.init(self.navmesh, self.n, cfg, self.world)
         self.state: RobotState | None = None
         self.record = False
-        self.task = PointNavTask(self.navmesh, self.n, cfg.success_distance, cfg.success_reward, cfg.slack_reward)
+        self.task = PointNavTask(self.navmesh, self.n, cfg.success_distance, cfg.success_reward, cfg.slack_reward,
+                                 self.world)
         self.current: list[ep.Episode | None] = [None] * self.n
         self.guard_totals: dict[str, np.ndarray] = {}
         self.last_outcome: StepOutcome | None = None
-        self._renderer = None
-        self._topdown = None
+        self._renderers: dict[str, Any] = {}
+        self._topdowns: dict[str, Any] = {}
         self.observation_space = self._observation_space()
-        self._floor_heights = np.array([h for _, h in self.floors], float)
-        self._floor_list = self._floor_heights.tolist()
-        self._floor_names = [name for name, _ in self.floors]
+        e = self.world.entry(0)
+        self._floor_heights, self._floor_list, self._floor_names = e.floor_heights, e.floor_list, e.floor_names
         self._pointgoal = "pointgoal_with_gps_compass" in cfg.sensors
         self._proprio = "proprio" in cfg.sensors
         if self._proprio:
@@ -80,17 +97,51 @@ class PointNavSim:
         out = self.last_outcome
         return out.trajectory if out is not None else []
 
+    @property
+    def navmesh(self):
+        return self.world.entry(0).navmesh
+
+    @property
+    def info(self) -> dict:
+        return self.world.entry(0).info
+
+    @property
+    def floors(self) -> list:
+        return self.world.entry(0).floors
+
+    @property
+    def episodes(self) -> list[ep.Episode] | None:
+        return self.world.entry(0).episodes
+
     # ------------------------------------------------------------------ setup
-    def _episode_list(self) -> list[ep.Episode] | None:
+    def _load_scene(self, key: str) -> SceneEntry:
+        """Scene ``key`` loaded (navmesh through :func:`armp_nav.scenes.load_navmesh`) with
+        its episode set."""
+        from armp_nav.scenes import load_navmesh
+
+        entry = SceneEntry(key, *load_navmesh(key))
+        entry.episodes = self._episode_list(entry)
+        return entry
+
+    def _episode_list(self, entry: SceneEntry) -> list[ep.Episode] | None:
         cfg = self.cfg
         if cfg.episodes is not None:
-            return ep.load(cfg.episodes, self.navmesh, cfg.scene)
+            if not self._multi:
+                return ep.load(cfg.episodes, entry.navmesh, entry.key)
+            # many scenes: this scene's episodes of the file (the others wait for their scenes)
+            if self._file_episodes is None:
+                self._file_episodes = ep.read(cfg.episodes)
+            mine = [e for e in self._file_episodes if ep._scene_key(e.scene_id) == entry.key]
+            if mine:
+                ep.validate(mine, entry.navmesh, entry.key, source=f"episode file {cfg.episodes!r}")
+                return mine
+            return None
         from armp_nav import scenes
 
-        if cfg.scene in scenes.SHIPPED_SCENES:
-            path = ep.shipped_path(cfg.scene, cfg.split)
+        if entry.key in scenes.SHIPPED_SCENES:
+            path = ep.shipped_path(entry.key, cfg.split)
             if path.is_file():
-                return ep.load(path, self.navmesh, cfg.scene)
+                return ep.load(path, entry.navmesh, entry.key)
         return None  # generated on reset
 
     def _observation_space(self) -> spaces.Dict:
@@ -112,43 +163,67 @@ class PointNavSim:
 
     @property
     def renderer(self):
-        if self._renderer is None:
-            from armp_nav import scenes
+        """Robot 0's scene's renderer (:meth:`renderer_of` any robot's)."""
+        return self.renderer_of(0)
+
+    def renderer_of(self, i: int):
+        """The camera's renderer of robot ``i``'s scene (made on first use)."""
+        key = self.world.scene_of[i]
+        r = self._renderers.get(key)
+        if r is None:
             from armp_nav.sim.render import SceneRenderer
 
             c = self.cfg
-            self._renderer = SceneRenderer(scenes.load(c.scene), c.width, c.height, c.hfov, c.max_depth, c.renderer)
-        return self._renderer
+            for k in [k for k in self._renderers if k not in self.world.scenes]:  # scenes no robot is on
+                self._renderers.pop(k).close()
+            mesh = self.world.scenes[key].mesh if self._multi else _scene_mesh(c.scene)
+            r = self._renderers[key] = SceneRenderer(mesh, c.width, c.height, c.hfov, c.max_depth, c.renderer)
+        return r
+
+    @property
+    def _renderer(self):  # the one-scene sim's renderer, if made (closed by close())
+        return self._renderers.get(self.world.scene_of[0])
 
     @property
     def topdown(self):
-        if self._topdown is None:
+        return self.topdown_of(0)
+
+    def topdown_of(self, i: int):
+        key = self.world.scene_of[i]
+        t = self._topdowns.get(key)
+        if t is None:
             from armp_nav.sim.render import TopDownMap
 
-            self._topdown = TopDownMap(self.navmesh, self.floors)
-        return self._topdown
+            e = self.world.scenes[key]
+            self._topdowns = {k: v for k, v in self._topdowns.items() if k in self.world.scenes}
+            t = self._topdowns[key] = TopDownMap(e.navmesh, e.floors)
+        return t
 
     # ------------------------------------------------------------------ episodes
-    def pick_episode(self, rng: np.random.Generator, choice: Any = None) -> ep.Episode:
-        """The episode for one reset: ``choice`` (an Episode, a Habitat episode dict, an
-        episode id or an index into the set) or one drawn with ``rng``.  A scene without
-        an episode set generates one from ``rng``; its id is derived from its content
+    def pick_episode(self, rng: np.random.Generator, choice: Any = None, agent: int = 0) -> ep.Episode:
+        """The episode for one reset of robot ``agent``: ``choice`` (an Episode, a Habitat
+        episode dict, an episode id or an index into its scene's set) or one drawn with
+        ``rng`` from its scene's set.  A scene without an episode set generates one from
+        ``rng``; its id is derived from its content
         (:func:`~armp_nav.sim.episodes.content_id`), so the same seed gives the same
-        episode, id included."""
+        episode, id included.  In a many-scene sim an Episode / dict choice may name
+        another scene (``scene_id``): it is checked against that scene's navmesh."""
+        entry = self.world.entry(agent)
+        episodes, navmesh, scene = entry.episodes, entry.navmesh, entry.key
         if choice is not None:
             if isinstance(choice, ep.Episode):
                 e = choice
             elif isinstance(choice, dict):
                 e = ep.Episode.from_habitat(choice)
             elif isinstance(choice, (int, np.integer)) and not isinstance(choice, (bool, np.bool_)):
-                if self.episodes is None or not 0 <= int(choice) < len(self.episodes):
-                    size = 0 if self.episodes is None else len(self.episodes)
+                if episodes is None or not 0 <= int(choice) < len(episodes):
+                    size = 0 if episodes is None else len(episodes)
                     raise EpisodeFileError(f"options['episode'] index {choice} is out of range; the set has {size} episodes")
-                return self.episodes[int(choice)]
+                return episodes[int(choice)]
             elif isinstance(choice, str):
-                found = [x for x in (self.episodes or []) if x.episode_id == choice]
+                found = [x for x in (episodes or []) if x.episode_id == choice]
                 if not found:
-                    ids = [x.episode_id for x in (self.episodes or [])][:10]
+                    ids = [x.episode_id for x in (episodes or [])][:10]
                     raise EpisodeFileError(f"options['episode']: no episode with id {choice!r}; ids include {ids}")
                 return found[0]
             else:
@@ -157,18 +232,23 @@ class PointNavSim:
                     f"got {type(choice).__name__}"
                 )
             ep.check_episode(e, source="options['episode']")
-            ep.validate([e], self.navmesh, self.cfg.scene, source="options['episode']")
+            if self._multi and ep._scene_key(e.scene_id) != scene:
+                other = self.world.scenes.get(ep._scene_key(e.scene_id)) or self.world.loader(ep._scene_key(e.scene_id))
+                navmesh, scene = other.navmesh, other.key
+            ep.validate([e], navmesh, scene if self._multi else self.cfg.scene, source="options['episode']")
             return e
-        if self.episodes is not None:
-            return self.episodes[int(rng.integers(len(self.episodes)))]
-        e = ep.generate(self.navmesh, 1, rng, self.cfg.scene, self.cfg.split, max_tries=2000)[0]
+        if episodes is not None:
+            return episodes[int(rng.integers(len(episodes)))]
+        e = ep.generate(navmesh, 1, rng, scene, self.cfg.split, max_tries=2000)[0]
         return replace(e, episode_id=ep.content_id(e))
 
     def reset_agents(self, index: np.ndarray, episodes: list[ep.Episode]) -> None:
         """Start ``episodes`` for agents ``index`` (k,); the other agents keep going."""
         index = np.asarray(index, np.int64)
+        if self._multi:  # each robot to its episode's scene
+            self.world.assign(index, [ep._scene_key(e.scene_id) for e in episodes])
         pos = np.array([e.start_position for e in episodes], float)
-        pos = np.asarray(self.navmesh.snap_point(pos), float).reshape(-1, 3)
+        pos = self._snap(pos, index)
         yaw = np.array([e.start_yaw for e in episodes], float)
         goal = np.array([e.goal for e in episodes], float)
         everyone = self.state is None or (len(index) == self.n and np.array_equal(index, np.arange(self.n)))
@@ -182,6 +262,17 @@ class PointNavSim:
         for v in self.guard_totals.values():
             v[index] = 0
         self.last_outcome = None
+
+    def _snap(self, pos: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """``pos (k, 3)`` of robots ``index`` snapped onto their scenes' navmeshes."""
+        if not self._multi:
+            return np.asarray(self.navmesh.snap_point(pos), float).reshape(-1, 3)
+        out = np.empty((len(pos), 3))
+        keys = [self.world.scene_of[i] for i in index.tolist()]
+        for key in dict.fromkeys(keys):
+            at = np.array([k for k, x in enumerate(keys) if x == key])
+            out[at] = np.asarray(self.world.scenes[key].navmesh.snap_point(pos[at]), float).reshape(-1, 3)
+        return out
 
     # ------------------------------------------------------------------ stepping
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -214,7 +305,7 @@ class PointNavSim:
         if c.renders:
             rgbs, depths = [], []
             for i in rows:
-                rgb, depth = self.renderer.egocentric(st, int(i), depth="depth" in c.sensors)
+                rgb, depth = self.renderer_of(int(i)).egocentric(st, int(i), depth="depth" in c.sensors)
                 rgbs.append(rgb)
                 depths.append(depth)
             if "rgb" in c.sensors:
@@ -235,14 +326,25 @@ class PointNavSim:
             obs["proprio"] = out
         return obs
 
-    def floor_name(self, z: float) -> str:
-        """The storey a ground height ``z`` is on (:func:`armp_nav.topdown.floor_index`)."""
+    def floor_name(self, z: float, agent: int = 0) -> str:
+        """The storey a ground height ``z`` is on in robot ``agent``'s scene
+        (:func:`armp_nav.topdown.floor_index`)."""
+        if self._multi:
+            e = self.world.entry(agent)
+            return e.floor_names[floor_of(z, e.floor_list)]
         return self._floor_names[floor_of(z, self._floor_list)]
 
     def floor_names(self, z: np.ndarray) -> np.ndarray:
-        """(n,) object array of storey names for ground heights ``z`` (n,)."""
-        names = self._floor_names
-        return np.array([names[k] for k in floor_index(np.asarray(z, float), self._floor_heights).tolist()], object)
+        """(n,) object array of storey names for the robots' ground heights ``z`` (n,)."""
+        z = np.asarray(z, float)
+        if not self._multi:
+            names = self._floor_names
+            return np.array([names[k] for k in floor_index(z, self._floor_heights).tolist()], object)
+        out = np.empty(len(z), object)
+        for g in self.world.groups:
+            e, m = g.entry, g.members
+            out[m] = [e.floor_names[k] for k in floor_index(z[m], e.floor_heights).tolist()]
+        return out
 
     def agent_info(self, i: int) -> dict[str, Any]:
         t = self.task
@@ -253,7 +355,7 @@ class PointNavSim:
             "spl": t.spl.item(i),
             "soft_spl": t.soft_spl.item(i),
             "collisions": t.collisions.item(i),
-            "floor": self.floor_name(self.state.position.item(i, 2)),
+            "floor": self.floor_name(self.state.position.item(i, 2), i),
             "path_length": t.path_length.item(i),
             "motion_frames": t.motion_frames.item(i),
             "unreachable_steps": t.unreachable.item(i),
@@ -288,18 +390,24 @@ class PointNavSim:
         from armp_nav.sim.video import side_by_side
 
         st = state or self.state
-        r = self.renderer
+        r = self.renderer_of(i)
         ego, _ = r.egocentric(st, i, depth=False)
         third = r.third_person(st, i, width=int(height * 4 / 3), height=height, pose=False)
-        top = self.topdown.draw(st.position[i], float(st.yaw[i]), goal=self.task.goal[i], path=path,
+        top = self.topdown_of(i).draw(st.position[i], float(st.yaw[i]), goal=self.task.goal[i], path=path,
                                 trajectory=trajectory)
         return side_by_side([ego, third, top], height)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for r in self._renderers.values():
+            r.close()
+        self._renderers = {}
         self.motion.close(self.params)
+
+
+def _scene_mesh(scene: str):
+    from armp_nav import scenes
+
+    return scenes.load(scene)
 
 
 __all__ = ["PointNavSim", "PROPRIO_SLICES", "PROPRIO_DIM"]

@@ -75,15 +75,18 @@ def reward(prev_distance: np.ndarray, distance: np.ndarray, success: np.ndarray,
 
 
 class PointNavTask:
-    """Measures of ``n`` concurrent episodes (one navmesh).
+    """Measures of ``n`` concurrent episodes (one navmesh, or with a many-scene
+    :class:`~armp_nav.sim.world.World` each robot's own scene's navmesh).
 
     All arrays are ``(n,)`` and updated in place (``distance``, ``path_length``,
     ``success``, ``spl``, ``soft_spl``, counters); :meth:`reset` starts episodes at
     ``index``, :meth:`update` takes the agents' new positions and whether they called STOP.
     """
 
-    def __init__(self, navmesh, n: int, success_distance: float, success_reward: float, slack_reward: float) -> None:
+    def __init__(self, navmesh, n: int, success_distance: float, success_reward: float, slack_reward: float,
+                 world=None) -> None:
         self.nm = navmesh
+        self.world = world if world is not None and world.multi else None
         self.n = n
         self.success_distance = success_distance
         self.success_reward = success_reward
@@ -108,17 +111,21 @@ class PointNavTask:
         self._held: list[tuple | None] = [None] * n
         self._generation = 0
 
-    def geodesic(self, positions: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    def geodesic(self, positions: np.ndarray, goals: np.ndarray, index=None) -> np.ndarray:
         """Geodesic distance of each position to its goal, through a per-goal
-        ``navmesh.distance_to`` (exact, cheap for a robot that moves a little)."""
+        ``navmesh.distance_to`` (exact, cheap for a robot that moves a little); ``index``
+        the robots (their scenes' navmeshes with a many-scene world)."""
         out = np.empty(len(positions))
+        rows = [None] * len(positions) if index is None else np.asarray(index).reshape(-1).tolist()
         for k, (p, g) in enumerate(zip(positions, goals)):
-            out[k] = self._field(self._goal_key(g), g)(p)
+            out[k] = self._field(self._goal_key(g, rows[k]), g)(p)
         return out
 
-    @staticmethod
-    def _goal_key(g) -> tuple:
-        return tuple(np.round(np.asarray(g, float), 9))
+    def _goal_key(self, g, i: int | None = None) -> tuple:
+        key = tuple(np.round(np.asarray(g, float), 9))
+        if self.world is not None and i is not None:  # the scene too: the same point on two scenes
+            key = key + (self.world.scene_of[i],)
+        return key
 
     def _field(self, key: tuple, g):
         f = self._to_goal.get(key)
@@ -126,7 +133,8 @@ class PointNavTask:
             if len(self._to_goal) > 64:
                 self._to_goal.clear()
                 self._generation += 1
-            f = self._to_goal[key] = self.nm.distance_to(g)
+            nm = self.nm if len(key) == 3 else self.world.scenes[key[3]].navmesh
+            f = self._to_goal[key] = nm.distance_to(g)
         return f
 
     def _agent_field(self, i: int):
@@ -136,7 +144,7 @@ class PointNavTask:
             return held[1]
         key = self._keys[i]
         if key is None:
-            key = self._keys[i] = self._goal_key(self.goal[i])
+            key = self._keys[i] = self._goal_key(self.goal[i], i)
         f = self._field(key, self.goal[i])
         self._held[i] = (self._generation, f)
         return f
@@ -145,10 +153,11 @@ class PointNavTask:
         index = np.asarray(index)
         positions = np.asarray(positions, float).reshape(-1, 3)
         goals = np.asarray(goals, float).reshape(-1, 3)
-        d = self.geodesic(positions, goals)
+        rows = np.arange(self.n)[index]
+        d = self.geodesic(positions, goals, rows)
         self.goal[index] = goals
-        for i in np.arange(self.n)[index].tolist():
-            self._keys[i] = self._goal_key(self.goal[i])
+        for i in rows.tolist():
+            self._keys[i] = self._goal_key(self.goal[i], i)
             self._held[i] = None
         self.distance[index] = d
         self.start_distance[index] = d if start_distance is None else np.asarray(start_distance, float)

@@ -8,9 +8,11 @@ at the nominal stance.  Collisions use Habitat's rule on the commanded step
 (``step_filter`` in habitat-sim), measured horizontally (the navmesh moves the point
 onto stairs vertically, which is no collision).
 
-``init(navmesh, n, cfg) -> params``, ``reset(params, positions, yaws, state, index)
--> state`` and ``step(params, state, command, record) -> (state, outcome)``: the
-backend interface of :mod:`armp_nav.sim.backends`.
+``init(navmesh, n, cfg, world=None) -> params``, ``reset(params, positions, yaws, state,
+index) -> state`` and ``step(params, state, command, record) -> (state, outcome)``: the
+backend interface of :mod:`armp_nav.sim.backends`.  With a many-scene
+:class:`~armp_nav.sim.world.World` each scene's robots are filtered by their own
+navmesh (one batched ``try_step`` per scene); a robot's result is the one-scene step's.
 """
 
 from __future__ import annotations
@@ -33,15 +35,26 @@ class TeleportParams(NamedTuple):
     base_height: float
     nominal_joints: np.ndarray
     waypoint_speed: float
+    world: Any = None  # a many-scene World (its groups' navmeshes filter), else None
+    sliding: bool = True
 
 
-def init(navmesh, n: int, cfg) -> TeleportParams:
+def init(navmesh, n: int, cfg, world=None) -> TeleportParams:
     from armp_nav.robot import aliengo
 
     r = aliengo()
     return TeleportParams(navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding,
                           float(r.standing_height + r.foot_radius), np.asarray(r.nominal_joints, float),
-                          float(cfg.waypoint_speed))
+                          float(cfg.waypoint_speed), world if world is not None and world.multi else None,
+                          bool(cfg.allow_sliding))
+
+
+def _filter(params: TeleportParams, pos: np.ndarray, target: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
+    """The navmesh-filtered ends (k, 3) of the steps ``pos -> target`` of robots ``rows``
+    (None: all n): one ``try_step`` call per scene."""
+    if params.world is None:
+        return np.asarray(params.step_fn(pos, target), float).reshape(-1, 3)
+    return params.world.try_step(pos, target, rows, params.sliding)
 
 
 def _blank(n: int) -> RobotState:
@@ -75,12 +88,12 @@ def step(params: TeleportParams, state: RobotState, cmd: BodyCommand, record: bo
                                  params.waypoint_speed, target, new_yaw)
     stop = cmd.stop
     if not stopped:
-        filtered = np.asarray(params.step_fn(pos, target), float).reshape(n, 3)
+        filtered = _filter(params, pos, target, None)
     else:  # STOP: the robot stays; only the others are filtered
         filtered = pos.copy()
         moving = ~stop
         if moving.any():
-            filtered[moving] = np.asarray(params.step_fn(pos[moving], target[moving]), float).reshape(-1, 3)
+            filtered[moving] = _filter(params, pos[moving], target[moving], np.nonzero(moving)[0])
     new = _blank(n)
     new.position, new.yaw = filtered, new_yaw
     collided, walked, frames = np.empty(n, np.bool_), np.empty(n), np.empty(n, np.int64)
