@@ -55,7 +55,7 @@ class ArmpParams:
         self.n = int(n)
         self.waypoint_speed = float(cfg.waypoint_speed)
         self.sliding = bool(cfg.allow_sliding)
-        self.step_fn = navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding
+        self.step_fn = None if navmesh is None else navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding
         planner = ARMP.load(cfg.armp_model, config=ARMPConfig(constraint=cfg.resolved_constraint))
         self.world = world if world is not None and world.multi else None
         if self.world is not None:
@@ -154,7 +154,7 @@ def reset(p: ArmpParams, positions: np.ndarray, yaws: np.ndarray, state: RobotSt
 
 
 def _surfaces(w) -> dict:
-    return {k: e.surface for k, e in w.scenes.items()}
+    return {g.entry.key: g.entry.surface for g in w.groups}
 
 
 def planner_commands(p: ArmpParams, cmd: BodyCommand, state: RobotState):

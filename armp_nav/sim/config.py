@@ -105,6 +105,11 @@ class EnvConfig:
     scene_up_axis : how scene meshes are read where no habitat stage / scene dataset
         config says: None (glTF y-up by the spec, other formats z-up), ``"y"``, ``"z"``
         (Gibson / MP3D scans stored z-up) or ``"auto"`` (the flattest axis).
+    iterator_options : with ``dataset``, habitat-lab's ``environment.iterator_options``
+        for the episode order (a dict: ``cycle``, ``shuffle``, ``group_by_scene``,
+        ``num_episode_sample``, ``max_scene_repeat_episodes``, ``max_scene_repeat_steps``,
+        ``step_repetition_range``; habitat-lab's defaults for the rest,
+        :data:`armp_nav.sim.episode_source.ITERATOR_DEFAULTS`); stored as sorted pairs.
     armp_model : ARMP weights path (None = the shipped model).
     constraint : how ARMP holds its target trajectory on the navmesh (``"slide" | "stop"``),
         derived from ``allow_sliding`` when None.
@@ -153,6 +158,7 @@ class EnvConfig:
     dataset: str | None = None
     scenes_dir: str | None = None
     scene_up_axis: str | None = None
+    iterator_options: Any = None
     armp_model: str | None = None
     constraint: str | None = None
     render_mode: str | None = None
@@ -182,6 +188,14 @@ class EnvConfig:
         elif self.episodes is not None:
             raise InvalidConfigError(f"give dataset= or episodes=, not both (got dataset={self.dataset!r}, "
                                      f"episodes={self.episodes!r})")
+        if self.iterator_options is not None:
+            from armp_nav.sim.episode_source import iterator_options
+
+            opts = self.iterator_options
+            iterator_options(dict(opts) if isinstance(opts, (tuple, list)) else opts)  # unknown keys
+            if self.dataset is None:
+                raise InvalidConfigError("iterator_options order a dataset's episodes; pass dataset= too")
+            object.__setattr__(self, "iterator_options", tuple(sorted(dict(opts).items())))
         if self.scene_up_axis not in SCENE_UP_AXES:
             raise InvalidConfigError(f"scene_up_axis={self.scene_up_axis!r} is not valid; choose one of None, 'y', "
                                      f"'z', 'auto'{did_you_mean(self.scene_up_axis, ('y', 'z', 'auto'))}")

@@ -66,16 +66,25 @@ class PointNavSim:
             scenes = [str(k) for k in scenes]
             if len(scenes) != self.n:
                 raise InvalidConfigError(f"scenes must name one scene per robot: {len(scenes)} for {self.n} robots")
+        self.dataset = None
+        if cfg.dataset is not None:
+            from armp_nav.datasets import PointNavDataset
+
+            self.dataset = PointNavDataset.from_habitat(cfg.dataset, scenes_dir=cfg.scenes_dir, split=cfg.split,
+                                                        scene_up_axis=cfg.scene_up_axis)
+            if scenes is None:  # placeholders: nothing loads before the first reset's episodes
+                scenes = [self.dataset.scene_ids[0]] * self.n
         self._multi = scenes is not None
         self._file_episodes: list[ep.Episode] | None = None
-        self.world = World(self.n, [ep._scene_key(k) for k in scenes] if scenes else [cfg.scene] * self.n,
+        self.world = World(self.n, [self._key(k) for k in scenes] if scenes else [cfg.scene] * self.n,
                            self._load_scene, multi=self._multi)
         self.actions = make_action_mode(cfg)
         self.motion = get_backend(cfg.motion)
-        self.params = self.motion.init(self.navmesh, self.n, cfg, self.world)
+        nm0 = None if self._multi else self.navmesh  # many scenes: each group's own
+        self.params = self.motion.init(nm0, self.n, cfg, self.world)
         self.state: RobotState | None = None
         self.record = False
-        self.task = PointNavTask(self.navmesh, self.n, cfg.success_distance, cfg.success_reward, cfg.slack_reward,
+        self.task = PointNavTask(nm0, self.n, cfg.success_distance, cfg.success_reward, cfg.slack_reward,
                                  self.world)
         self.current: list[ep.Episode | None] = [None] * self.n
         self.guard_totals: dict[str, np.ndarray] = {}
@@ -83,8 +92,9 @@ class PointNavSim:
         self._renderers: dict[str, Any] = {}
         self._topdowns: dict[str, Any] = {}
         self.observation_space = self._observation_space()
-        e = self.world.entry(0)
-        self._floor_heights, self._floor_list, self._floor_names = e.floor_heights, e.floor_list, e.floor_names
+        if not self._multi:
+            e = self.world.entry(0)
+            self._floor_heights, self._floor_list, self._floor_names = e.floor_heights, e.floor_list, e.floor_names
         self._pointgoal = "pointgoal_with_gps_compass" in cfg.sensors
         self._proprio = "proprio" in cfg.sensors
         if self._proprio:
@@ -119,9 +129,21 @@ class PointNavSim:
         its episode set."""
         from armp_nav.scenes import load_navmesh
 
-        entry = SceneEntry(key, *load_navmesh(key))
+        if self.dataset is not None:
+            up = self.dataset.scene_up_axis(key)
+            entry = SceneEntry(key, *load_navmesh(key, up_axis=up), up_axis=up)
+            self.dataset.validate_scene(key, entry.navmesh)
+            entry.episodes = self.dataset.episodes_for(key)
+            return entry
+        up = self.cfg.scene_up_axis
+        entry = SceneEntry(key, *(load_navmesh(key) if up is None else load_navmesh(key, up_axis=up)), up_axis=up)
         entry.episodes = self._episode_list(entry)
         return entry
+
+    def _key(self, scene_id: str) -> str:
+        """The world's key of an episode's ``scene_id``: the dataset's resolved id as it is,
+        else a shipped name or the resolved path (:func:`~armp_nav.sim.episodes.validate`'s)."""
+        return str(scene_id) if self.dataset is not None else ep._scene_key(str(scene_id))
 
     def _episode_list(self, entry: SceneEntry) -> list[ep.Episode] | None:
         cfg = self.cfg
@@ -176,7 +198,7 @@ class PointNavSim:
             c = self.cfg
             for k in [k for k in self._renderers if k not in self.world.scenes]:  # scenes no robot is on
                 self._renderers.pop(k).close()
-            mesh = self.world.scenes[key].mesh if self._multi else _scene_mesh(c.scene)
+            mesh = self.world.scene(key).mesh if self._multi else _scene_mesh(c.scene)
             r = self._renderers[key] = SceneRenderer(mesh, c.width, c.height, c.hfov, c.max_depth, c.renderer)
         return r
 
@@ -194,7 +216,7 @@ class PointNavSim:
         if t is None:
             from armp_nav.sim.render import TopDownMap
 
-            e = self.world.scenes[key]
+            e = self.world.scene(key)
             self._topdowns = {k: v for k, v in self._topdowns.items() if k in self.world.scenes}
             t = self._topdowns[key] = TopDownMap(e.navmesh, e.floors)
         return t
@@ -232,8 +254,8 @@ class PointNavSim:
                     f"got {type(choice).__name__}"
                 )
             ep.check_episode(e, source="options['episode']")
-            if self._multi and ep._scene_key(e.scene_id) != scene:
-                other = self.world.scenes.get(ep._scene_key(e.scene_id)) or self.world.loader(ep._scene_key(e.scene_id))
+            if self._multi and self._key(e.scene_id) != scene:
+                other = self.world.scene(self._key(e.scene_id))
                 navmesh, scene = other.navmesh, other.key
             ep.validate([e], navmesh, scene if self._multi else self.cfg.scene, source="options['episode']")
             return e
@@ -246,7 +268,7 @@ class PointNavSim:
         """Start ``episodes`` for agents ``index`` (k,); the other agents keep going."""
         index = np.asarray(index, np.int64)
         if self._multi:  # each robot to its episode's scene
-            self.world.assign(index, [ep._scene_key(e.scene_id) for e in episodes])
+            self.world.assign(index, [self._key(e.scene_id) for e in episodes])
         pos = np.array([e.start_position for e in episodes], float)
         pos = self._snap(pos, index)
         yaw = np.array([e.start_yaw for e in episodes], float)
@@ -271,7 +293,7 @@ class PointNavSim:
         keys = [self.world.scene_of[i] for i in index.tolist()]
         for key in dict.fromkeys(keys):
             at = np.array([k for k, x in enumerate(keys) if x == key])
-            out[at] = np.asarray(self.world.scenes[key].navmesh.snap_point(pos[at]), float).reshape(-1, 3)
+            out[at] = np.asarray(self.world.scene(key).navmesh.snap_point(pos[at]), float).reshape(-1, 3)
         return out
 
     # ------------------------------------------------------------------ stepping

@@ -19,6 +19,13 @@ as Habitat does, ``v = lo + (u + 1) / 2 * (hi - lo)``, so ``[0, 0, 0]`` walks at
 middle of each range (0.25 m/s forward with the defaults) and STOP (which ends the
 episode) is ``u = (-1/3, 0, 0)`` with the default ranges.
 
+A Habitat dataset: ``gym.make(ENV_ID, dataset=".../v1/{split}/{split}.json.gz",
+scenes_dir="data/scene_datasets", split="val")`` iterates the dataset's episodes as
+habitat-lab's ``Env`` does (:mod:`armp_nav.sim.episode_source`: habitat-lab's episode
+iterator, seeded with the reset's seed, ``iterator_options`` as habitat's); each
+``reset`` starts the next episode and loads its scene when it is another one (the ARMP
+model stays loaded).
+
 Guarantees: every :class:`~armp_nav.sim.config.EnvConfig` field is checked against
 its documented range at construction (``InvalidConfigError``); an action of the wrong
 shape, a non-real (bool, complex, string) array, NaN or inf raises
@@ -76,12 +83,23 @@ class PointNavEnv(gym.Env):
         self.observation_space = self.sim.observation_space
         self._needs_reset = True
         self._trajectory: list[np.ndarray] = []
+        self._iterator = None  # a dataset's episode iterator (made on the first / a seeded reset)
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         options = check_reset_options(options)
-        episode = self.sim.pick_episode(self.np_random, options.get("episode"))
+        choice = options.get("episode")
+        if self.sim.dataset is not None:
+            from armp_nav.sim import episode_source as es
+
+            if self._iterator is None or seed is not None:
+                opts = es.iterator_options(dict(self.config.iterator_options or ()))
+                self._iterator = es.make_iterator(self.sim.dataset, None,
+                                                  es.draw_seed(self.np_random) if seed is None else seed, opts)
+            if choice is None:
+                choice = next(self._iterator)
+        episode = self.sim.pick_episode(self.np_random, choice)
         self.sim.reset_agents(np.array([0]), [episode])
         self._needs_reset = False
         self._trajectory = [self.sim.state.position[0].copy()]
@@ -94,6 +112,8 @@ class PointNavEnv(gym.Env):
             )
         sim = self.sim
         reward, done = sim.step(sim.actions.validate(action))
+        if self._iterator is not None:
+            self._iterator.step_taken()
         recorded = sim.last_outcome.trajectory
         if recorded:
             self._trajectory += [s.position[0].copy() for s in recorded]

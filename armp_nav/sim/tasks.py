@@ -133,7 +133,7 @@ class PointNavTask:
             if len(self._to_goal) > 64:
                 self._to_goal.clear()
                 self._generation += 1
-            nm = self.nm if len(key) == 3 else self.world.scenes[key[3]].navmesh
+            nm = self.nm if len(key) == 3 else self.world.scene(key[3]).navmesh
             f = self._to_goal[key] = nm.distance_to(g)
         return f
 

@@ -43,7 +43,8 @@ def init(navmesh, n: int, cfg, world=None) -> TeleportParams:
     from armp_nav.robot import aliengo
 
     r = aliengo()
-    return TeleportParams(navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding,
+    step_fn = None if navmesh is None else navmesh.try_step if cfg.allow_sliding else navmesh.try_step_no_sliding
+    return TeleportParams(step_fn,
                           float(r.standing_height + r.foot_radius), np.asarray(r.nominal_joints, float),
                           float(cfg.waypoint_speed), world if world is not None and world.multi else None,
                           bool(cfg.allow_sliding))

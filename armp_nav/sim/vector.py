@@ -13,6 +13,14 @@ sub-env terminates or truncates, its next ``step`` resets it (its action is igno
 reward 0, both flags False).  The time limit (``max_episode_steps``, 500 by default from
 the registration) truncates here, as ``TimeLimit`` does for a single env.  ``infos`` is
 gymnasium's dict of arrays with ``_key`` masks.
+
+With ``dataset=`` the sub-envs share the dataset's scenes as habitat-baselines' vector
+env does (:mod:`armp_nav.sim.episode_source`): at a seeded (or the first) reset the
+scenes are shuffled with the seed and dealt round robin over the sub-envs (all of
+them to each when there are fewer scenes than sub-envs), and sub-env ``i`` iterates
+its scenes' episodes with habitat-lab's iterator seeded ``seed + i``; a sub-env's reset
+loads its next episode's scene.  All robots of all scenes still step in one batch (ARMP:
+one network pass per frame).  ``scene_splits`` holds each sub-env's scenes.
 """
 
 from __future__ import annotations
@@ -58,6 +66,8 @@ class PointNavVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, bool)
         self._elapsed = np.zeros(self.num_envs, np.int64)
         self._started = False
+        self._iterators: list | None = None  # a dataset's episode iterator per sub-env
+        self.scene_splits: list[list[str]] | None = None
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-env.  ``seed`` int seeds sub-env i with ``seed + i``;
@@ -80,7 +90,11 @@ class PointNavVectorEnv(VectorEnv):
             choices = [None] * self.num_envs
         elif not isinstance(choices, (list, tuple)) or len(choices) != self.num_envs:
             raise InvalidConfigError(f"options['episode'] must be a list of {self.num_envs} choices (one per sub-env)")
-        eps = [self.sim.pick_episode(self._rngs[i], c) for i, c in enumerate(choices)]
+        if self.sim.dataset is not None and (self._iterators is None or seed is not None):
+            self._split_scenes(seed)
+        if self._iterators is not None:
+            choices = [next(self._iterators[i]) if c is None else c for i, c in enumerate(choices)]
+        eps = [self.sim.pick_episode(self._rngs[i], c, agent=i) for i, c in enumerate(choices)]
         self.sim.reset_agents(np.arange(self.num_envs), eps)
         self._autoreset[:] = False
         self._elapsed[:] = 0
@@ -93,13 +107,19 @@ class PointNavVectorEnv(VectorEnv):
         a = self.sim.actions.validate(actions, n=self.num_envs)
         resetting = np.nonzero(self._autoreset)[0]
         if resetting.size:
-            eps = [self.sim.pick_episode(self._rngs[i]) for i in resetting]
+            if self._iterators is not None:
+                eps = [self.sim.pick_episode(self._rngs[i], next(self._iterators[i]), agent=i) for i in resetting]
+            else:
+                eps = [self.sim.pick_episode(self._rngs[i], agent=i) for i in resetting]
             self.sim.reset_agents(resetting, eps)
             self._elapsed[resetting] = 0
             # those agents stand still this step (their action is ignored, as gymnasium's NEXT_STEP)
             a = a.copy()
             a[resetting] = self._stop_action()
         reward, terminated = self.sim.step(a)
+        if self._iterators is not None:
+            for it in self._iterators:
+                it.step_taken()
         self._elapsed += 1
         truncated = np.zeros(self.num_envs, bool)
         if self.max_episode_steps is not None:
@@ -114,6 +134,16 @@ class PointNavVectorEnv(VectorEnv):
             self._elapsed[resetting] = 0
         self._autoreset = terminated | truncated
         return self._obs(), reward.astype(np.float64), terminated, truncated, self._infos()
+
+    def _split_scenes(self, seed) -> None:
+        """The dataset's scenes over the sub-envs and their iterators (module docstring)."""
+        from armp_nav.sim import episode_source as es
+
+        ds = self.sim.dataset
+        base = int(seed) if isinstance(seed, (int, np.integer)) else es.draw_seed(self.np_random)
+        self.scene_splits = es.scene_splits(ds.scene_ids, self.num_envs, np.random.default_rng(base))
+        opts = es.iterator_options(dict(self.config.iterator_options or ()))
+        self._iterators = [es.make_iterator(ds, s, base + i, opts) for i, s in enumerate(self.scene_splits)]
 
     def _stop_action(self):
         mode = self.sim.actions.name

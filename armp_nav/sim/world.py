@@ -84,8 +84,8 @@ class World:
         self.scenes: dict[str, SceneEntry] = {}
         self.scene_of: list[str] = list(keys)
         self.multi = bool(multi)
-        for k in dict.fromkeys(keys):
-            self.scenes[k] = loader(k)
+        if not multi:  # many scenes load on first use (a dataset env's first reset picks them)
+            self.scenes[keys[0]] = loader(keys[0])
         self.version = 0  # counts assignments that changed a robot's scene
         self._groups: list[Group] | None = None
 
@@ -95,14 +95,21 @@ class World:
             if not self.multi:
                 self._groups = [Group(self.scenes[self.scene_of[0]], None)]
             else:
-                of = np.array([list(self.scenes).index(k) for k in self.scene_of])
-                self._groups = [Group(e, np.nonzero(of == j)[0]) for j, e in enumerate(self.scenes.values())
-                                if (of == j).any()]
+                keys = list(dict.fromkeys(self.scene_of))
+                of = np.array([keys.index(k) for k in self.scene_of])
+                self._groups = [Group(self.scene(k), np.nonzero(of == j)[0]) for j, k in enumerate(keys)]
         return self._groups
 
+    def scene(self, key: str) -> SceneEntry:
+        """Scene ``key`` (loaded on first use)."""
+        e = self.scenes.get(key)
+        if e is None:
+            e = self.scenes[key] = self.loader(key)
+        return e
+
     def entry(self, i: int) -> SceneEntry:
-        """Robot ``i``'s scene."""
-        return self.scenes[self.scene_of[i]]
+        """Robot ``i``'s scene (loaded on first use)."""
+        return self.scene(self.scene_of[i])
 
     def assign(self, index, keys: list[str]) -> list[int]:
         """Put robots ``index`` on scenes ``keys`` (loaded on first use); a scene no robot
@@ -113,8 +120,6 @@ class World:
         if not self.multi:
             raise ValueError("a one-scene World (multi=False) cannot move robots to another scene")
         for i, k in zip(np.asarray(index).reshape(-1).tolist(), keys):
-            if k not in self.scenes:
-                self.scenes[k] = self.loader(k)
             self.scene_of[i] = k
         used = set(self.scene_of)
         for k in [k for k in self.scenes if k not in used]:
@@ -124,7 +129,8 @@ class World:
         return changed
 
     def navmeshes(self) -> dict[str, Any]:
-        return {k: e.navmesh for k, e in self.scenes.items()}
+        """Scene key -> navmesh of every scene a robot is on."""
+        return {g.entry.key: g.entry.navmesh for g in self.groups}
 
     def try_step(self, pos: np.ndarray, target: np.ndarray, rows: np.ndarray | None, sliding: bool) -> np.ndarray:
         """The navmesh-filtered ends (k, 3) of the steps ``pos (k, 3) -> target (k, 3)`` of
