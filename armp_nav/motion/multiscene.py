@@ -39,11 +39,6 @@ from armp_nav.motion.commands import VelocityCommands, as_commands
 from armp_nav.motion.planner import ARMP, Frame, torch_forward
 from armp_nav.motion.validate import check_reset
 
-#: the Frame fields with a leading robot axis (the others: ``t``, ``guard``)
-_ROW_FIELDS = ("base_pos", "base_quat", "base_vel", "base_angvel", "feet_pos", "contacts", "joint_angles",
-               "trajectory", "target", "guard_events", "reach_guarded", "locked", "jumping", "path_unreachable")
-
-
 class _Group:
     """One scene's planner and its robots ``members (k,)`` (robot indices, ascending)."""
 
@@ -176,19 +171,26 @@ class MultiSceneARMP:
         if self._n == 0:
             raise InvalidStartError("call reset(...) before step()")
         groups = list(self.groups.values())
+        if len(groups) == 1:
+            g = groups[0]
+            return g.planner._finish(self._network([g], [g.planner._prepare(command)])[0])
         if isinstance(command, VelocityCommands):
             if len(command) != self._n:
                 raise InvalidCommandError(f"got VelocityCommands of {len(command)} rows for {self._n} robots; "
                                           f"give one row per robot")
-            if len(groups) == 1:
-                per = [command]
-            else:
-                per = [VelocityCommands(command.v[g.members]) for g in groups]
+            # the rows were checked as one command: each group's go straight to its targets
+            inputs = [g.planner._pre(g.planner._velocity_array_targets(command.v[g.members])) for g in groups]
         else:
             cmds = as_commands(command, self._n)
-            per = [[cmds[i] for i in g.members.tolist()] for g in groups]
+            inputs = [g.planner._prepare([cmds[i] for i in g.members.tolist()]) for g in groups]
+        for g, Y in zip(groups, self._network(groups, inputs)):
+            g.planner._finish(Y, frame=False)
+        return self._frame()
+
+    def _network(self, groups: list, inputs: list) -> list:
+        """The network's output for each group's input: one torch pass over the rows of
+        every group larger than ``compiled_max_batch``, the compiled network for the others."""
         cmb = self.config.compiled_max_batch
-        inputs = [g.planner._prepare(c) for g, c in zip(groups, per)]
         big = [k for k, g in enumerate(groups) if len(g.members) > cmb]
         outputs: list[Any] = [None] * len(groups)
         if big:
@@ -208,34 +210,31 @@ class MultiSceneARMP:
         for k, g in enumerate(groups):
             if outputs[k] is None:
                 outputs[k] = g.planner._np_net(inputs[k])
-        frames = [g.planner._finish(Y) for g, Y in zip(groups, outputs)]
-        self.t = max(g.planner.t for g in groups)
-        return self._frame(frames)
+        return outputs
 
     # ------------------------------------------------------------------ frames
-    def _frame(self, frames: list[Frame] | None = None) -> Frame:
-        """The groups' frames (their last, when ``frames`` is None) as one in robot order."""
+    def _frame(self) -> Frame:
+        """The groups' last frames as one in robot order (arrays (n, ...), copies)."""
         groups = list(self.groups.values())
-        if frames is None:
-            frames = [g.planner._frame(g.planner._display.joints.copy(), np.zeros(len(g.members), np.int64),
-                                       g.planner._last_traj, g.planner._last_target) for g in groups]
+        self.t = max(g.planner.t for g in groups)
         if len(groups) == 1:
-            return frames[0]
-        n = self._n
-        out: dict[str, Any] = {}
-        for name in _ROW_FIELDS:
-            first = np.asarray(getattr(frames[0], name))
-            a = np.empty((n,) + first.shape[1:], first.dtype)
-            for g, f in zip(groups, frames):
-                a[g.members] = getattr(f, name)
-            out[name] = a
-        guard = {}
-        for kind in frames[0].guard:
-            a = np.empty(n, np.int64)
-            for g, f in zip(groups, frames):
-                a[g.members] = f.guard[kind]
-            guard[kind] = a
-        return Frame(t=max(f.t for f in frames), guard=guard, **out)
+            pl = groups[0].planner
+            return pl._frame(pl._display.joints.copy(), pl._guards.events.copy(), pl._last_traj, pl._last_target)
+        order = np.argsort(np.concatenate([g.members for g in groups]), kind="stable")  # robot -> concatenated row
+        pls = [g.planner for g in groups]
+
+        def rows(get):
+            return np.concatenate([get(p) for p in pls])[order]
+
+        return Frame(t=self.t, base_pos=rows(lambda p: p._display.base), base_quat=rows(lambda p: p._display.quat),
+                     base_vel=rows(lambda p: p._robots.base_vel), base_angvel=rows(lambda p: p._robots.base_angvel),
+                     feet_pos=rows(lambda p: p._display.feet), contacts=rows(lambda p: p._display.contacts),
+                     joint_angles=rows(lambda p: p._display.joints), trajectory=rows(lambda p: p._last_traj),
+                     target=rows(lambda p: p._last_target),
+                     guard={k: np.concatenate([p._guard[k] for p in pls])[order] for k in pls[0]._guard},
+                     guard_events=rows(lambda p: p._guards.events),
+                     reach_guarded=rows(lambda p: p._display.reach_guarded), locked=rows(lambda p: p._display.locked),
+                     jumping=rows(lambda p: p._jump_on), path_unreachable=rows(lambda p: p._path_bad & p._on_path))
 
 
 __all__ = ["MultiSceneARMP"]

@@ -794,6 +794,10 @@ class ARMP:
             targets = self._velocity_array_targets(command.v)
         else:
             targets = self._targets(as_commands(command, self._n))
+        return self._pre(targets)
+
+    def _pre(self, targets: tuple) -> np.ndarray:
+        """The first kernel on the command's ``targets`` (pos, yaw, vel) -> the network input."""
         cfg = self._step_config()
         layout, _ = self._fixed_args
         c = self._count
@@ -804,9 +808,10 @@ class ARMP:
                     (c + _SMOOTH_OFFSETS) % _HIST, cfg, layout, self._nav_args)
         return self._inputs.X
 
-    def _finish(self, Y: np.ndarray) -> Frame:
+    def _finish(self, Y: np.ndarray, frame: bool = True) -> Frame | None:
         """Steps 4-6 of :meth:`step` from the network's output ``Y (n, n_out)`` float64 for
-        the input :meth:`_prepare` made (``Y`` may be changed in place)."""
+        the input :meth:`_prepare` made (``Y`` may be changed in place); the frame unless
+        ``frame`` is False (a caller that reads the state itself)."""
         X = self._inputs.X
         cfg = self._step_config()
         layout, legs = self._fixed_args
@@ -836,6 +841,8 @@ class ARMP:
             gs.events[rec] += 1
             gs.streak[rec] = 0
         self._last_traj, self._last_target = self._inputs.pos[:, N_PAST:].copy(), self._inputs.target.copy()
+        if not frame:
+            return None
         return self._frame(ds.joints.copy(), gs.events.copy(), self._last_traj, self._last_target)
 
     def _step_config(self) -> tuple:

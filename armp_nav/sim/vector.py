@@ -21,6 +21,9 @@ them to each when there are fewer scenes than sub-envs), and sub-env ``i`` itera
 its scenes' episodes with habitat-lab's iterator seeded ``seed + i``; a sub-env's reset
 loads its next episode's scene.  All robots of all scenes still step in one batch (ARMP:
 one network pass per frame).  ``scene_splits`` holds each sub-env's scenes.
+
+Without a dataset, ``scenes=[a, b, ...]`` puts sub-env ``i`` on ``scenes[i % len(scenes)]``
+(each with its scene's episode set, or generated episodes), in one batch likewise.
 """
 
 from __future__ import annotations
@@ -43,7 +46,8 @@ class PointNavVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 30}
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = 500, **kwargs: Any) -> None:
+    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = 500, scenes: list[str] | None = None,
+                 **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise InvalidConfigError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
@@ -52,7 +56,15 @@ class PointNavVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
         self.render_mode = self.config.render_mode
-        self.sim = PointNavSim(self.config, n=self.num_envs)
+        per_env = None
+        if scenes is not None:
+            if isinstance(scenes, (str, bytes)) or not isinstance(scenes, (list, tuple)) or not scenes \
+                    or not all(isinstance(s, str) and s for s in scenes):
+                raise InvalidConfigError(f"scenes must be a non-empty list of scene names or paths, got {scenes!r}")
+            if self.config.dataset is not None:
+                raise InvalidConfigError("give dataset= or scenes=, not both: a dataset's sub-envs take its scenes")
+            per_env = [scenes[i % len(scenes)] for i in range(self.num_envs)]
+        self.sim = PointNavSim(self.config, n=self.num_envs, scenes=per_env)
         # one rendered frame per step: ``time_step`` simulated seconds apart (velocity / waypoint actions)
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.config.time_step}
         self.single_action_space = self.sim.actions.space
