@@ -363,8 +363,8 @@ class SceneRenderer:
         return np.stack(rgbs), (np.stack(depths) if depth else None)
 
     def _sensor_depth(self, d):
-        if d is None:
-            return None
+        if d is None or (self.min_depth == 0.0 and not self.normalize_depth):
+            return d  # already in [0, max_depth]: the far plane is max_depth
         from armp_nav.sim.sensors import habitat_depth
 
         return habitat_depth(d, self.min_depth, self.max_depth, self.normalize_depth)
