@@ -3,6 +3,7 @@ pybullet's TinyRenderer on the same frames in the same run, and the vector env w
 128 x 128 RGB-D over 16 envs (issue 17's target: >= 400 steps/s).
 
     python benchmarks/render_bench.py                 # -> benchmarks/results/render.md, .json, render_frames.png
+    python benchmarks/render_bench.py --scan 500000   # -> render_scan.md, render_scan.png (the synthetic scan)
 
 Frames: ``--frames`` head-camera poses drawn on the scene's navmesh (seeded).  The two
 renderers are timed (CPU time of the process) in alternating rounds (tiny, raster, raster batched, ...), so load
@@ -148,6 +149,60 @@ def textured_frames(width: int) -> tuple[np.ndarray, float]:
     return np.concatenate(rows, 0), worst
 
 
+def scan_frames(triangles: int, width: int, seed: int, out: Path) -> list[str]:
+    """TinyRenderer and the rasteriser on the synthetic two-floor scan
+    (:func:`armp_nav.scenes.scan.make_scan`: per-vertex colours, holes, noise) -> markdown
+    lines; writes ``render_scan.png`` (tiny | raster | 4 x difference)."""
+    import tempfile
+
+    import cv2
+
+    from armp_nav import scenes
+    from armp_nav.scenes.scan import make_scan, write_scan
+    from armp_nav.sim.render import SceneRenderer
+    from navmesh.fileio import atomic_path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sc = scenes.load(write_scan(make_scan(seed, triangles), Path(tmp) / "scan.ply"))
+    n = sum(len(g.faces) for g in sc.geometry.values())
+    t = time.perf_counter()
+    tiny = SceneRenderer(sc, width, width, renderer="tiny")
+    t_tiny = time.perf_counter() - t
+    t = time.perf_counter()
+    raster = SceneRenderer(sc, width, width, renderer="raster")
+    t_raster = time.perf_counter() - t
+    cams = [((3.0, 3.0, 0.45), (1.0, 0.4, 0.0)), ((12.0, 10.0, 0.45), (-0.6, 1.0, 0.0)),
+            ((20.0, 5.0, 0.45), (-1.0, 0.2, -0.1)), ((5.0, 15.0, 3.25), (1.0, -0.5, 0.0))]
+    raster.view(np.array(cams[0][0]), np.array(cams[0][1]), np.array([0.0, 0.0, 1.0]))
+    a = b = 0.0
+    worst = 0.0
+    rows = []
+    for eye, fwd in cams:
+        cam = (np.array(eye), np.array(fwd), np.array([0.0, 0.0, 1.0]))
+        c = time.process_time()
+        rt, dt = tiny.view(*cam)
+        a += time.process_time() - c
+        c = time.process_time()
+        rr, dr = raster.view(*cam)
+        b += time.process_time() - c
+        cd = np.abs(rt.astype(int) - rr.astype(int)).max(axis=2)
+        worst = max(worst, float(((cd > 2) | (np.abs(dt - dr)[..., 0] > 1e-3 + 1e-4 * dt[..., 0])).mean()))
+        rows.append(np.concatenate([rt, rr, np.repeat(np.minimum(cd * 4, 255).astype(np.uint8)[..., None], 3, 2)], 1))
+    tiny.close()
+    raster.close()
+    png = out / "render_scan.png"
+    with atomic_path(png) as tmp:
+        cv2.imwrite(str(tmp), cv2.resize(np.concatenate(rows, 0)[:, :, ::-1], None, fx=2, fy=2,
+                                         interpolation=cv2.INTER_NEAREST))
+    k = len(cams)
+    return ["", f"The synthetic two-floor scan (`armp_nav.scenes.scan.make_scan({seed}, {triangles})`: {n:,} triangles, "
+            f"per-vertex colours, holes), {k} views at {width} x {width}, load average {load()}:", "",
+            "| renderer | setup s (wall) | CPU ms / frame | TinyRenderer / this |", "| --- | --- | --- | --- |",
+            f"| TinyRenderer | {t_tiny:.1f} | {a / k * 1e3:.1f} | 1.0 |",
+            f"| raster | {t_raster:.1f} | {b / k * 1e3:.1f} | {a / b:.1f} |", "",
+            f"Differing pixels (as above) at most {worst * 100:.2f} % of a frame; `{png.name}`."]
+
+
 def env_sps(renderer: str | None, motion: str, num_envs: int, scene: str, width: int, seconds: float) -> dict:
     import gymnasium as gym
 
@@ -192,6 +247,8 @@ def main(argv=None) -> int:
                     help="torch and numba threads (1: CPU time = one core's time; a shared box's load "
                          "makes spinning worker threads cost more than they give)")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--scan", type=int, default=0, metavar="TRIANGLES",
+                    help="instead: draw the synthetic scan of about this many triangles (render_scan.md)")
     args = ap.parse_args(argv)
     import cv2
     import numba
@@ -205,6 +262,13 @@ def main(argv=None) -> int:
     cmd = "python benchmarks/render_bench.py" + ("" if argv is None and len(sys.argv) == 1 else " " + " ".join(
         sys.argv[1:] if argv is None else argv))
     print(f"load average {load()}", flush=True)
+    if args.scan:  # only the scan: render_scan.md
+        args.out.mkdir(parents=True, exist_ok=True)
+        scan_lines = [f"Command: `{cmd}`"] + scan_frames(args.scan, args.width, args.seed, args.out)
+        with atomic_path(args.out / "render_scan.md") as tmp:
+            Path(tmp).write_text("\n".join(scan_lines) + "\n")
+        print("\n".join(scan_lines[1:]))
+        return 0
     f = frames(args.scene, args.width, args.frames, args.rounds, args.seed)
     ms = f["ms"]
     print(f"CPU time per frame, {args.width} x {args.width} RGB-D, {args.scene}, {args.frames} poses, median of {args.rounds} rounds, "
