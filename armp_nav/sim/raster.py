@@ -324,6 +324,10 @@ def _render_one(c, tris, normals, flat, mult, tex, uv, intensity, tex_data, tex_
                     iz[q] = 1.0 / z
                     uu[q] = cuv[j, 0]
                     vv[q] = cuv[j, 1]
+                # no pixel sample point (integer viewport coordinates) inside the bounds: nothing to draw
+                if math.floor(max(px[0], max(px[1], px[2]))) < math.ceil(min(px[0], min(px[1], px[2]))) or \
+                   math.floor(max(py[0], max(py[1], py[2]))) < math.ceil(min(py[0], min(py[1], py[2]))):
+                    continue
                 _draw(px, py, iz, uu, vv, w, h, i, flat, mult, tex, intensity, tex_data, tex_offset, tex_w, tex_h,
                       izmin, izmax, rgb, izbuf)
     d = depth_out[c]
