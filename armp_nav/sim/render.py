@@ -216,7 +216,8 @@ def _textured_part(folder: Path, geoms: list) -> ObjPart:
 
 
 class SceneRenderer:
-    """One pybullet DIRECT client holding the scene and one Aliengo.
+    """One pybullet DIRECT client holding the scene and one Aliengo (with ``"raster"``,
+    connected only when the robot is posed or the follow camera wanted).
 
     scene : a z-up ``trimesh.Scene``.  width, height, hfov (degrees), max_depth (m) set the
     egocentric camera; renderer ``"raster"``, ``"tiny"`` or ``"egl"``; min_depth and
@@ -226,11 +227,6 @@ class SceneRenderer:
 
     def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
                  renderer: str = "tiny", min_depth: float = 0.0, normalize_depth: bool = False) -> None:
-        import pybullet as pb
-
-        from armp_nav.robot import LEG_NAMES, urdf_path
-
-        self.pb = pb
         self.width, self.height = int(width), int(height)
         self.hfov = float(hfov)
         self.max_depth = float(max_depth)
@@ -240,13 +236,37 @@ class SceneRenderer:
             from armp_nav.errors import InvalidConfigError
 
             raise InvalidConfigError(f"renderer={renderer!r} is not valid; choose one of 'raster', 'tiny', 'egl'")
-        self.cid = pb.connect(pb.DIRECT)
-        self.renderer_name = "tiny"
-        self._renderer = pb.ER_TINY_RENDERER
-        if renderer == "egl":
-            self._try_egl()
-        self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
+        self._scene = scene
+        self._egl = renderer == "egl"
+        self.cid = None
+        self.pb = None
         self.surfaces = surfaces(scene)
+        self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
+        self._raster = None
+        self.renderer_name = "tiny"
+        if renderer == "raster":  # pybullet waits until the posed robot is wanted (pose, third_person)
+            from armp_nav.sim.raster import RasterRenderer
+
+            self._raster = RasterRenderer(self.surfaces, self.width, self.height, self.hfov, self.max_depth)
+            self.renderer_name = "raster"
+        else:
+            self._ensure_pb()
+
+    def _ensure_pb(self) -> None:
+        """Connect pybullet and load the scene and the Aliengo (once)."""
+        if self.pb is not None:
+            return
+        import pybullet as pb
+
+        from armp_nav.robot import LEG_NAMES, urdf_path
+
+        self.pb = pb
+        self.cid = pb.connect(pb.DIRECT)
+        self._renderer = pb.ER_TINY_RENDERER
+        if self._egl:
+            self._try_egl()
+        scene = self._scene
+        self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
         textures: dict[Path, int] = {}
         for part in _obj_parts(self.surfaces):
             vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(part.path), rgbaColor=[float(c) for c in part.rgba],
@@ -268,14 +288,7 @@ class SceneRenderer:
         # show it again for the follow camera; hiding saves about a quarter of the render
         self._robot_colors = [(d[1], tuple(d[7])) for d in pb.getVisualShapeData(self.robot, physicsClientId=self.cid)]
         self._robot_visible = True
-        self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
         self._proj = pb.computeProjectionMatrixFOV(self.vfov, self.width / self.height, NEAR_PLANE, self.max_depth)
-        self._raster = None
-        if renderer == "raster":
-            from armp_nav.sim.raster import RasterRenderer
-
-            self._raster = RasterRenderer(self.surfaces, self.width, self.height, self.hfov, self.max_depth)
-            self.renderer_name = "raster"
 
     def _try_egl(self) -> None:
         pb = self.pb
@@ -299,6 +312,7 @@ class SceneRenderer:
     # ------------------------------------------------------------------ posing
     def pose(self, state: RobotState, i: int = 0) -> None:
         """Put the robot at agent ``i``'s base pose and joint angles."""
+        self._ensure_pb()
         pb = self.pb
         q = state.base_quat[i]
         p = state.base_pos[i] + quat_to_matrix(q) @ self._com
@@ -307,6 +321,7 @@ class SceneRenderer:
                                     physicsClientId=self.cid)
 
     def _show_robot(self, visible: bool) -> None:
+        self._ensure_pb()
         if visible == self._robot_visible:
             return
         for link, rgba in self._robot_colors:
@@ -316,6 +331,7 @@ class SceneRenderer:
 
     # ------------------------------------------------------------------ cameras
     def _image(self, view, proj, width: int, height: int, want_depth: bool):
+        self._ensure_pb()
         pb = self.pb
         flags = pb.ER_NO_SEGMENTATION_MASK
         _, _, rgba, depth, _ = pb.getCameraImage(width, height, view, proj, renderer=self._renderer, flags=flags,
@@ -375,6 +391,7 @@ class SceneRenderer:
         uint8, depth (H, W, 1) float32 m or None)."""
         if self._raster is not None:
             return self._raster.view(eye, forward, up, depth)
+        self._ensure_pb()
         self._show_robot(False)
         eye = np.asarray(eye, float)
         view = self.pb.computeViewMatrix(eye.tolist(), (eye + np.asarray(forward, float)).tolist(),
@@ -384,6 +401,7 @@ class SceneRenderer:
     def third_person(self, state: RobotState, i: int = 0, width: int = 320, height: int = 240,
                      distance: float = 1.6, elevation: float = 0.9, pose: bool = True) -> np.ndarray:
         """A follow camera behind and above agent ``i``, looking at its trunk -> (h, w, 3) uint8."""
+        self._ensure_pb()
         if pose:
             self.pose(state, i)
         self._show_robot(True)
