@@ -160,8 +160,11 @@ def _palette(colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for bits in range(8, 0, -1):
         shift = 8 - bits
         q = (c8 >> shift << shift) + (np.uint8((1 << shift) // 2) if shift else np.uint8(0))
-        palette, index = np.unique(q, axis=0, return_inverse=True)
-        if len(palette) <= MAX_PALETTE_COLORS:
+        # rows packed into one integer: np.unique sorts them in the same (r, g, b) order, fast
+        key = (q[:, 0].astype(np.int64) << 16) | (q[:, 1].astype(np.int64) << 8) | q[:, 2].astype(np.int64)
+        keys, index = np.unique(key, return_inverse=True)
+        if len(keys) <= MAX_PALETTE_COLORS:
+            palette = np.column_stack([keys >> 16, (keys >> 8) & 255, keys & 255]).astype(np.uint8)
             return palette, index.reshape(-1)
     raise AssertionError("unreachable: 1 bit per channel gives at most 8 colours")
 
