@@ -60,7 +60,7 @@ def main(argv=None) -> int:
         for seed in range(args.seed, args.seed + args.count):
             load = _load()
             t0 = time.perf_counter()
-            house = generate(seed, params)
+            house = generate(seed, params, cache_dir=False)  # always bake: the bake is what is measured
             t1 = time.perf_counter()
             write_house(house, tmp)
             t2 = time.perf_counter()
