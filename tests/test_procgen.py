@@ -354,3 +354,18 @@ def test_stair_designs_fit_their_rooms():
                 for lo, hi in (d.lower_door, d.upper_door):
                     assert hi - lo >= 1.2 - 1e-9
                 assert sorted(t_["index"] for t_ in d.treads) == list(range(1, n + 1))
+
+
+@pytest.mark.slow
+def test_many_houses_join_their_floors_and_fill_their_episodes(tmp_path):
+    """Twelve default houses (1-3 floors, every stair kind): each written, on its first or a later
+    attempt, with every floor joined, every stratum summary adding up and the files complete."""
+    res = files.generate_many(range(100, 112), tmp_path, HouseParams(episodes=10), progress=False, cache_dir=False)
+    assert not res["rejected"] and len(res["written"]) == 12
+    kinds = set()
+    for r in res["written"]:
+        info = json.loads(files.paths(tmp_path, r["name"])["json"].read_text())
+        kinds |= {s["kind"] for s in info["features"]["stairs"]}
+        assert sum(s["episodes"] for s in info["episodes"]) == r["episodes"] == 10
+        assert files.is_complete(tmp_path, r["name"])
+    assert kinds == set(procgen.STAIR_KINDS)
