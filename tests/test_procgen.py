@@ -82,8 +82,12 @@ def test_bad_params_are_typed_errors(kw, match):
 def test_bad_seed_and_cli_errors(tmp_path):
     from armp_nav.cli import main
 
-    with pytest.raises(HouseRejectedError, match="seed must be an int >= 0"):
+    from armp_nav.errors import InvalidConfigError
+
+    with pytest.raises(InvalidConfigError, match="seed must be an int >= 0"):
         procgen.generate(-1)
+    with pytest.raises(InvalidConfigError, match="seed must be an int >= 0"):
+        files.generate_many([0, 1.5], tmp_path / "x", progress=False)
     assert main(["scenes", "generate", "--count", "-1", "--out", str(tmp_path)]) == 2
     assert main(["scenes", "generate", "--count", "1", "--floors", "0-2", "--out", str(tmp_path)]) == 2
     assert main(["scenes", "generate", "--count", "1", "--floors", "x", "--out", str(tmp_path)]) == 2

@@ -30,7 +30,7 @@ from typing import Iterable
 
 from navmesh.fileio import atomic_path
 
-from armp_nav.scenes.procgen.house import House, generate, glb_bytes, house_name
+from armp_nav.scenes.procgen.house import House, check_seed, generate, glb_bytes, house_name
 from armp_nav.scenes.procgen.params import HouseParams, HouseRejectedError
 
 #: the fixed timestamp of every member of a written navmesh archive
@@ -152,9 +152,9 @@ def generate_many(seeds: Iterable[int], out_dir: str | Path, params: HouseParams
         from armp_nav.errors import InvalidConfigError
 
         raise InvalidConfigError(f"workers must be an int >= 1, got {workers!r}")
+    seeds = [check_seed(s) for s in seeds]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    seeds = [int(s) for s in seeds]
     skipped = [house_name(s) for s in seeds if is_complete(out, house_name(s))]
     todo = [s for s in seeds if house_name(s) not in set(skipped)]
     calls = [(s, str(out), params, cache_dir) for s in todo]

@@ -18,7 +18,9 @@ import numpy as np
 import trimesh
 
 from armp_nav.scenes.builders import _r
+from armp_nav.errors import InvalidConfigError
 from armp_nav.scenes.procgen.assemble import build_scene
+from armp_nav.scenes.procgen.episodes import make_episodes
 from armp_nav.scenes.procgen.layout import make_plan
 from armp_nav.scenes.procgen.params import GENERATOR_VERSION, HouseParams, HouseRejectedError
 
@@ -104,6 +106,13 @@ def connectivity_problem(nm, info: dict) -> str | None:
     return None
 
 
+def check_seed(seed) -> int:
+    """``seed`` as an int, or :class:`~armp_nav.errors.InvalidConfigError` unless it is an int >= 0."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidConfigError(f"house seed must be an int >= 0, got {seed!r}")
+    return int(seed)
+
+
 def _start(info: dict, floor: int) -> list[float]:
     """A point on the corridor's centre line of ``floor``, clear of the obstacles."""
     feats = info["features"]
@@ -119,13 +128,10 @@ def _start(info: dict, floor: int) -> list[float]:
 def generate(seed: int, params: HouseParams | None = None, cache_dir=None) -> House:
     """House ``seed`` (module docstring), its navmesh baked from its ``.glb`` bytes through the
     navmesh cache (``cache_dir``: None the user cache, False off, or a folder).  Raises
-    :class:`HouseRejectedError` after ``params.max_attempts`` failed attempts."""
-    from armp_nav.scenes.procgen.episodes import make_episodes
-
+    :class:`HouseRejectedError` after ``params.max_attempts`` failed attempts, and
+    :class:`~armp_nav.errors.InvalidConfigError` for a seed that is not an int >= 0."""
     params = params or HouseParams()
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise HouseRejectedError(f"house seed must be an int >= 0, got {seed!r}", [])
-    seed = int(seed)
+    seed = check_seed(seed)
     name = house_name(seed)
     settings = params.navmesh_settings()
     reasons = []
@@ -189,4 +195,4 @@ def _info(name, seed, attempt, params, plan, scene, b, feats, settings) -> dict:
     return json.loads(json.dumps(info))
 
 
-__all__ = ["House", "generate", "glb_bytes", "bake_glb", "house_name", "connectivity_problem", "FORMAT_VERSION"]
+__all__ = ["House", "check_seed", "generate", "glb_bytes", "bake_glb", "house_name", "connectivity_problem", "FORMAT_VERSION"]

@@ -284,7 +284,7 @@ def rect_gap(a, b) -> float:
     return math.hypot(dx, dy)
 
 
-def _keep_out(plan: Plan, slot: Slot, floor: int, room) -> list:
+def _keep_out(plan: Plan, slot: Slot, floor: int) -> list:
     out = []
     for d in plan.doors:
         if d["floor"] != floor:
@@ -310,7 +310,7 @@ def _furniture(rng, p: HouseParams, plan: Plan, n_floors: int) -> None:
             if room_role(plan, s, f) == "stair_hall":
                 continue
             room = s.clear(plan)
-            keep = _keep_out(plan, s, f, room)
+            keep = _keep_out(plan, s, f)
             placed: list = []
             want = int(rng.integers(p.furniture_per_room[0], p.furniture_per_room[1] + 1))
             for _ in range(30 * max(want, 1)):
