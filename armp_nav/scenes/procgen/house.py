@@ -11,14 +11,14 @@ from __future__ import annotations
 import json
 import tempfile
 import time
-from pathlib import Path
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from armp_nav.scenes.builders import _r
 from armp_nav.errors import InvalidConfigError
+from armp_nav.scenes.builders import _r
 from armp_nav.scenes.procgen.assemble import build_scene
 from armp_nav.scenes.procgen.episodes import make_episodes
 from armp_nav.scenes.procgen.layout import make_plan
