@@ -154,6 +154,7 @@ def generate(seed: int, params: HouseParams | None = None, cache_dir=None) -> Ho
         eps, strata = make_episodes(nm, info, np.random.default_rng([seed, attempt, 1]), params.episodes,
                                     scene_id=f"{name}.glb")
         info["episodes"] = strata
+        info["generator"]["failed_attempts"] = reasons  # why the earlier sub-seeds were thrown away
         t4 = time.perf_counter()
         timings = {"build": t1 - t0, "bake": t2 - t1, "check": t3 - t2, "episodes": t4 - t3}
         return House(name, seed, attempt, scene, info, nm, eps, timings, glb)
