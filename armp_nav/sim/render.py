@@ -154,17 +154,23 @@ def _obj_parts(surfs: list[Surface]) -> list[ObjPart]:
         out.append(ObjPart(path, np.array(color)))
     if textured:
         out.append(_textured_part(folder, textured))
+    pngs: dict[int, Path] = {}  # one PNG of a texture that several surfaces share
     for k, s in enumerate(images):
-        out.append(_image_part(folder, k, s))
+        out.append(_image_part(folder, k, s, pngs))
     return out
 
 
-def _image_part(folder: Path, k: int, s: Surface) -> ObjPart:
-    """One image-textured surface as ``image<k>.obj`` (a ``vt`` per vertex) + ``image<k>.png``."""
-    path, png = folder / f"image{k:03d}.obj", folder / f"image{k:03d}.png"
-    if not (path.is_file() and png.is_file()):
+def _image_part(folder: Path, k: int, s: Surface, pngs: dict) -> ObjPart:
+    """One image-textured surface as ``image<k>.obj`` (a ``vt`` per vertex) + ``image<j>.png``
+    (``j``: the first surface with that texture)."""
+    path = folder / f"image{k:03d}.obj"
+    png = pngs.setdefault(id(s.texture), folder / f"image{k:03d}.png")
+    if not png.is_file():
         import cv2
 
+        folder.mkdir(parents=True, exist_ok=True)
+        _write_atomic(png, lambda p: cv2.imwrite(str(p), s.texture[:, :, ::-1]))
+    if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True)
         v, f = s.vertices, s.faces
         e1 = v[f[:, 1]] - v[f[:, 0]]
@@ -176,7 +182,6 @@ def _image_part(folder: Path, k: int, s: Surface) -> ObjPart:
         lines += [f"vn {x:.4f} {y:.4f} {z:.4f}" for x, y, z in nrm]
         lines += [f"f {a + 1}/{a + 1}/{j + 1} {b + 1}/{b + 1}/{j + 1} {c + 1}/{c + 1}/{j + 1}"
                   for j, (a, b, c) in enumerate(f)]
-        _write_atomic(png, lambda p: cv2.imwrite(str(p), s.texture[:, :, ::-1]))
         _write_atomic(path, lambda p: p.write_text("\n".join(lines) + "\n"))
     return ObjPart(path, np.asarray(s.rgba, float), png)
 
@@ -211,7 +216,8 @@ def _textured_part(folder: Path, geoms: list) -> ObjPart:
 
 
 class SceneRenderer:
-    """One pybullet DIRECT client holding the scene and one Aliengo.
+    """One pybullet DIRECT client holding the scene and one Aliengo (with ``"raster"``,
+    connected only when the robot is posed or the follow camera wanted).
 
     scene : a z-up ``trimesh.Scene``.  width, height, hfov (degrees), max_depth (m) set the
     egocentric camera; renderer ``"raster"``, ``"tiny"`` or ``"egl"``; min_depth and
@@ -221,11 +227,6 @@ class SceneRenderer:
 
     def __init__(self, scene, width: int = 128, height: int = 128, hfov: float = 90.0, max_depth: float = 10.0,
                  renderer: str = "tiny", min_depth: float = 0.0, normalize_depth: bool = False) -> None:
-        import pybullet as pb
-
-        from armp_nav.robot import LEG_NAMES, urdf_path
-
-        self.pb = pb
         self.width, self.height = int(width), int(height)
         self.hfov = float(hfov)
         self.max_depth = float(max_depth)
@@ -235,19 +236,46 @@ class SceneRenderer:
             from armp_nav.errors import InvalidConfigError
 
             raise InvalidConfigError(f"renderer={renderer!r} is not valid; choose one of 'raster', 'tiny', 'egl'")
-        self.cid = pb.connect(pb.DIRECT)
-        self.renderer_name = "tiny"
-        self._renderer = pb.ER_TINY_RENDERER
-        if renderer == "egl":
-            self._try_egl()
-        self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
+        self._scene = scene
+        self._egl = renderer == "egl"
+        self.cid = None
+        self.pb = None
         self.surfaces = surfaces(scene)
+        self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
+        self._raster = None
+        self.renderer_name = "tiny"
+        if renderer == "raster":  # pybullet waits until the posed robot is wanted (pose, third_person)
+            from armp_nav.sim.raster import RasterRenderer
+
+            self._raster = RasterRenderer(self.surfaces, self.width, self.height, self.hfov, self.max_depth)
+            self.renderer_name = "raster"
+        else:
+            self._ensure_pb()
+
+    def _ensure_pb(self) -> None:
+        """Connect pybullet and load the scene and the Aliengo (once)."""
+        if self.pb is not None:
+            return
+        import pybullet as pb
+
+        from armp_nav.robot import LEG_NAMES, urdf_path
+
+        self.pb = pb
+        self.cid = pb.connect(pb.DIRECT)
+        self._renderer = pb.ER_TINY_RENDERER
+        if self._egl:
+            self._try_egl()
+        scene = self._scene
+        self._mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
+        textures: dict[Path, int] = {}
         for part in _obj_parts(self.surfaces):
             vs = pb.createVisualShape(pb.GEOM_MESH, fileName=str(part.path), rgbaColor=[float(c) for c in part.rgba],
                                       physicsClientId=self.cid)
             body = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vs, physicsClientId=self.cid)
             if part.texture is not None:
-                tex = pb.loadTexture(str(part.texture), physicsClientId=self.cid)
+                if part.texture not in textures:
+                    textures[part.texture] = pb.loadTexture(str(part.texture), physicsClientId=self.cid)
+                tex = textures[part.texture]
                 pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.cid)
         self.robot = pb.loadURDF(urdf_path(), [0, 0, 0], [0, 0, 0, 1], useFixedBase=True, physicsClientId=self.cid)
         names = {pb.getJointInfo(self.robot, j, physicsClientId=self.cid)[1].decode(): j
@@ -260,14 +288,7 @@ class SceneRenderer:
         # show it again for the follow camera; hiding saves about a quarter of the render
         self._robot_colors = [(d[1], tuple(d[7])) for d in pb.getVisualShapeData(self.robot, physicsClientId=self.cid)]
         self._robot_visible = True
-        self.vfov = math.degrees(2 * math.atan(math.tan(math.radians(self.hfov) / 2) * self.height / self.width))
         self._proj = pb.computeProjectionMatrixFOV(self.vfov, self.width / self.height, NEAR_PLANE, self.max_depth)
-        self._raster = None
-        if renderer == "raster":
-            from armp_nav.sim.raster import RasterRenderer
-
-            self._raster = RasterRenderer(self.surfaces, self.width, self.height, self.hfov, self.max_depth)
-            self.renderer_name = "raster"
 
     def _try_egl(self) -> None:
         pb = self.pb
@@ -291,6 +312,7 @@ class SceneRenderer:
     # ------------------------------------------------------------------ posing
     def pose(self, state: RobotState, i: int = 0) -> None:
         """Put the robot at agent ``i``'s base pose and joint angles."""
+        self._ensure_pb()
         pb = self.pb
         q = state.base_quat[i]
         p = state.base_pos[i] + quat_to_matrix(q) @ self._com
@@ -299,6 +321,7 @@ class SceneRenderer:
                                     physicsClientId=self.cid)
 
     def _show_robot(self, visible: bool) -> None:
+        self._ensure_pb()
         if visible == self._robot_visible:
             return
         for link, rgba in self._robot_colors:
@@ -308,6 +331,7 @@ class SceneRenderer:
 
     # ------------------------------------------------------------------ cameras
     def _image(self, view, proj, width: int, height: int, want_depth: bool):
+        self._ensure_pb()
         pb = self.pb
         flags = pb.ER_NO_SEGMENTATION_MASK
         _, _, rgba, depth, _ = pb.getCameraImage(width, height, view, proj, renderer=self._renderer, flags=flags,
@@ -355,8 +379,8 @@ class SceneRenderer:
         return np.stack(rgbs), (np.stack(depths) if depth else None)
 
     def _sensor_depth(self, d):
-        if d is None:
-            return None
+        if d is None or (self.min_depth == 0.0 and not self.normalize_depth):
+            return d  # already in [0, max_depth]: the far plane is max_depth
         from armp_nav.sim.sensors import habitat_depth
 
         return habitat_depth(d, self.min_depth, self.max_depth, self.normalize_depth)
@@ -367,6 +391,7 @@ class SceneRenderer:
         uint8, depth (H, W, 1) float32 m or None)."""
         if self._raster is not None:
             return self._raster.view(eye, forward, up, depth)
+        self._ensure_pb()
         self._show_robot(False)
         eye = np.asarray(eye, float)
         view = self.pb.computeViewMatrix(eye.tolist(), (eye + np.asarray(forward, float)).tolist(),
@@ -376,6 +401,7 @@ class SceneRenderer:
     def third_person(self, state: RobotState, i: int = 0, width: int = 320, height: int = 240,
                      distance: float = 1.6, elevation: float = 0.9, pose: bool = True) -> np.ndarray:
         """A follow camera behind and above agent ``i``, looking at its trunk -> (h, w, 3) uint8."""
+        self._ensure_pb()
         if pose:
             self.pose(state, i)
         self._show_robot(True)
