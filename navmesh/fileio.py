@@ -126,7 +126,8 @@ def _detour_error(path: Path, kind: str) -> NavMeshFileError:
         path,
         f"is a Recast/Detour binary navmesh (a {what}, what habitat-sim writes as .navmesh), not this "
         "package's format; rebake it from the scene mesh: navmesh.bake('<scene>.glb', navmesh.NavMeshSettings(...))"
-        ".save('<scene>.navmesh')",
+        ".save('<scene>.navmesh'), or load the mesh itself (armp_nav.scenes.load_navmesh('<scene>.glb') bakes it "
+        "once into the navmesh cache; `armp-nav scenes bake DIR` pre-bakes a whole dataset)",
         DetourNavMeshFileError,
     )
 

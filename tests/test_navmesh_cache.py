@@ -230,3 +230,11 @@ def test_atomic_concurrent_writers_and_readers(tmp_path):
 
 def _call(fn, args):
     return fn(*args)
+
+
+def test_a_habitat_detour_navmesh_says_how_to_rebake(tmp_path):
+    p = tmp_path / "scene.navmesh"
+    p.write_bytes(b"TESM" + bytes(64))  # habitat-sim's tile-set magic, little-endian
+    with pytest.raises(navmesh.DetourNavMeshFileError, match=r"Recast/Detour.*load_navmesh\('<scene>.glb'\).*"
+                       r"navmesh cache.*armp-nav scenes bake DIR"):
+        scenes.load_navmesh(p)
