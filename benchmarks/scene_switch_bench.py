@@ -7,8 +7,9 @@ navmesh cache (the entry is on disk) and a cold one (the bake), on the synthetic
 A switch is what ``PointNavSim`` does per scene before the first reset, minus the ARMP
 network (loaded once per process): hash the mesh file and read its navmesh from the cache
 (``armp_nav.scenes.load_navmesh``), the storeys, and the scene surface the planner puts the
-feet on (``scenes.load`` of the mesh + ``navmesh.raycast.SurfaceHeights`` and its first
-query, which builds the ray structure).  Cold adds the bake (a fresh cache folder).  Target:
+feet on (``scenes.load_surface``: its triangle index read from the cache; built, it is
+``scenes.load`` of the mesh + ``navmesh.raycast.SurfaceHeights``, also timed).  Cold adds
+the bake (a fresh cache folder) and builds the surface.  Target:
 a warm switch of the 500k-triangle scene in <= 1 s.  Every number is the median of
 ``--repeats`` runs in this process; the load average is recorded beside it because the
 machine is shared.
@@ -55,9 +56,16 @@ def switch(path: Path, cache_dir: Path) -> dict[str, float]:
     t["mesh"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     surf = SurfaceHeights(mesh)
-    surf.below(np.array([[scan.START[0], scan.START[1], 1.0]]))  # a first query, as the planner's reset makes
+    z_ref = surf.below(np.array([[scan.START[0], scan.START[1], 1.0]]))  # a first query, as the planner's reset
     t["surface"] = time.perf_counter() - t0
-    t["total"] = t["navmesh"] + t["storeys"] + t["mesh"] + t["surface"]
+    t["total_uncached_surface"] = t["navmesh"] + t["storeys"] + t["mesh"] + t["surface"]
+    t0 = time.perf_counter()
+    surf = scenes.load_surface(path, cache_dir=cache_dir)
+    z = surf.below(np.array([[scan.START[0], scan.START[1], 1.0]]))
+    t["surface_cached"] = time.perf_counter() - t0
+    if not np.array_equal(z, z_ref):
+        raise SystemExit(f"cached surface answers {z} where the fresh one answers {z_ref}")
+    t["total"] = t["navmesh"] + t["storeys"] + t["surface_cached"]
     return t
 
 
@@ -84,7 +92,7 @@ def main(argv=None) -> int:
                 cold.append(switch(path, cache))
                 load_w = _load()
                 warm.append(switch(path, cache))  # the entry is there now
-                print(f"{n} triangles, run {r}: cold {cold[-1]['total']:.2f} s (load {load_c}), "
+                print(f"{n} triangles, run {r}: cold {cold[-1]['total_uncached_surface']:.2f} s (load {load_c}), "
                       f"warm {warm[-1]['total']:.3f} s (load {load_w})", flush=True)
             med = {k: statistics.median(x[k] for x in warm) for k in warm[0]}
             medc = {k: statistics.median(x[k] for x in cold) for k in cold[0]}
@@ -99,16 +107,19 @@ def main(argv=None) -> int:
         "written as binary PLY.  Medians of the repeats, seconds; load average (1 / 5 / 15 min) at the end of "
         "each row's runs.",
         "",
-        "| triangles | PLY MB | warm: hash | warm: navmesh from cache | storeys | mesh read | planner surface "
-        "| **warm switch** | cold: navmesh (bake) | **cold switch** | load avg |",
+        "| triangles | PLY MB | warm: hash | navmesh from cache | storeys | planner surface from cache "
+        "| **warm switch** | (surface built: mesh read + index) | cold: navmesh bake | **cold switch** | load avg |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n, mb, w, c, load in rows:
         lines.append(f"| {n:,} | {mb:.1f} | {w['hash']:.3f} | {w['navmesh']:.3f} | {w['storeys']:.3f} | "
-                     f"{w['mesh']:.3f} | {w['surface']:.3f} | **{w['total']:.2f}** | {c['navmesh']:.1f} | "
-                     f"**{c['total']:.1f}** | {load} |")
-    lines += ["", "Target: warm switch of the 500k-triangle scene <= 1 s (issue 13).  `navmesh from cache` includes "
-              "the hash (load_navmesh hashes the file itself); the bake's own speed is issue 17's target.", ""]
+                     f"{w['surface_cached']:.3f} | **{w['total']:.2f}** | {w['mesh']:.2f} + {w['surface']:.2f} | "
+                     f"{c['navmesh']:.1f} | **{c['total_uncached_surface']:.1f}** | {load} |")
+    lines += ["", "Target: warm switch of the 500k-triangle scene <= 1 s (issue 13).  Warm switch = navmesh from "
+              "cache (`load_navmesh`, which hashes the file) + storeys + planner surface from cache "
+              "(`scenes.load_surface`).  The column in brackets is what building the surface costs when it is not "
+              "cached (what `armp_adapter` does today: `SurfaceHeights(scenes.load(scene))`).  Cold switch = bake + "
+              "storeys + that build.  The bake's own speed is issue 17's target.", ""]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / "scene_switch.md", "\n".join(lines))

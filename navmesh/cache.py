@@ -67,6 +67,18 @@ def bake_code_version() -> str:
     return h.hexdigest()[:16]
 
 
+def source_version(*modules: str) -> str:
+    """SHA-256 (16 hex digits) of the source of ``modules`` (file names in this package): the
+    code version of something else derived from a mesh and cached (an array entry's key)."""
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for name in modules:
+        p = here / name
+        h.update(name.encode())
+        h.update(p.read_bytes() if p.is_file() else b"<missing>")
+    return h.hexdigest()[:16]
+
+
 def default_cache_dir() -> Path | None:
     """The cache directory the environment names (see the module docstring); None when
     ``$ARMP_NAV_CACHE_DIR`` turns the cache off."""
@@ -185,10 +197,56 @@ class NavMeshCache:
         path = self.path(key)
         meta = json.dumps({"key": parts, "bake_code": bake_code_version()}, sort_keys=True)
         try:
-            return fileio.write(path, nm.grid, nm._spans, nm._island, nm.settings, nm.source, meta=meta)
+            return fileio.write(path, nm.grid, nm._spans, nm._island, nm.settings, nm.source, meta=meta,
+                                compress=False)  # reads without decompressing: a warm scene switch
         except OSError as exc:
             warnings.warn(f"navmesh cache: could not write {str(path)!r} ({type(exc).__name__}: {exc}); "
                           "the bake is used uncached", NavMeshCacheWarning, stacklevel=2)
+            return None
+
+    # ------------------------------------------------------------ other derived arrays
+    def array_path(self, key: str) -> Path:
+        return self.directory / f"{key}.npz"
+
+    def get_arrays(self, key: str, parts: dict, names: tuple[str, ...]) -> dict | None:
+        """The arrays ``names`` of the array entry ``key`` (an uncompressed ``.npz`` read with
+        ``allow_pickle=False``, whose ``meta`` member must equal ``parts``), or None when there
+        is none or it is unusable (then with a :class:`NavMeshCacheWarning`).  The caller
+        checks the arrays' shapes and ranges."""
+        import numpy as np
+
+        path = self.array_path(key)
+        if not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"])) if "meta" in z.files else None
+                if meta != parts:
+                    self._warn(path, "is foreign (its meta names another key, or none)")
+                    return None
+                missing = [n for n in names if n not in z.files]
+                if missing:
+                    self._warn(path, f"is foreign (lacks arrays {missing})")
+                    return None
+                return {n: z[n] for n in names}
+        except Exception as exc:  # zip, zlib, .npy header and JSON errors of a damaged file, whatever their type
+            self._warn(path, f"is unreadable ({type(exc).__name__}: {exc})")
+            return None
+
+    def put_arrays(self, key: str, parts: dict, arrays: dict) -> Path | None:
+        """Write ``arrays`` (name -> ndarray, no object dtypes) as the array entry ``key``,
+        atomically; None (with a warning) when the directory cannot be written."""
+        import numpy as np
+
+        path = self.array_path(key)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with fileio.atomic_path(path) as tmp, open(tmp, "wb") as fh:
+                np.savez(fh, meta=np.array(json.dumps(parts, sort_keys=True)), **arrays)
+            return path
+        except OSError as exc:
+            warnings.warn(f"navmesh cache: could not write {str(path)!r} ({type(exc).__name__}: {exc}); "
+                          "the result is used uncached", NavMeshCacheWarning, stacklevel=2)
             return None
 
     def get_or_bake(self, mesh_digest: str, settings: NavMeshSettings, up_axis: str | None,
@@ -219,4 +277,4 @@ def cached_bake(path: str | Path, settings: NavMeshSettings | None = None, up_ax
 
 
 __all__ = ["CACHE_FORMAT", "ENV_DIR", "NavMeshCache", "NavMeshCacheWarning", "bake_code_version", "cached_bake",
-           "default_cache_dir", "file_digest", "resolve_dir"]
+           "default_cache_dir", "file_digest", "resolve_dir", "source_version"]

@@ -73,16 +73,18 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def write(path: str | Path, grid: Grid, spans: Spans, island: np.ndarray, settings: NavMeshSettings,
-          source: str, meta: str | None = None) -> Path:
+          source: str, meta: str | None = None, compress: bool = True) -> Path:
     """Write a navmesh file (format 1), atomically (:func:`atomic_path`); returns the path written.
 
     meta : an optional string stored as the extra member ``meta`` (the navmesh cache keeps
-        its key there, :mod:`navmesh.cache`); readers of format 1 ignore it."""
+        its key there, :mod:`navmesh.cache`); readers of format 1 ignore it.
+    compress : zlib-compress the members (False: a file about 5x larger that reads without
+        decompressing, what the cache writes)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     g, s = grid, spans
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(
+        (np.savez_compressed if compress else np.savez)(
             fh,
             magic=np.array(MAGIC),
             format_version=np.array(FORMAT_VERSION),

@@ -33,6 +33,14 @@ class SurfaceHeights:
         tri = np.ascontiguousarray(v[f], dtype=np.float64)
         self.kernel_view: SurfaceArrays = bucket_triangles(tri)
 
+    @classmethod
+    def from_arrays(cls, kernel_view: SurfaceArrays) -> "SurfaceHeights":
+        """A SurfaceHeights over an index :func:`bucket_triangles` made (e.g. read back from
+        the navmesh cache, which checks it first)."""
+        out = cls.__new__(cls)
+        out.kernel_view = kernel_view
+        return out
+
     @property
     def num_triangles(self) -> int:
         return len(self.kernel_view.tri)

@@ -238,3 +238,34 @@ def test_a_habitat_detour_navmesh_says_how_to_rebake(tmp_path):
     with pytest.raises(navmesh.DetourNavMeshFileError, match=r"Recast/Detour.*load_navmesh\('<scene>.glb'\).*"
                        r"navmesh cache.*armp-nav scenes bake DIR"):
         scenes.load_navmesh(p)
+
+
+def test_planner_surface_is_cached_and_answers_the_same(tmp_path, monkeypatch):
+    from navmesh.raycast import SurfaceHeights
+
+    scene = _room(tmp_path)
+    d = tmp_path / "cache"
+    pts = np.array([[1.0, 1.0, 3.0], [2.0, 2.0, 3.0], [2.4, 2.3, 0.5], [9.0, 9.0, 1.0]])
+    fresh = SurfaceHeights(scenes.load(scene)).below(pts)
+    np.testing.assert_allclose(fresh[:3], [0.0, 1.0, 0.0], atol=1e-9)  # floor, pillar top, floor
+    assert np.isnan(fresh[3])
+    s1 = scenes.load_surface(scene, cache_dir=d)
+    (entry,) = d.glob("surface-*.npz")
+    monkeypatch.setattr(scenes.loading, "load", lambda *a, **k: pytest.fail("read the mesh although cached"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s2 = scenes.load_surface(scene, cache_dir=d)
+    np.testing.assert_array_equal(s1.below(pts), fresh)
+    np.testing.assert_array_equal(s2.below(pts), fresh)
+    monkeypatch.undo()
+    # damaged entries: a truncated file, and a valid archive whose triangle ids point outside
+    entry.write_bytes(entry.read_bytes()[:300])
+    with pytest.warns(NavMeshCacheWarning, match="unreadable"):
+        np.testing.assert_array_equal(scenes.load_surface(scene, cache_dir=d).below(pts), fresh)
+    with np.load(entry, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["tri_ids"] = arrays["tri_ids"] + 10**6
+    with open(entry, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.warns(NavMeshCacheWarning, match="corrupt .*triangle ids outside"):
+        np.testing.assert_array_equal(scenes.load_surface(scene, cache_dir=d).below(pts), fresh)

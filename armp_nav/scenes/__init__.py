@@ -34,6 +34,7 @@ from armp_nav.scenes.loading import (
     guess_up_axis,
     load,
     load_navmesh,
+    load_surface,
     scene_floors,
 )
 from navmesh.meshio import Y_UP_TO_Z_UP
@@ -55,6 +56,7 @@ __all__ = [
     "load",
     "load_info",
     "load_navmesh",
+    "load_surface",
     "resolve",
     "scene_floors",
     "to_y_up",

@@ -11,6 +11,8 @@ file and the fix; ``up_axis="auto"`` takes the guess instead.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import warnings
 from pathlib import Path
 from typing import Any, Union
@@ -175,6 +177,69 @@ def cached_navmesh(path: str | Path, up_axis: str | None = None, settings: Any =
         file_digest(path), settings, up_axis, lambda: navmesh.bake(load(path, up_axis), settings), extra=LOADER_VERSION)
 
 
+_SURFACE_ARRAYS = ("header", "start", "tri_ids", "tri", "normals")
+
+
+def _check_surface(a: dict) -> Any:
+    """Cached surface arrays -> ``SurfaceArrays``; ValueError when they are not an index
+    :func:`navmesh.raycast.bucket_triangles` could have made (the kernel trusts them)."""
+    from navmesh.kernels import SurfaceArrays
+
+    header, start, ids, tri, nrm = (a[k] for k in _SURFACE_ARRAYS)
+    if header.shape != (5,) or header.dtype != np.float64 or not np.isfinite(header).all():
+        raise ValueError("header must be 5 finite float64")
+    x0, y0, size, nbx, nby = header.tolist()
+    if not (size > 0 and nbx >= 1 and nby >= 1 and nbx == int(nbx) and nby == int(nby)):
+        raise ValueError("bad grid")
+    nbx, nby = int(nbx), int(nby)
+    m = len(tri)
+    if (tri.dtype != np.float64 or tri.shape != (m, 3, 3) or nrm.dtype != np.float64 or nrm.shape != (m, 3)
+            or start.dtype != np.int64 or start.shape != (nbx * nby + 1,) or ids.dtype != np.int64 or ids.ndim != 1):
+        raise ValueError("arrays of the wrong dtype or shape")
+    if start[0] != 0 or start[-1] != len(ids) or np.any(np.diff(start) < 0):
+        raise ValueError("bucket offsets not 0..len(tri_ids), rising")
+    if len(ids) and (ids.min() < 0 or ids.max() >= m):
+        raise ValueError("triangle ids outside the triangles")
+    return SurfaceArrays(float(x0), float(y0), float(size), nbx, nby, np.ascontiguousarray(start),
+                         np.ascontiguousarray(ids), np.ascontiguousarray(tri), np.ascontiguousarray(nrm))
+
+
+def load_surface(path: str | Path, up_axis: str | None = None,
+                 cache_dir: str | Path | bool | None = None) -> Any:
+    """``navmesh.raycast.SurfaceHeights`` of the mesh file ``path`` (read with :func:`load`,
+    ``up_axis`` as there): the scene surface the ARMP planner puts the feet on.  Its
+    triangle index is kept in the navmesh cache beside the navmesh (key: the file's bytes,
+    up_axis, the raycast code), so a warm scene switch neither reads the mesh nor rebuckets
+    it; an unusable entry is rebuilt with a ``NavMeshCacheWarning``."""
+    import warnings
+
+    from navmesh.cache import NavMeshCache, NavMeshCacheWarning, file_digest, resolve_dir, source_version
+    from navmesh.raycast import SurfaceHeights
+
+    _check_up_axis(up_axis)
+    path = Path(path)
+    directory = resolve_dir(cache_dir)
+    if directory is None:
+        return SurfaceHeights(load(path, up_axis))
+    cache = NavMeshCache(directory)
+    digest = file_digest(path)
+    parts = {"what": "surface", "mesh_sha256": digest, "up_axis": up_axis, "loader": LOADER_VERSION,
+             "code": source_version("raycast.py", "kernels.py", "meshio.py")}
+    key = "surface-" + hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:32]
+    got = cache.get_arrays(key, parts, _SURFACE_ARRAYS)
+    if got is not None:
+        try:
+            return SurfaceHeights.from_arrays(_check_surface(got))
+        except ValueError as exc:
+            warnings.warn(f"navmesh cache entry {str(cache.array_path(key))!r} is corrupt ({exc}); rebuilding the "
+                          "scene surface", NavMeshCacheWarning, stacklevel=2)
+    surf = SurfaceHeights(load(path, up_axis))
+    kv = surf.kernel_view
+    cache.put_arrays(key, parts, {"header": np.array([kv.x0, kv.y0, kv.size, kv.nbx, kv.nby], np.float64),
+                                  "start": kv.start, "tri_ids": kv.tri_ids, "tri": kv.tri, "normals": kv.normals})
+    return surf
+
+
 def scene_floors(nm: Any, info: dict | None = None) -> list[tuple[str, float]]:
     """``[(name, height)]`` sorted by height: the scene's storeys (:func:`armp_nav.scenes.floors.storeys`)."""
     return storeys(nm, info)
@@ -189,5 +254,6 @@ __all__ = [
     "guess_up_axis",
     "load",
     "load_navmesh",
+    "load_surface",
     "scene_floors",
 ]
