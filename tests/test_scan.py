@@ -205,3 +205,22 @@ def test_bake_of_the_500k_scan_matches_the_house():
     s = scan.make_scan(0, stair_noise=False)
     assert len(s.mesh.faces) > 480_000
     check_bake(s, navmesh.bake(s.mesh))
+
+
+@pytest.mark.slow
+def test_armp_episode_across_floors_on_the_500k_scan(tmp_path, monkeypatch):
+    """The oracle agent walks the 500k-triangle scan from the ground floor to the upper one
+    with ARMP motion (about 10 min on a loaded 2-core box; 190 steps of 0.5 s)."""
+    from armp_nav import navbench, scenes
+    from armp_nav.sim.episodes import Episode
+
+    monkeypatch.setenv("ARMP_NAV_CACHE_DIR", str(tmp_path / "cache"))
+    path = scan.write_scan(scan.make_scan(0, stair_noise=False), tmp_path / "house.ply")
+    nm, _ = scenes.load_navmesh(path)
+    geo = nm.geodesic_distance(np.asarray(scan.START), np.asarray(scan.GOAL))
+    assert path_lower_bound() <= geo <= hand_path_length() + 0.05
+    ep = Episode("0", str(path), tuple(scan.START), 0.0, tuple(scan.GOAL), geo,
+                 float(np.linalg.norm(np.subtract(scan.GOAL, scan.START))), "cross_floor")
+    (res,) = navbench.run([ep], navbench.NavBenchConfig(motion="armp", feasibility=False, max_steps=400),
+                          progress=False)
+    assert res["success"] == 1.0 and res["spl"] > 0.9 and res["collisions"] == 0, res

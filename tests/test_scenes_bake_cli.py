@@ -35,7 +35,7 @@ def test_bake_fills_the_cache_and_load_navmesh_hits_it(tmp_path, capsys, monkeyp
     assert main(["scenes", "bake", str(tmp_path / "data"), "--cache-dir", str(cache), "-q"]) == 0
     out = capsys.readouterr().out
     assert "2 scenes: 2 baked, 0 already cached, 0 failed" in out
-    assert len(_entries(cache)) == 2
+    assert len(_entries(cache)) == 2 and len(list(cache.glob("surface-*.npz"))) == 2
     # a second run finds them all
     assert main(["scenes", "bake", str(tmp_path / "data"), "--cache-dir", str(cache), "-q"]) == 0
     assert "0 baked, 2 already cached" in capsys.readouterr().out

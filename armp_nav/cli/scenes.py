@@ -40,15 +40,17 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def bake_one(path: str, settings: dict, up_axis: str | None, cache_dir: str) -> dict:
-    """Bake one scene file into the cache (a pool / Ray task): ``{path, status, seconds,
+    """Bake one scene file (its navmesh and its planner surface, ``scenes.load_surface``) into
+    the cache (a pool / Ray task): ``{path, status, seconds,
     cells, error}`` with status "baked", "cached" (a valid entry was there) or "failed"
     (``error`` says why; the batch goes on)."""
     import navmesh
-    from armp_nav.scenes.loading import cached_navmesh
+    from armp_nav.scenes.loading import cached_navmesh, load_surface
 
     t0 = time.perf_counter()
     try:
         nm, hit = cached_navmesh(path, up_axis, navmesh.NavMeshSettings(**settings), cache_dir)
+        load_surface(path, up_axis, cache_dir)  # and the ARMP planner's scene surface
     except Exception as exc:  # one bad scene must not stop the batch; it is named in the summary
         return {"path": path, "status": "failed", "seconds": time.perf_counter() - t0, "cells": 0,
                 "error": f"{type(exc).__name__}: {exc}"}
