@@ -70,7 +70,11 @@ def bucket_triangles(tri: np.ndarray, max_buckets: int = 1 << 22) -> SurfaceArra
     lo, hi = xy.min(axis=1), xy.max(axis=1)
     x0, y0 = lo.min(axis=0)
     ext = np.maximum(hi.max(axis=0) - lo.min(axis=0), 1e-9)
-    size = float(max(np.sqrt(ext[0] * ext[1] / (4.0 * keep.size)), np.sqrt(ext[0] * ext[1] / max_buckets), 1e-3))
+    # about 4 buckets per triangle if the triangles tiled the footprint once; never below the
+    # median triangle's xy box (a multi-floor scan covers its footprint several times over, and
+    # smaller buckets would put each triangle into dozens of them)
+    side = float(np.median(np.max(hi - lo, axis=1)))
+    size = float(max(np.sqrt(ext[0] * ext[1] / (4.0 * keep.size)), side, np.sqrt(ext[0] * ext[1] / max_buckets), 1e-3))
     span = hi.max(axis=0) - np.array([x0, y0])  # the kernel's (x - x0) / size of any hit point is at most this / size
     nbx, nby = int(np.floor(span[0] / size)) + 1, int(np.floor(span[1] / size)) + 1
     # each triangle into every bucket its xy box touches (the same floor as the kernel's lookup)
