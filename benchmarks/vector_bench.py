@@ -18,8 +18,9 @@ number is read as a ratio to a limit measured in the same run):
 * **groups**: ``MultiSceneARMP`` over R robots in 4 groups against one planner of the same
   R robots on the same scene (the split / concatenation's own cost).
 
-Each rate is the fastest of a few blocks (the least disturbed one on a shared box).  Not
-a timed test.
+Each pair (env / planner / groups and its limit) is timed in alternating blocks of the
+same work: the rates shown are each one's fastest block (the least disturbed on a
+shared box), the ratio is the median over the back-to-back pairs.  Not a timed test.
 """
 
 from __future__ import annotations
@@ -46,18 +47,8 @@ def load() -> str:
     return "load average " + " / ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def best_rate(fn, count: int, blocks: int) -> float:
-    """Items per second of ``fn`` (``count`` items a call), the fastest of ``blocks`` calls."""
-    best = np.inf
-    for _ in range(blocks):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return count / best
-
-
-def network_rate(model, batch: int, reps: int, blocks: int) -> float:
-    """Robot-frames/s of the bare torch network on a fixed (batch, n_in) float32 input."""
+def network_block(model, batch: int, reps: int):
+    """A block of ``reps`` bare torch network calls on a fixed (batch, n_in) float32 input."""
     import torch
 
     X = torch.from_numpy(np.random.default_rng(0).normal(size=(batch, model.cfg.n_in)).astype(np.float32))
@@ -67,7 +58,21 @@ def network_rate(model, batch: int, reps: int, blocks: int) -> float:
             for _ in range(reps):
                 model(X)
 
-    return best_rate(block, reps * batch, blocks)
+    return block
+
+
+def paired_rates(fn_a, count_a: int, fn_b, count_b: int, pairs: int) -> tuple[float, float, float]:
+    """Rates of ``fn_a`` and ``fn_b`` timed in alternating blocks (``pairs`` of each): the
+    fastest block of each, and the median over the pairs of rate_a / rate_b (each pair ran
+    back to back, under about the same load)."""
+    ta, tb = [], []
+    for _ in range(pairs):
+        for fn, out in ((fn_a, ta), (fn_b, tb)):
+            t0 = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t0)
+    ratios = [(count_a / a) / (count_b / b) for a, b in zip(ta, tb)]
+    return count_a / min(ta), count_b / min(tb), float(np.median(ratios))
 
 
 def bench_env(robots: int, scene_list: list[str], seconds: float, model: str | None) -> dict:
@@ -86,17 +91,18 @@ def bench_env(robots: int, scene_list: list[str], seconds: float, model: str | N
     groups = [(g.entry.key, len(g.members)) for g in sim.world.groups]
     for _ in range(3):  # warm-up (compiled kernels, torch)
         envs.step(envs.action_space.sample())
-    steps = max(2, int(seconds * 2))
+    steps = max(2, int(seconds))
     actions = [envs.action_space.sample() for _ in range(steps)]
 
     def block():
         for a in actions:
             envs.step(a)
 
-    sps = best_rate(block, steps * robots, 3)
-    net = network_rate(sim.params.planner.model, robots, 50, 5)
+    # the network block does the frames of the env block: steps x 15 passes over the robots
+    net_block = network_block(sim.params.planner.model, robots, steps * FRAMES_PER_STEP)
+    sps, net, ratio = paired_rates(block, steps * robots, net_block, steps * FRAMES_PER_STEP * robots, 4)
     envs.close()
-    return dict(sps=sps, net_fps=net, limit_sps=net / FRAMES_PER_STEP, ratio=sps / (net / FRAMES_PER_STEP),
+    return dict(sps=sps, net_fps=net, limit_sps=net / FRAMES_PER_STEP, ratio=ratio * FRAMES_PER_STEP,
                 groups=groups, build_s=build, load=load())
 
 
@@ -118,8 +124,7 @@ def bench_planner(batch: int, model: str | None, reps: int = 10) -> dict:
         for _ in range(reps):
             bp.step(cmd)
 
-    step = best_rate(block, reps * batch, 4)
-    net = network_rate(bp.model, batch, reps, 4)
+    step, net, ratio = paired_rates(block, reps * batch, network_block(bp.model, batch, reps), reps * batch, 5)
     parts = {"targets + pre_step kernel": 0.0, "network (+ float casts)": 0.0, "post_step kernel + frame": 0.0}
     k = 0
     for _ in range(3 * reps):
@@ -134,7 +139,7 @@ def bench_planner(batch: int, model: str | None, reps: int = 10) -> dict:
         parts["network (+ float casts)"] += t2 - t1
         parts["post_step kernel + frame"] += t3 - t2
         k += 1
-    return dict(batch=batch, step_fps=step, net_fps=net, ratio=step / net,
+    return dict(batch=batch, step_fps=step, net_fps=net, ratio=ratio,
                 parts_ms={key: 1e3 * v / k for key, v in parts.items()}, load=load())
 
 
@@ -157,15 +162,16 @@ def bench_groups(robots: int, n_groups: int, model: str | None, reps: int = 20) 
     for _ in range(3):
         one.step(cmd)
         multi.step(cmd)
-    rates = {}
-    for name, planner in (("one planner", one), (f"{n_groups} groups", multi)):
+    blocks = []
+    for planner in (multi, one):
         def block(planner=planner):
             for _ in range(reps):
                 planner.step(cmd)
 
-        rates[name] = best_rate(block, reps * robots, 4)
-    return dict(robots=robots, groups=n_groups, rates=rates, ratio=rates[f"{n_groups} groups"] / rates["one planner"],
-                load=load())
+        blocks.append(block)
+    r_multi, r_one, ratio = paired_rates(blocks[0], reps * robots, blocks[1], reps * robots, 5)
+    return dict(robots=robots, groups=n_groups, rates={"one planner": r_one, f"{n_groups} groups": r_multi},
+                ratio=ratio, load=load())
 
 
 def report(env: dict, planner: dict, groups: dict, args) -> str:
@@ -192,7 +198,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robots", type=int, default=64)
     p.add_argument("--scenes", default=",".join(DEFAULT_SCENES), help="comma-separated scene names or paths")
-    p.add_argument("--seconds", type=float, default=4.0, help="about this many simulated steps x 2 per block")
+    p.add_argument("--seconds", type=float, default=4.0, help="env steps per timed block (0.5 s of motion each)")
     p.add_argument("--batch", type=int, default=256, help="planner row's batch")
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--armp-model", default=None)
