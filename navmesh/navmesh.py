@@ -335,10 +335,7 @@ class NavMesh:
             pts = None
             graph = self._corner_graph
             if graph is not None:
-                bound = visibility.upper_bound(graph, ra, rb, pa, pb) * (1 + 1e-6) + 1e-6
-                best = visibility.shortest(self._domain, graph, pa, pb, bound)
-                if best is not None:
-                    pts = best[0]
+                pts = visibility.corner_path(self._domain, self._path_arrays, graph, pa, pb, ra, rb)
             if pts is None:  # too many corners for the visibility graph: Detour's corridor + funnel
                 found = pathfind.corridor(rects, pa, pb, ra, rb)
                 if found is None:
@@ -359,8 +356,12 @@ class NavMesh:
         return visibility.Domain(self.grid, self._spans, self._island, self._rects, self._rect_index, self._locate)
 
     @cached_property
+    def _path_arrays(self) -> tuple:
+        return visibility.path_arrays(self._domain)
+
+    @cached_property
     def _corner_graph(self) -> visibility.CornerGraph | None:
-        return visibility.build_graph(self._domain, self.MAX_VISIBILITY_CORNERS)
+        return visibility.build_graph(self._domain, self.MAX_VISIBILITY_CORNERS, self._path_arrays)
 
     def _pull(self, pa: np.ndarray, pb: np.ndarray, ra: int, seq: list[int]) -> np.ndarray:
         por = self._rects.portals
@@ -425,7 +426,7 @@ class NavMesh:
         if graph is None:
             target = g[0]
             return lambda p: self.geodesic_distance(p, target)
-        field = visibility.GoalDistance(self._domain, self._walk_index, graph, snapped[0])
+        field = visibility.GoalDistance(self._domain, self._walk_index, graph, snapped[0], self._path_arrays)
         query, args = field._query, field._args
 
         def f(p) -> float:

@@ -23,7 +23,8 @@ riser), so the length follows stairs and ramps:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -65,7 +66,11 @@ class Rects:
     rect: np.ndarray  # (S,) rectangle of each span
     count: int
     portals: Portals
-    graph: PathGraph = field(repr=False)
+
+    @cached_property
+    def graph(self) -> PathGraph:
+        """The corridor-search graph (built on first use: only the corridor fallback needs it)."""
+        return _graph(self.portals, self.count)
 
 
 def _pointer_jump(ptr: np.ndarray) -> np.ndarray:
@@ -131,8 +136,7 @@ def decompose(grid: Grid, col: np.ndarray, z: np.ndarray, links: np.ndarray, lev
     ix = col % grid.nx
     iy = col // grid.nx
     portals = _portals(grid, col, z, links, rect, ix, iy)
-    graph = _graph(portals, count)
-    return Rects(rect=rect, count=count, portals=portals, graph=graph)
+    return Rects(rect=rect, count=count, portals=portals)
 
 
 def _portals(grid: Grid, col, z, links, rect, ix, iy) -> Portals:

@@ -29,9 +29,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
+from navmesh import _path_kernels as PK
 from navmesh._kernels import PRM_SIZE, goal_query
 from navmesh.heightfield import Grid, Spans, diagonal_neighbours
 from navmesh.kernels import as_kernel_array
@@ -103,97 +102,37 @@ def rect_index(grid: Grid, col: np.ndarray, rects: Rects) -> RectIndex:
     return RectIndex(box, stride, group[order], key[order], lo2, hi2, nb[order], z0, z1, dz)
 
 
-def walk(ix: RectIndex, grid: Grid, ra: np.ndarray, rb: np.ndarray, a: np.ndarray, b: np.ndarray, record: bool = False):
-    """Walk segments a -> b (n, 3) from rectangle ``ra`` and see whether they end in ``rb``.
-
-    Returns (visible (n,) bool, length (n,) m along the surface, crossings) where
-    crossings, when ``record``, is ``(ray (k,), point (k, 3))``: every portal crossing,
-    in walking order within each ray.
-    """
-    n = len(ra)
-    org = np.asarray(grid.origin)
-    a2 = a[:, :2]
-    d = b[:, :2] - a2
-    cur = ra.astype(np.int64).copy()
-    t = np.zeros(n)
-    prev = a.copy()
-    length = np.zeros(n)
-    visible = np.zeros(n, dtype=bool)
-    rec_ray: list[np.ndarray] = []
-    rec_pt: list[np.ndarray] = []
-    movx, movy = d[:, 0] != 0, d[:, 1] != 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(d != 0, 1.0 / d, 0.0)
-    colx = np.where(d[:, 0] > 0, 1, 0)  # which box bound each ray meets in x (x1 or x0), y (y1 or y0)
-    coly = np.where(d[:, 1] > 0, 3, 2)
-    sidex = np.where(d[:, 0] > 0, 0, 2)
-    sidey = np.where(d[:, 1] > 0, 1, 3)
-    active = np.nonzero(cur >= 0)[0]
-    for _ in range(4 * len(ix.box) + 8):
-        if active.size == 0:
-            break
-        r = cur[active]
-        tx = np.where(movx[active], (ix.box[r, colx[active]] - a2[active, 0]) * inv[active, 0], np.inf)
-        ty = np.where(movy[active], (ix.box[r, coly[active]] - a2[active, 1]) * inv[active, 1], np.inf)
-        texit = np.minimum(tx, ty)
-        done = texit >= 1.0
-        if done.any():
-            i = active[done]
-            visible[i[cur[i] == rb[i]]] = True
-            q = b[i] - prev[i]
-            length[i] += np.sqrt(np.einsum("ij,ij->i", q, q))
-            go = ~done
-            active, r, tx, ty, texit = active[go], r[go], tx[go], ty[go], texit[go]
-            if active.size == 0:
-                break
-        i = active
-        texit = np.maximum(texit, t[i])
-        xside = tx <= ty
-        e = a2[i] + texit[:, None] * d[i]
-        eo = e - org
-        nb, z = _lookup(ix, r, np.where(xside, sidex[i], sidey[i]), np.where(xside, eo[:, 1], eo[:, 0]))
-        # an exit exactly through a corner: the other side's portal may be the way on
-        tie = (nb < 0) & (np.abs(tx - ty) < 1e-12)
-        if tie.any():
-            nb2, z2 = _lookup(ix, r, np.where(xside, sidey[i], sidex[i]), np.where(xside, eo[:, 0], eo[:, 1]))
-            use = tie & (nb2 >= 0)
-            nb = np.where(use, nb2, nb)
-            z = np.where(use, z2, z)
-        keep = nb >= 0
-        j = i[keep]
-        pt = np.empty((len(j), 3))
-        pt[:, :2] = e[keep]
-        pt[:, 2] = z[keep]
-        q = pt - prev[j]
-        length[j] += np.sqrt(np.einsum("ij,ij->i", q, q))
-        prev[j] = pt
-        t[j] = texit[keep]
-        cur[j] = nb[keep]
-        if record:
-            rec_ray.append(j)
-            rec_pt.append(pt)
-        active = j
-    if not record:
-        return visible, length, None
-    if rec_ray:
-        ray, pts = np.concatenate(rec_ray), np.concatenate(rec_pt)
-        order = np.argsort(ray, kind="stable")  # iterations are in walking order
-        return visible, length, (ray[order], pts[order])
-    return visible, length, (np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+def path_arrays(dom: "Domain") -> tuple:
+    """The index as :mod:`navmesh._path_kernels` takes it, after ``eps`` (the ray nudge):
+    (grid [ox, oy, cs, nx, ny], col_start, z, rect of each span, island of each span, box,
+    key, group, gstart (the CSR of the groups), lo, hi, nb, z0, dz, stride)."""
+    g, s, ix = dom.grid, dom.spans, dom.index
+    f8 = np.float64
+    return (np.array([g.origin[0], g.origin[1], g.cell_size, g.nx, g.ny], dtype=f8),
+            as_kernel_array(s.col_start, np.int64), as_kernel_array(s.z, f8),
+            as_kernel_array(dom.rects.rect, np.int64), as_kernel_array(dom.island, np.int64),
+            as_kernel_array(ix.box.reshape(-1, 4), f8), as_kernel_array(ix.key, f8),
+            as_kernel_array(ix.group, np.int64),
+            as_kernel_array(np.searchsorted(ix.group, np.arange(4 * len(ix.box) + 1)), np.int64),
+            as_kernel_array(ix.lo, f8), as_kernel_array(ix.hi, f8),
+            as_kernel_array(ix.nb, np.int64), as_kernel_array(ix.z0, f8), as_kernel_array(ix.dz, f8),
+            float(ix.stride))
 
 
-def _lookup(ix: RectIndex, rect: np.ndarray, side: np.ndarray, along: np.ndarray):
-    """Portal of ``rect`` on ``side`` containing ``along``: (neighbour rect or -1, height)."""
-    if len(ix.key) == 0:
-        return np.full(len(rect), -1), np.zeros(len(rect))
-    group = rect * 4 + side
-    pos = np.searchsorted(ix.key, group * ix.stride + along + _TOL, side="right") - 1
-    pos[pos < 0] = 0
-    lo = ix.lo[pos]
-    inside = (ix.group[pos] == group) & (lo - _TOL <= along) & (along <= ix.hi[pos] + _TOL)
-    z0 = ix.z0[pos]
-    z = z0 + (along - lo) * ix.dz[pos]
-    return np.where(inside, ix.nb[pos], -1), z
+def _without_island(arrays: tuple) -> tuple:
+    """:func:`path_arrays` less the span islands (what the ray kernels take)."""
+    return arrays[:4] + arrays[5:]
+
+
+def rays(dom: "Domain", arrays: tuple, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(visible (n,), length (n,)) of the segments a -> b (n, 3), each nudged 1e-6 of a
+    cell inward and walked from the rectangle its start lies in (see module docstring)."""
+    eps = 1e-6 * dom.grid.cell_size
+    vis = np.empty(len(a), dtype=np.bool_)
+    length = np.empty(len(a))
+    PK.rays(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64), eps, vis, length,
+            *_without_island(arrays))
+    return vis, length
 
 
 @dataclass
@@ -205,9 +144,15 @@ class CornerGraph:
     pred: np.ndarray  # (C, C) predecessors
     rect_start: np.ndarray  # (R + 1,) CSR offsets: corners on each rectangle's boundary
     rect_corner: np.ndarray  # corner ids
-    edge_id: dict  # (i, j) with i < j -> edge index
+    edge_row: np.ndarray  # (C + 1,) CSR offsets of the edges (i, j), i < j, by i
+    edge_dst: np.ndarray  # (E,) j of each edge, ascending within a row
     edge_start: np.ndarray  # (E + 1,) CSR offsets into edge_pts
     edge_pts: np.ndarray  # (K, 3) portal crossings of each edge walked from i to j
+
+    def edge(self, i: int, j: int) -> int:
+        """Index of the edge (i, j), i < j (it must exist)."""
+        lo, hi = int(self.edge_row[i]), int(self.edge_row[i + 1])
+        return lo + int(np.searchsorted(self.edge_dst[lo:hi], j))
 
 
 def corners(grid: Grid, col: np.ndarray, z: np.ndarray, links: np.ndarray, island: np.ndarray):
@@ -254,42 +199,26 @@ def nudged(p: np.ndarray, q: np.ndarray, eps: float) -> tuple[np.ndarray, np.nda
     return p2, q2
 
 
-def build_graph(dom: Domain, max_corners: int, batch: int = 20000) -> CornerGraph | None:
-    """The corner visibility graph and its all-pairs distances; None above ``max_corners``."""
+def build_graph(dom: Domain, max_corners: int, arrays: tuple | None = None) -> CornerGraph | None:
+    """The corner visibility graph and its all-pairs distances; None above ``max_corners``.
+    ``arrays``: :func:`path_arrays` of ``dom`` (built when None)."""
     s = dom.spans
     xyz, quad, isl = corners(dom.grid, s.col, s.z, s.links, dom.island)
     C = len(xyz)
     if C > max_corners:
         return None
-    ix = dom.index
+    arrays = path_arrays(dom) if arrays is None else arrays
     eps = 1e-6 * dom.grid.cell_size
-    ii, jj = np.triu_indices(C, k=1)
-    same = isl[ii] == isl[jj]
-    ii, jj = ii[same], jj[same]
-    u = xyz[jj, :2] - xyz[ii, :2]
-    ok = tangent(quad[ii], u) & tangent(quad[jj], u) & (np.abs(u).sum(axis=1) > 0)
-    ii, jj = ii[ok], jj[ok]
-    src, dst, w, counts, pts = [], [], [], [], []
-    for k in range(0, len(ii), batch):
-        a, b = xyz[ii[k : k + batch]], xyz[jj[k : k + batch]]
-        a2, b2 = nudged(a, b, eps)
-        ra, rb = locate_rect(dom, a2), locate_rect(dom, b2)
-        vis, length, (ray, cpts) = walk(ix, dom.grid, ra, rb, a2, b2, record=True)
-        vis &= (ra >= 0) & (rb >= 0)
-        src.append(ii[k : k + batch][vis])
-        dst.append(jj[k : k + batch][vis])
-        w.append(length[vis] + 2 * eps)
-        keep = vis[ray]
-        counts.append(np.bincount(ray[keep], minlength=len(a))[vis])
-        pts.append(cpts[keep])
-    src = np.concatenate(src) if src else np.zeros(0, dtype=np.int64)
-    dst = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int64)
-    w = np.concatenate(w) if w else np.zeros(0)
-    edge_start = np.concatenate([[0], np.cumsum(np.concatenate(counts))]) if counts else np.zeros(1, dtype=np.int64)
-    edge_pts = np.concatenate(pts) if pts else np.zeros((0, 3))
-    edge_id = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(src.tolist(), dst.tolist()))}
-    g = coo_matrix((np.maximum(w, 1e-12), (src, dst)), shape=(C, C)).tocsr()
-    dist, pred = dijkstra(g, directed=False, return_predecessors=True)
+    xyz = as_kernel_array(xyz, np.float64)
+    quad = as_kernel_array(quad, np.float64)
+    isl = as_kernel_array(isl, np.int64)
+    src, dst, w, edge_start, edge_pts = PK.graph_edges(xyz, quad, isl, eps, *_without_island(arrays))
+    # both directions, in CSR: the all-pairs Dijkstra (scipy's distances, compiled)
+    w = np.maximum(w, 1e-12)
+    u, v = np.concatenate([src, dst]), np.concatenate([dst, src])
+    order = np.lexsort((v, u))
+    indptr = np.searchsorted(u[order], np.arange(C + 1)).astype(np.int64)
+    dist, pred = PK.all_pairs(indptr, as_kernel_array(v[order], np.int64), as_kernel_array(np.concatenate([w, w])[order], np.float64))
     # the rectangles each corner bounds (it sees all of them: they are convex)
     owner_r, owner_c = [], []
     for qx, qy in ((-1, -1), (1, -1), (-1, 1)):
@@ -304,72 +233,28 @@ def build_graph(dom: Domain, max_corners: int, batch: int = 20000) -> CornerGrap
     order = np.argsort(owner_r[keep], kind="stable")
     rc = owner_c[keep][order]
     rs = np.searchsorted(owner_r[keep][order], np.arange(dom.rects.count + 1))
-    return CornerGraph(xyz, quad, isl, dist, pred, rs, rc, edge_id, edge_start.astype(np.int64), edge_pts)
+    edge_row = np.searchsorted(src, np.arange(C + 1))  # edges come sorted by (src, dst)
+    return CornerGraph(xyz, quad, isl, as_kernel_array(dist, np.float64), pred, as_kernel_array(rs, np.int64),
+                       as_kernel_array(rc, np.int64), edge_row, dst, edge_start.astype(np.int64), edge_pts)
 
 
-def upper_bound(g: CornerGraph, ra: int, rb: int, a: np.ndarray, b: np.ndarray) -> float:
-    """Length of the best path a -> corner of a's rectangle -> graph -> corner of b's
-    rectangle -> b (each end leg lies in one convex rectangle, so it is clear)."""
-    ca = g.rect_corner[g.rect_start[ra] : g.rect_start[ra + 1]]
-    cb = g.rect_corner[g.rect_start[rb] : g.rect_start[rb + 1]]
-    if ca.size == 0 or cb.size == 0:
-        return np.inf
-    la = np.linalg.norm(g.xyz[ca] - a, axis=1)
-    lb = np.linalg.norm(g.xyz[cb] - b, axis=1)
-    return float((la[:, None] + g.dist[np.ix_(ca, cb)] + lb[None, :]).min())
+def corner_path(dom: Domain, arrays: tuple, g: CornerGraph, a: np.ndarray, b: np.ndarray, ra: int,
+                rb: int) -> np.ndarray | None:
+    """The shortest a -> b path (m, 3) through the corner graph, every portal crossing
+    included, or None when the corner search finds none (``find_path`` then takes the
+    corridor).  ``a`` on rectangle ``ra``, ``b`` on ``rb`` (different ones).
 
-
-def shortest(dom: Domain, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: float = np.inf):
-    """Corner sequence of the shortest a -> b path (no longer than ``bound``), or None.
-
-    Returns (path points (m, 3) with every portal crossing, length); the straight
-    segment and every start and goal leg are walked in one batch, and the corner to
-    corner pieces come from the crossings stored with the graph.
-    """
-    ix = dom.index
+    The straight segment first; else the best ``leg + D[i, j] + leg`` over the corners
+    the two ends see and are tangent to, within the bound of the ends' own rectangles'
+    corners (each such leg lies in one convex rectangle, so it is clear)."""
     eps = 1e-6 * dom.grid.cell_size
-    isl = dom.island[dom.locate(a[None], 0.5)[0]]
-    da = np.linalg.norm(g.xyz[:, :2] - a[:2], axis=1)
-    db = np.linalg.norm(g.xyz[:, :2] - b[:2], axis=1)
-    cand = np.nonzero((g.island == isl) & (da + db <= bound + 1e-9))[0]
-    c = g.xyz[cand]
-    # an end that sits on a corner (a robot that walked to a path's bend) leaves it in any
-    # direction: the degenerate direction to it says nothing about tangency
-    on_a = np.linalg.norm(c - a, axis=1) < ON_CORNER
-    on_b = np.linalg.norm(c - b, axis=1) < ON_CORNER
-    tan_a = tangent(g.quad[cand], c[:, :2] - a[:2]) | on_a
-    tan_b = tangent(g.quad[cand], b[:2] - c[:, :2]) | on_b
-    ka, kb = cand[tan_a], cand[tan_b]
-    starts = np.vstack([a[None], np.broadcast_to(a, (len(ka), 3)), g.xyz[kb]])
-    ends = np.vstack([b[None], g.xyz[ka], np.broadcast_to(b, (len(kb), 3))])
-    s2, e2 = nudged(starts, ends, eps)
-    r1, r2 = locate_rect(dom, s2), locate_rect(dom, e2)
-    vis, L, (ray, cpts) = walk(ix, dom.grid, r1, r2, s2, e2, record=True)
-    vis &= (r1 >= 0) & (r2 >= 0)
-    on = np.concatenate([[False], on_a[tan_a], on_b[tan_b]])
-    if on.any():  # the hair between an end and its corner is clear
-        vis |= on
-        L = np.where(on, np.linalg.norm(ends - starts, axis=1), L)
-        ray_keep = ~on[ray]
-        ray, cpts = ray[ray_keep], cpts[ray_keep]
-    starts_of = np.searchsorted(ray, np.arange(len(r1) + 1))
-
-    def leg(k: int) -> np.ndarray:
-        return cpts[starts_of[k] : starts_of[k + 1]]
-
-    if vis[0]:
-        return np.vstack([a[None], leg(0), b[None]]), float(L[0])
-    va, vb = vis[1 : 1 + len(ka)], vis[1 + len(ka) :]
-    ia, ib = ka[va], kb[vb]
-    if ia.size == 0 or ib.size == 0:
+    kind, _, i, j, on_i, on_j = PK.shortest(a, b, ra, rb, g.xyz, g.quad, g.island, g.dist, g.rect_start,
+                                            g.rect_corner, eps, *arrays)
+    rays_ = _without_island(arrays)
+    if kind == 0:
         return None
-    dA, dB = L[1 : 1 + len(ka)][va], L[1 + len(ka) :][vb]
-    total = dA[:, None] + g.dist[np.ix_(ia, ib)] + dB[None, :]
-    k = np.unravel_index(np.argmin(total), total.shape)
-    best = float(total[k])
-    if not np.isfinite(best) or best > bound + 1e-9:
-        return None
-    i, j = int(ia[k[0]]), int(ib[k[1]])
+    if kind == 1:
+        return np.vstack([a[None], PK.walk_points(*a, *b, eps, *rays_), b[None]])
     seq = [j]
     while seq[-1] != i:
         p = int(g.pred[i, seq[-1]])
@@ -377,14 +262,14 @@ def shortest(dom: Domain, g: CornerGraph, a: np.ndarray, b: np.ndarray, bound: f
             return None
         seq.append(p)
     seq = seq[::-1]
-    out = [a[None], leg(1 + int(np.nonzero(ka == i)[0][0]))]
+    out = [a[None], np.zeros((0, 3)) if on_i else PK.walk_points(*a, *g.xyz[i], eps, *rays_)]
     for u, v in zip(seq[:-1], seq[1:]):
         out.append(g.xyz[u][None])
-        e = g.edge_id[(min(u, v), max(u, v))]
+        e = g.edge(min(u, v), max(u, v))
         piece = g.edge_pts[g.edge_start[e] : g.edge_start[e + 1]]
         out.append(piece if u < v else piece[::-1])
-    out += [g.xyz[j][None], leg(1 + len(ka) + int(np.nonzero(kb == j)[0][0])), b[None]]
-    return np.vstack(out), best
+    out += [g.xyz[j][None], np.zeros((0, 3)) if on_j else PK.walk_points(*g.xyz[j], *b, eps, *rays_), b[None]]
+    return np.vstack(out)
 
 
 # --------------------------------------------------------------------------- one ray at a time, compiled
@@ -462,7 +347,7 @@ class GoalDistance:
     their rectangles once (:meth:`WalkIndex.steady_rect`), not once per ray.
     """
 
-    def __init__(self, dom: Domain, wx: WalkIndex, graph: CornerGraph, goal: np.ndarray):
+    def __init__(self, dom: Domain, wx: WalkIndex, graph: CornerGraph, goal: np.ndarray, arrays: tuple):
         self.dom, self.g = dom, graph
         self.wx = wx
         self.goal = np.asarray(goal, float)
@@ -474,11 +359,7 @@ class GoalDistance:
             c = graph.xyz[idx]
             idx, c = idx[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])], c[tangent(graph.quad[idx], self.goal[:2] - c[:, :2])]
             if idx.size:
-                eps = 1e-6 * dom.grid.cell_size
-                s2, e2 = nudged(c, np.broadcast_to(self.goal, c.shape).copy(), eps)
-                r1, r2 = locate_rect(dom, s2), locate_rect(dom, e2)
-                vis, L, _ = walk(dom.index, dom.grid, r1, r2, s2, e2)
-                vis &= (r1 >= 0) & (r2 >= 0)
+                vis, L = rays(dom, arrays, c, np.broadcast_to(self.goal, c.shape))
                 legs = np.where(vis, L, np.inf)
                 if vis.any():
                     dist = np.min(graph.dist[:, idx] + legs[None, :], axis=1)

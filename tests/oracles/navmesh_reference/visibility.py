@@ -1,7 +1,7 @@
 """The pre-numba one-ray distance query (``ScalarIndex`` walks in plain floats, and the
 ``GoalDistance`` built on it), kept as the oracle of the compiled ``navmesh._kernels.goal_query``.
-Everything else of the visibility module is unchanged and imported from
-:mod:`navmesh.visibility`."""
+The numpy ray walk it builds its goal legs with is the frozen copy in
+:mod:`oracles.navmesh_path.visibility` (what ``navmesh.visibility`` had then)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,12 @@ from bisect import bisect_right
 
 import numpy as np
 
-from navmesh.visibility import (
-    _TOL, ON_CORNER, TANGENT_HAIR, TANGENT_SLACK, CornerGraph, RectIndex, build_graph, locate_rect, nudged,
-    rect_index, shortest, tangent, upper_bound, walk,
+from navmesh.visibility import CornerGraph, RectIndex
+from oracles.navmesh_path.visibility import (
+    _TOL, ON_CORNER, TANGENT_HAIR, TANGENT_SLACK, locate_rect, nudged, tangent, walk,
 )
 
-__all__ = ["CornerGraph", "RectIndex", "build_graph", "rect_index", "shortest", "upper_bound",  # unchanged
-           "ScalarIndex", "GoalDistance"]  # the old ones
+__all__ = ["ScalarIndex", "GoalDistance"]
 
 
 # --------------------------------------------------------------------------- one ray, plain floats
