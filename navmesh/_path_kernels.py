@@ -26,7 +26,7 @@ import math
 import numba
 import numpy as np
 
-from navmesh._kernels import _locate1
+from navmesh._kernels import _locate1, goal_query
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 _HELPER = dict(nogil=True, error_model="numpy")
@@ -483,3 +483,11 @@ def all_pairs(indptr, indices, weight):
         for k in range(ns):
             done[seen[k]] = False
     return dist, pred
+
+
+@numba.njit(**_JIT)
+def goal_distances(q, out, prm, last, crn, I, F):
+    """``navmesh._kernels.goal_query`` (not on_mesh) for each row of q (n, 3) into out (n,):
+    one distance field (a goal's distances to the corners), many points."""
+    for k in range(q.shape[0]):
+        out[k] = goal_query(q[k : k + 1], False, prm, last, crn, I, F)

@@ -22,6 +22,7 @@ import trimesh
 from scipy.ndimage import distance_transform_cdt
 
 from navmesh import _kernels as K
+from navmesh import _path_kernels as PK
 from navmesh import fileio, pathfind, validate, visibility
 from navmesh.errors import InvalidArgumentError, InvalidPointError
 from navmesh.heightfield import Grid, Spans, boundary_edges
@@ -438,6 +439,34 @@ class NavMesh:
             return field(s[0]) if sp[0] >= 0 else float("inf")
 
         return f
+
+    def geodesic_distances(self, start, points) -> np.ndarray:
+        """(m,) geodesic distance from ``start`` (3,) to each of ``points`` (m, 3) (or a
+        float for one (3,) point), inf where unreachable: :meth:`geodesic_distance`'s
+        answers (equal within 1e-9 relative; both ends snapped as there) through one
+        distance field -- ``start``'s distances to every reflex corner, built once --
+        and a compiled best-first search per point, so thousands of points cost about
+        as much as a few path queries (what an episode generator sampling many
+        candidate starts for one goal needs).  Above ``MAX_VISIBILITY_CORNERS`` corners
+        it is one :meth:`find_path` per point."""
+        a = validate.one_point(start, "start")
+        pts, single = validate.points(points, "points")
+        out = np.full(len(pts), np.inf)
+        snapped, span = self._snap(a, 2.0)
+        graph = self._corner_graph if span[0] >= 0 else None
+        if span[0] < 0:
+            pass
+        elif graph is None:
+            out = np.array([self.geodesic_distance(a[0], p) for p in pts], dtype=np.float64)
+        else:
+            field = visibility.GoalDistance(self._domain, self._walk_index, graph, snapped[0], self._path_arrays)
+            q, qspan = self._snap(pts, 2.0)
+            on = np.nonzero(qspan >= 0)[0]
+            if on.size:
+                d = np.empty(on.size)
+                PK.goal_distances(np.ascontiguousarray(q[on]), d, *field._args)
+                out[on] = d
+        return float(out[0]) if single else out
 
     @cached_property
     def _walk_index(self) -> visibility.WalkIndex:

@@ -155,6 +155,20 @@ def _ratio_sample_rate(ratio: float) -> float:
     return 20.0 * (ratio - 0.98) ** 2
 
 
+#: candidate starts of one goal answered by find_path before the goal's distance field
+#: (``NavMesh.distance_to``: a few ms to build, then tens of us a start) takes over
+FIELD_AFTER = 4
+
+
+def _near_a_threshold(d: float, e: float, near: float, far: float, min_ratio: float) -> bool:
+    """Whether a distance-field answer ``d`` (within 1e-6 relative of find_path's) is too
+    near a decision of :func:`generate` to take it without asking find_path."""
+    if not np.isfinite(d):
+        return False
+    tol = 1e-5 * max(1.0, d)
+    return abs(d - near) <= tol or abs(d - far) <= tol or abs(d - min_ratio * max(e, 1e-9)) <= tol
+
+
 def generate(
     navmesh,
     num_episodes: int,
@@ -188,6 +202,7 @@ def generate(
         goal = navmesh.get_random_navigable_point(rng)
         if navmesh.island_radius(goal) < island_radius_limit:
             continue
+        field, asked = None, 0  # the goal's distance field, built once it has answered a few candidates
         for _ in range(retries):
             s = navmesh.get_random_navigable_point(rng)
             dz = abs(s[2] - goal[2])
@@ -195,13 +210,28 @@ def generate(
                 continue
             if navmesh.island_radius(s) < island_radius_limit:
                 continue
-            d = navmesh.geodesic_distance(s, goal)
+            asked += 1
+            if field is None and asked > FIELD_AFTER and hasattr(navmesh, "distance_to"):
+                field = navmesh.distance_to(goal)
+            e = float(np.linalg.norm(s - goal))
+            if field is None:
+                d = navmesh.geodesic_distance(s, goal)
+            else:
+                d = field(s)  # geodesic_distance(s, goal) within 1e-6 relative, without a path query
+                if _near_a_threshold(d, e, near, far, min_ratio):
+                    d = navmesh.geodesic_distance(s, goal)  # decide as find_path would
             if not np.isfinite(d) or not near <= d <= far:
                 continue
-            e = float(np.linalg.norm(s - goal))
             ratio = d / max(e, 1e-9)
-            if ratio < min_ratio and rng.random() > _ratio_sample_rate(ratio):
-                continue
+            if ratio < min_ratio:
+                r = rng.random()
+                if field is not None and abs(r - _ratio_sample_rate(ratio)) <= 1e-5:
+                    d = navmesh.geodesic_distance(s, goal)
+                    ratio = d / max(e, 1e-9)
+                if r > _ratio_sample_rate(ratio):
+                    continue
+            if field is not None:
+                d = navmesh.geodesic_distance(s, goal)  # the accepted episode keeps find_path's distance
             yaw = float(rng.uniform(-np.pi, np.pi))
             out.append(Episode(str(first_id + len(out)), scene_id, tuple(map(float, s)), yaw, tuple(map(float, goal)),
                                float(d), e, split))
