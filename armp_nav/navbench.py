@@ -37,7 +37,9 @@ class NavBenchConfig:
     """motion : "armp" or "teleport"; time_step : seconds per env step; lookahead : m
     along the path the oracle aims; speed : m/s the waypoint is walked at; max_steps :
     env steps before an episode is cut; feasibility : measure the motion (slower);
-    armp_model : ARMP weights path for motion "armp" (None: the shipped model)."""
+    armp_model : ARMP weights path for motion "armp" (None: the shipped model);
+    physics : also track the robot's motion in pybullet (:mod:`armp_nav.physics.episode`,
+    motion "armp" only; much slower: about the episode's duration in CPU time)."""
 
     motion: str = "teleport"
     time_step: float = 0.5
@@ -46,6 +48,7 @@ class NavBenchConfig:
     max_steps: int = 400
     feasibility: bool = True
     armp_model: str | None = None
+    physics: bool = False
 
     def __post_init__(self) -> None:
         if self.armp_model is not None:
@@ -62,6 +65,11 @@ class NavBenchConfig:
                 raise InvalidConfigError(f"NavBenchConfig.{name} must be a positive number, got {v!r}")
         if not (isinstance(self.max_steps, int) and self.max_steps > 0):
             raise InvalidConfigError(f"NavBenchConfig.max_steps must be a positive int, got {self.max_steps!r}")
+        if not isinstance(self.physics, bool):
+            raise InvalidConfigError(f"NavBenchConfig.physics must be True or False, got {self.physics!r}")
+        if self.physics and self.motion != "armp":
+            raise InvalidConfigError("NavBenchConfig.physics tracks planned motion: it needs motion='armp', "
+                                     f"got motion={self.motion!r}")
 
 
 def oracle_agent(env, episode, cfg: NavBenchConfig) -> Callable[[Any, dict], np.ndarray]:
@@ -135,15 +143,18 @@ def _motion_from_states(states: list, teleport: bool, frames_per_step: int) -> d
     return {"base_pos": base, "base_quat": quat, "feet_pos": feet, "contacts": contacts}
 
 
-def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, collisions=None) -> dict:
+def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, collisions=None,
+                physics_scene=None) -> dict:
     """Run one episode; returns its metrics (floats/ints/strs).  ``surface``: the scene's
     ``below(points)`` for toe penetration; ``collisions``: an
     :class:`armp_nav.collision.CollisionChecker` of the scene for the trunk's and legs'
-    penetration (both only with ``cfg.feasibility``)."""
+    penetration (both only with ``cfg.feasibility``); ``physics_scene``: the scene mesh
+    the motion is tracked on with ``cfg.physics`` (the ``physics_*`` metrics)."""
     t0 = time.perf_counter()
     obs, info = env.reset(options={"episode": episode})
     sim = env.unwrapped.sim
-    sim.record = cfg.feasibility
+    record = cfg.feasibility or cfg.physics
+    sim.record = record
     act = (agent or oracle_agent)(env, episode, cfg)
     states = [sim.state.copy()]
     steps = 0
@@ -152,7 +163,7 @@ def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, col
         obs, _, terminated, truncated, info = env.step(act(obs, info))
         steps += 1
         out = sim.last_outcome
-        if cfg.feasibility:
+        if record:
             states += out.trajectory if out is not None and out.trajectory else [sim.state.copy()]
     geo = float(episode.geodesic_distance)
     res = {
@@ -186,11 +197,16 @@ def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, col
             col = collisions.check(motion, stride=COLLISION_STRIDE)
             res.update(max_body_penetration_cm=float(100 * col["depth"].max(initial=0.0)),
                        body_collision_fraction=float(np.mean(col["depth"] > BODY_COLLISION_DEPTH)))
+    if cfg.physics:
+        from armp_nav.physics.episode import track_states
+
+        _, figs = track_states(states, physics_scene, episode.goal, env.unwrapped.config.success_distance)
+        res.update(figs)
     res["wall_s"] = time.perf_counter() - t0
     return res
 
 
-def _run_chunk(scene: str, episodes: list, cfg_dict: dict, on_done=None) -> list[dict]:
+def _run_chunk(scene: str, episodes: list, cfg_dict: dict, on_done=None, on_result=None) -> list[dict]:
     import gymnasium as gym
 
     import armp_nav  # noqa: F401  (registers the env)
@@ -213,10 +229,13 @@ def _run_chunk(scene: str, episodes: list, cfg_dict: dict, on_done=None) -> list
         collisions = CollisionChecker(mesh)
     else:
         surface = None
+    physics_scene = scenes.load(scene) if cfg.physics else None
     try:
         out = []
         for e in episodes:
-            out.append(run_episode(env, e, cfg, surface=surface, collisions=collisions))
+            out.append(run_episode(env, e, cfg, surface=surface, collisions=collisions, physics_scene=physics_scene))
+            if on_result is not None:
+                on_result(out[-1])
             if on_done is not None:
                 on_done()
         return out
@@ -280,6 +299,9 @@ def run(episodes: Sequence, cfg: NavBenchConfig, executor: str = "local", worker
 
 METRICS = ("success", "spl", "soft_spl", "time_to_goal_s", "path_length_ratio", "collisions",
            "feasible_fraction", "max_slip_cm", "body_collision_fraction", "guard_events", "wall_s")
+#: with ``NavBenchConfig.physics`` (means over the episodes that have them)
+PHYSICS_METRICS = ("physics_success", "physics_no_fall", "physics_feasible", "physics_com_err_max_m",
+                   "physics_com_err_mean_m", "physics_foot_err_mean_m", "physics_steps_per_cpu_s")
 
 
 def summarize(results: Sequence[dict]) -> dict[str, dict[str, float]]:
@@ -290,7 +312,8 @@ def summarize(results: Sequence[dict]) -> dict[str, dict[str, float]]:
     out = {}
     for name, rs in groups.items():
         row = {"episodes": float(len(rs))}
-        for m in METRICS:
+        physics = [m for m in PHYSICS_METRICS if any(m in r for r in rs)]
+        for m in METRICS + tuple(physics):
             vals = np.array([r.get(m, np.nan) for r in rs], float)
             row[m] = float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
         out[name] = row
@@ -298,7 +321,7 @@ def summarize(results: Sequence[dict]) -> dict[str, dict[str, float]]:
 
 
 def table(summary: dict[str, dict[str, float]], title: str = "") -> str:
-    cols = ("episodes",) + METRICS
+    cols = ("episodes",) + METRICS + tuple(m for m in PHYSICS_METRICS if any(m in row for row in summary.values()))
     lines = [f"### {title}"] if title else []
     lines += ["| split | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for name, row in summary.items():

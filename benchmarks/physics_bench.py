@@ -33,7 +33,8 @@ from armp_nav.physics.plot import tracking_plot  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results"
 COLS = ("feasible", "fall", "com_err_max_m", "com_err_mean_m", "yaw_err_max_deg", "orientation_err_max_deg",
-        "foot_err_mean_m", "torque_saturation", "slip_max_m", "steps_per_wall_s", "steps_per_cpu_s")
+        "foot_err_mean_m", "torque_saturation", "slip_max_m", "body_contact_fraction", "start_body_penetration_m",
+        "steps_per_wall_s", "steps_per_cpu_s")
 
 
 def _args():
@@ -104,7 +105,9 @@ def report(results: dict, a, total: float) -> str:
          "Plans from the shipped model (`armp_nav.physics.scenarios`), tracked by `armp_nav.physics.track` "
          "with the default `TrackConfig`. Physics: " + "; ".join(f"{k} {v}" for k, v in phys.items()) + ".", "",
          "A run is *feasible* when the robot never falls (trunk > 0.15 m below the plan, tilt > 40 deg, or a "
-         "non-foot link on the ground) and its COM stays within 0.10 m of the plan.", "",
+         "non-foot link on the ground: a contact whose scene normal is within 45 deg of vertical) and its COM "
+         "stays within 0.10 m of the plan. A non-foot link against a wall, riser or box side is a body contact "
+         "(`body_contact_fraction`: the fraction of physics steps with one), not a fall.", "",
          "| scenario | controller | plan SRB-feasible (moving) | plan flight frames | "
          + " | ".join(COLS) + " | fall |", "|" + "---|" * (len(COLS) + 5)]
     for name, e in results.items():
@@ -112,6 +115,8 @@ def report(results: dict, a, total: float) -> str:
             if ctl not in e:
                 continue
             r = e[ctl]
+            r.setdefault("body_contact_fraction", float("nan"))  # runs before the ground / wall split
+            r.setdefault("start_body_penetration_m", float("nan"))
             fall = f"{r['fall_time_s']:.2f} s: {r['fall_reason']}" if r["fall"] else ""
             L.append(f"| {name} | {ctl} | {e['plan']['srb_feasible_moving']:.3f} | {e['plan']['flight_frames']} | "
                      + " | ".join(_fmt(r[k]) for k in COLS) + f" | {fall} |")

@@ -119,8 +119,48 @@ def jump(distance: float = 1.2, speed: float = 0.3) -> Scenario:
                     "the obstacle_corridor box", dict(com_err_max_m=0.10))
 
 
+def random_commands(minutes: float = 10.0, seed: int = 0, scene: str | None = "apartment") -> Scenario:
+    """``minutes`` of random VelocityCommands, a new one every 2 s (as
+    ``benchmarks/armp_bench.py``'s random run: vx in [-0.1, 0.5], vy in [-0.15, 0.15] m/s,
+    yaw rate in [-0.6, 0.6] rad/s, from ``numpy.random.default_rng(seed)``), in ``scene``
+    from its start (its navmesh keeps the robot inside; its mesh is the collision
+    geometry), or on a plane for ``scene=None``."""
+    from armp_nav import VelocityCommand
+
+    if not (isinstance(minutes, (int, float)) and np.isfinite(minutes) and 0 < minutes <= 60):
+        raise InvalidCommandError(f"random scenario: minutes must be in (0, 60], got {minutes!r}")
+    rng = np.random.default_rng(seed)
+    if scene is None:
+        planner, fs = _planner(position=(0.0, 0.0, 0.0), yaw=0.0)
+        mesh = None
+    else:
+        import navmesh
+
+        from armp_nav import scenes
+
+        nm = navmesh.NavMesh.load(scenes.SCENES_DIR / f"{scene}.navmesh")
+        mesh = scenes.load(scene)
+        planner, fs = _planner(position=scenes.load_info(scene)["start"]["position"], yaw=0.0, navmesh=nm, scene=mesh)
+    still = VelocityCommand(0.0, 0.0, 0.0)
+    cmds = [(still, STILL_S)]
+    for _ in range(int(round(minutes * 60 / 2.0))):
+        cmds.append((VelocityCommand(float(rng.uniform(-0.1, 0.5)), float(rng.uniform(-0.15, 0.15)),
+                                     float(rng.uniform(-0.6, 0.6))), 2.0))
+    cmds.append((still, STILL_S))
+    _run(planner, fs, cmds)
+    where = "a plane" if scene is None else scene
+    return Scenario("random" if minutes == 10 else f"random_{minutes:g}min", fs, mesh,
+                    f"{minutes:g} min of random VelocityCommands (new every 2 s, seed {seed}) in {where}",
+                    dict(com_err_max_m=0.10))
+
+
+#: the obstacle jump's approach distances (m), as ``benchmarks/armp_bench.py``
+JUMP_DISTANCES = (0.6, 1.2, 2.0)
+
 SCENARIOS = {"turn360": turn360, "figure8": figure8, "straight": straight,
-             "stairs_up": lambda: stairs("up"), "stairs_down": lambda: stairs("down"), "jump": jump}
+             "stairs_up": lambda: stairs("up"), "stairs_down": lambda: stairs("down"), "jump": jump,
+             **{f"jump_{d:g}": (lambda d=d: jump(d)) for d in JUMP_DISTANCES},
+             "random": random_commands, "random_short": lambda: random_commands(0.25, scene=None)}
 
 
 def make(name: str) -> Scenario:

@@ -8,7 +8,11 @@ or without leaving ``com_tol`` of the planned COM is reported infeasible
 (``report.feasible``): nothing helps the robot stay up.
 
 Falls: the trunk more than ``fall_height`` below the planned trunk, tilted more than
-``fall_tilt_deg`` from upright, or any link other than the four toes touching the scene.
+``fall_tilt_deg`` from upright, or any link other than the four toes on the ground (a
+contact whose scene normal is within 45 degrees of vertical: floor, stair tread, box
+top). A non-foot link against a wall, riser or box side is not a fall but a body
+contact: the report counts them (``body_contact_fraction``, ``body_contact_links``,
+``body_contact_first_s``).
 """
 
 from __future__ import annotations
@@ -156,7 +160,9 @@ def track(frames, scene=None, config: TrackConfig | None = None, up_axis: str | 
     r = aliengo()
     with World(scene, dt=cfg.dt, friction=cfg.friction, up_axis=up_axis) as world:
         world.place(plan.base_pos[0], plan.base_quat[0], plan.joint_angles[0], plan.com_vel[0], plan.angvel[0])
+        start_depth = world.body_penetration()
         out = _run(world, plan, cfg, r)
+    out.report["start_body_penetration_m"] = start_depth
     return out
 
 
@@ -180,6 +186,7 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
     slips: list[float] = []
     prev_xy, prev_touch = None, None
     other_links: set[str] = set()
+    contact_steps, contact_first = 0, None
     all_feet = np.ones(4, bool)
     j = 0  # next sample
     wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -187,7 +194,7 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
     for step in range(n_steps + 1):
         t = step * cfg.dt
         com_in, orn_in, v_in, w, q, dq = world.raw_state()
-        toe_f, _, others = world.contacts()
+        toe_f, _, others, ground = world.contacts()
         touching = toe_f > 1e-6
         gate = touching if cfg.contact_gate else all_feet
         cmd, f_qp, p, quat, R, feet_w, planned_z = comp.update(t, com_in, orn_in, v_in, w, q, dq, gate)
@@ -222,10 +229,13 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
             why = f"trunk tilted {np.degrees(np.arccos(np.clip(R[2, 2], -1, 1))):.0f} deg"
         elif p[2] < planned_z - cfg.fall_height:
             why = f"trunk {planned_z - p[2]:.2f} m below the plan"
-        elif others:
-            why = f"{', '.join(sorted(others))} touching the scene"
+        elif ground:
+            why = f"{', '.join(sorted(ground))} on the ground"
         if others:
             other_links.update(others)
+            contact_steps += 1
+            if contact_first is None:
+                contact_first = t
         if why and not fall:
             fall, fall_t, fall_why = True, t, why
         if step == n_steps or (fall and cfg.stop_on_fall):
@@ -242,6 +252,7 @@ def _run(world: World, plan: Plan, cfg: TrackConfig, r) -> TrackResult:
     res = {k: np.asarray(v) for k, v in rec.items()}
     report = summarise(res, plan, cfg, dict(
         fall=fall, fall_time=fall_t, fall_reason=fall_why, other_links=sorted(other_links),
+        contact_steps=contact_steps, contact_first=contact_first,
         steps=step, saturated=saturated, slips=np.asarray(slips), wall_s=wall, cpu_s=cpu,
         effort=world.effort, max_velocity=world.max_velocity))
     return TrackResult(**res, report=report, plan=plan)
@@ -277,7 +288,8 @@ def summarise(res: dict, plan: Plan, cfg: TrackConfig, run: dict) -> dict:
     return dict(
         feasible=bool(feasible),
         fall=bool(run["fall"]), fall_time_s=run["fall_time"], fall_reason=run["fall_reason"],
-        non_foot_links_touching=run["other_links"],
+        body_contact_links=run["other_links"], body_contact_first_s=run["contact_first"],
+        body_contact_fraction=float(run["contact_steps"] / (run["steps"] + 1)),
         frames_planned=len(plan), frames_tracked=n, seconds_tracked=float(res["t"][-1]) if n else 0.0,
         com_err_mean_m=float(com_err.mean()), com_err_max_m=com_max,
         com_err_xy_max_m=float(np.linalg.norm((res["com"] - plan.com[:n])[:, :2], axis=1).max()),

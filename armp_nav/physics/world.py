@@ -28,6 +28,9 @@ from armp_nav.errors import PhysicsSceneError
 from armp_nav.robot import LEG_NAMES, urdf_path
 
 GRAVITY = 9.81
+#: a contact whose normal is within 45 degrees of vertical is one with the ground (floor,
+#: stair tread, box top); steeper ones are walls, risers and box sides
+GROUND_NORMAL_Z = float(np.cos(np.radians(45.0)))
 
 
 class World:
@@ -158,13 +161,14 @@ class World:
         st = self.pb.getJointStates(self.robot, self.joints, physicsClientId=self.cid)
         return np.array([s[0] for s in st]), np.array([s[1] for s in st])
 
-    def contacts(self) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    def contacts(self) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
         """(toe normal force (4,) N, total contact force on the robot (3,) N world, names of
-        other links touching the scene)."""
+        other links touching the scene, names of those among them touching it where the
+        scene faces up: the ground, normal z >= :data:`GROUND_NORMAL_Z`)."""
         pts = self.pb.getContactPoints(self.robot, self.scene, physicsClientId=self.cid)
         toe_f = np.zeros(4)
         total = np.zeros(3)
-        others = []
+        others, ground = [], []
         for p in pts:
             link = p[3]
             # pybullet's contact normal on B (the scene) points towards A (the robot)
@@ -177,7 +181,14 @@ class World:
                 name = self.link_names[link]
                 if name not in others:
                     others.append(name)
-        return toe_f, total, others
+                if n[2] >= GROUND_NORMAL_Z and name not in ground:
+                    ground.append(name)
+        return toe_f, total, others, ground
+
+    def body_penetration(self) -> float:
+        """Deepest penetration (m, >= 0) of any link other than the toes into the scene now."""
+        pts = self.pb.getContactPoints(self.robot, self.scene, physicsClientId=self.cid)
+        return float(max([-p[8] for p in pts if p[3] not in self.toe_links] + [0.0]))
 
     def whole_body_com(self) -> tuple[np.ndarray, np.ndarray]:
         """(whole-body COM (3,), its velocity (3,)), world, from every link's inertial frame."""
