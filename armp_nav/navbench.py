@@ -144,16 +144,18 @@ def _motion_from_states(states: list, teleport: bool, frames_per_step: int) -> d
 
 
 def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, collisions=None,
-                physics_scene=None) -> dict:
+                physics_scene=None, states_out: list | None = None) -> dict:
     """Run one episode; returns its metrics (floats/ints/strs).  ``surface``: the scene's
     ``below(points)`` for toe penetration; ``collisions``: an
     :class:`armp_nav.collision.CollisionChecker` of the scene for the trunk's and legs'
     penetration (both only with ``cfg.feasibility``); ``physics_scene``: the scene mesh
-    the motion is tracked on with ``cfg.physics`` (the ``physics_*`` metrics)."""
+    the motion is tracked on with ``cfg.physics`` (the ``physics_*`` metrics);
+    ``states_out``: a list the recorded 30 Hz robot states are appended to (recorded when
+    given, as with ``cfg.feasibility``)."""
     t0 = time.perf_counter()
     obs, info = env.reset(options={"episode": episode})
     sim = env.unwrapped.sim
-    record = cfg.feasibility or cfg.physics
+    record = cfg.feasibility or cfg.physics or states_out is not None
     sim.record = record
     act = (agent or oracle_agent)(env, episode, cfg)
     states = [sim.state.copy()]
@@ -197,6 +199,8 @@ def run_episode(env, episode, cfg: NavBenchConfig, agent=None, surface=None, col
             col = collisions.check(motion, stride=COLLISION_STRIDE)
             res.update(max_body_penetration_cm=float(100 * col["depth"].max(initial=0.0)),
                        body_collision_fraction=float(np.mean(col["depth"] > BODY_COLLISION_DEPTH)))
+    if states_out is not None:
+        states_out.extend(states)
     if cfg.physics:
         from armp_nav.physics.episode import track_states
 

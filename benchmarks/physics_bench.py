@@ -44,6 +44,9 @@ def _args():
     ap.add_argument("--compare-pd", action="store_true", help="also track with the joint-PD-only baseline")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--report-only", action="store_true", help="rewrite physics.md from physics.json")
+    ap.add_argument("--diagnose-only", action="store_true",
+                    help="recompute only the plan diagnoses (audit, body collisions) of the scenarios in physics.json "
+                         "(the planner is deterministic: the same plans) and rewrite physics.md")
     ap.add_argument("--fresh", action="store_true",
                     help="drop the scenarios of an earlier run (default: results/physics.json is updated)")
     return ap.parse_args()
@@ -56,6 +59,62 @@ def plan_feasibility(frames) -> dict:
     c = np.array([f.contacts for f in frames])
     return dict(srb_feasible_moving=s["feasible_fraction_moving"], flight_frames=int((~c.any(1)).sum()),
                 frames=len(frames))
+
+
+def diagnose(sc, rep: dict) -> dict:
+    """Why a run fails, asked of the plan alone: the audit (:mod:`armp_nav.physics.audit`:
+    wrench residuals, the least possible joint torque, ballistic flight) and the planned
+    body's penetration into the scene (:class:`armp_nav.collision.CollisionChecker`, every
+    frame), over the whole plan and over the second before the fall."""
+    from armp_nav.physics.audit import audit
+
+    a = audit(sc.frames)
+    out = dict(audit_all=a.summary())
+    t_fall = rep.get("fall_time_s")
+    if t_fall is not None:
+        out["audit_before_fall"] = a.summary(t_fall - 1.0, t_fall + 0.1)
+    if sc.scene is not None:
+        from armp_nav.collision import CollisionChecker
+
+        col = CollisionChecker(sc.scene)
+        try:
+            m = feasibility.motion_from_frames([f.base_pos for f in sc.frames], [f.base_quat for f in sc.frames],
+                                               [f.feet_pos for f in sc.frames], [f.contacts for f in sc.frames])
+            c = col.check(m, stride=1)
+        finally:
+            col.close()
+        d = np.asarray(c["depth"])
+        t = np.asarray(c["frames"]) / 30.0
+        out["body_collision_frames"] = float(np.mean(d > 0.01))
+        out["body_depth_max_m"] = float(d.max(initial=0.0))
+        if t_fall is not None:
+            k = (t >= t_fall - 1.0) & (t <= t_fall + 0.1)
+            if k.any():
+                i = int(np.flatnonzero(k)[np.argmax(d[k])])
+                out["body_depth_before_fall_m"] = float(d[i])
+                out["body_depth_before_fall_link"] = c["link"][i]
+                out["body_depth_before_fall_t"] = float(t[i])
+    return out
+
+
+def why(e: dict) -> str:
+    """One line: what in the plan makes the run fail (from :func:`diagnose`)."""
+    d, r = e.get("diagnosis"), e["qp"]
+    if not d or not r["fall"]:
+        return ""
+    parts = []
+    b = d.get("audit_before_fall", {})
+    if d.get("body_depth_before_fall_m", 0) > 0.005:
+        parts.append(f"planned {d['body_depth_before_fall_link']} {100 * d['body_depth_before_fall_m']:.1f} cm inside "
+                     f"the scene at {d['body_depth_before_fall_t']:.2f} s")
+    if b.get("flight_frames"):
+        parts.append(f"{b['flight_frames']} flight frames, COM not ballistic by up to {b['flight_acc_error_max']:.1f} "
+                     "m/s^2")
+    if b.get("torque_ratio_max", 0) > 1:
+        parts.append(f"joint torque >= {b['torque_ratio_max']:.2f} x the limit needed")
+    if b.get("force_residual_max_N", 0) > 20:
+        parts.append(f"wrench residual {b['force_residual_max_N']:.0f} N / {b['torque_residual_max_Nm']:.0f} N m")
+    return "; ".join(parts) or "no plan defect found in the second before the fall"
 
 
 def _fmt(v) -> str:
@@ -72,7 +131,11 @@ def main() -> int:
     old = a.out / "physics.json"
     results = {} if a.fresh or not old.exists() else json.loads(old.read_text())
     t0 = time.perf_counter()
-    for name in ([] if a.report_only else a.scenarios):
+    if a.diagnose_only:
+        for name, e in results.items():
+            e["diagnosis"] = diagnose(scenarios.make(name), e["qp"])
+            print(name, why(e), flush=True)
+    for name in ([] if a.report_only or a.diagnose_only else a.scenarios):
         tp = time.perf_counter()
         sc = scenarios.make(name)
         plan_s = time.perf_counter() - tp
@@ -86,6 +149,7 @@ def main() -> int:
             if ctl == "qp":
                 tracking_plot(res, a.out / f"physics_{name}.png", f"{name} ({ctl})")
             print(name, ctl, json.dumps({k: rep[k] for k in COLS + ("fall_time_s", "fall_reason")}), flush=True)
+        entry["diagnosis"] = diagnose(sc, entry["qp"])
         results[name] = entry
     total = time.perf_counter() - t0
     write_text((a.out / "physics.json"), json.dumps(results, indent=1, default=str))
@@ -121,6 +185,22 @@ def report(results: dict, a, total: float) -> str:
             L.append(f"| {name} | {ctl} | {e['plan']['srb_feasible_moving']:.3f} | {e['plan']['flight_frames']} | "
                      + " | ".join(_fmt(r[k]) for k in COLS) + f" | {fall} |")
     L.append("")
+    rows = [(n, e) for n, e in results.items() if why(e)]
+    if rows:
+        L += ["## Why the failing runs fail: the plans", "",
+              "Asked of each plan alone (`physics_bench.diagnose`: `armp_nav.physics.audit` and "
+              "`armp_nav.collision.CollisionChecker` over the planned frames), in the second before the fall. "
+              "Whole plan: the fraction of frames the audit finds physically possible (SRB wrench from pushing "
+              "forces in the friction pyramids, a joint-torque distribution within 44.4 N m, ballistic flight) and "
+              "of frames with the planned body > 1 cm inside the scene.", "",
+              "| scenario | fall | what the plan asks, before the fall | plan frames possible | plan body-collision frames |",
+              "|---|---|---|---|---|"]
+        for n, e in rows:
+            d = e["diagnosis"]
+            L.append(f"| {n} | {e['qp']['fall_time_s']:.2f} s: {e['qp']['fall_reason']} | {why(e)} | "
+                     f"{d['audit_all']['possible_fraction']:.3f} | "
+                     f"{d['body_collision_frames'] if 'body_collision_frames' in d else '-'} |")
+        L.append("")
     for name, e in results.items():
         L += [f"## {name}", "", f"{e['description']}; target: {e['target']} and no fall.", "",
               f"![{name}](physics_{name}.png)", ""]

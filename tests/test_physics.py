@@ -295,7 +295,8 @@ def test_shipped_planner_scenarios_tracked(name):
 
 def test_track_subcommand_is_registered():
     from armp_nav.cli import build_parser
-    from armp_nav.physics import cli, scenarios
+    from armp_nav.cli import track as cli
+    from armp_nav.physics import scenarios
 
     args = build_parser().parse_args(["track", "--scenario", "turn360", "--controller", "pd"])
     assert args.func is cli.run and args.scenario == "turn360" and args.controller == "pd"

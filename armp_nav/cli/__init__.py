@@ -35,7 +35,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "armp_nav.cli.library",
     "armp_nav.cli.train",
     "armp_nav.cli.convert",
-    "armp_nav.physics.cli",
+    "armp_nav.cli.track",
 )
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
