@@ -120,7 +120,7 @@ def jump(distance: float = 1.2, speed: float = 0.3) -> Scenario:
 
 
 def random_commands(minutes: float = 10.0, seed: int = 0, scene: str | None = "apartment") -> Scenario:
-    """``minutes`` of random VelocityCommands, a new one every 2 s (as
+    """``minutes`` of random VelocityCommands (``round(minutes * 30)`` of them), a new one every 2 s (as
     ``benchmarks/armp_bench.py``'s random run: vx in [-0.1, 0.5], vy in [-0.15, 0.15] m/s,
     yaw rate in [-0.6, 0.6] rad/s, from ``numpy.random.default_rng(seed)``), in ``scene``
     from its start (its navmesh keeps the robot inside; its mesh is the collision
