@@ -196,8 +196,15 @@ def render_physics() -> str:
     for r in rows:
         if not r["physics_no_fall"]:
             key = r["physics_fall_reason"] or "COM error / not all frames"
-            key = key.split(" m below")[0].rstrip("0123456789. ") + (" m below the plan" if "below" in key else "")
+            key = "trunk 0.15 m below the plan" if "below the plan" in key else key
             reasons[key] = reasons.get(key, 0) + 1
+    start = [r for r in rows if r.get("physics_start_body_penetration_m", 0.0) > 0.005]
+    rest = [r for r in rows if r not in start]
+    lines += [f"{len(start)} of these episodes start with the robot's body more than 5 mm inside the scene (the "
+              "episode's start pose, placed by the env from the navmesh point: an infeasible plan from frame 0; "
+              f"tracked to the goal: {sum(r['physics_success'] for r in start):.0f}). Over the other {len(rest)}: "
+              f"tracked to the goal {np.mean([r['physics_success'] for r in rest]) if rest else float('nan'):.3f}, "
+              f"no fall {np.mean([r['physics_no_fall'] for r in rest]) if rest else float('nan'):.3f}.", ""]
     if reasons:
         lines += ["Falls by reason: " + "; ".join(f"{k}: {v}" for k, v in sorted(reasons.items(), key=lambda x: -x[1]))
                   + ".", ""]

@@ -199,7 +199,7 @@ def report(results: dict, a, total: float) -> str:
             d = e["diagnosis"]
             L.append(f"| {n} | {e['qp']['fall_time_s']:.2f} s: {e['qp']['fall_reason']} | {why(e)} | "
                      f"{d['audit_all']['possible_fraction']:.3f} | "
-                     f"{d['body_collision_frames'] if 'body_collision_frames' in d else '-'} |")
+                     + (f"{d['body_collision_frames']:.3f} |" if "body_collision_frames" in d else "- |"))
         L.append("")
     for name, e in results.items():
         L += [f"## {name}", "", f"{e['description']}; target: {e['target']} and no fall.", "",

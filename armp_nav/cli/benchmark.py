@@ -30,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     nav.add_argument("--time-step", type=float, default=0.5)
     nav.add_argument("--max-steps", type=int, default=400)
     nav.add_argument("--no-feasibility", action="store_true", help="skip the per-frame feasibility check")
+    nav.add_argument("--physics", action="store_true",
+                     help="also track each episode's motion in pybullet (motion armp; the physics_* columns: tracked "
+                          "to the goal without a fall, COM / foot errors; slow: about the episode's duration in CPU time)")
     add_model_flag(nav)
     nav.add_argument("--out", default=None, metavar="FILE", help="write per-episode results and the summary as JSON")
     add_progress_flags(nav)
@@ -53,8 +56,10 @@ def run_nav(args: argparse.Namespace) -> int:
             nm, _ = load_navmesh(scene)
             ep.validate([e for e in items if e.scene_id == scene], nm, scene, source=str(f))
         eps += items
+    if args.physics and args.motion != "armp":
+        raise UsageError(f"--physics tracks ARMP motion: it needs --motion armp, got --motion {args.motion}")
     cfg = navbench.NavBenchConfig(motion=args.motion, time_step=args.time_step, max_steps=args.max_steps,
-                                  feasibility=not args.no_feasibility, armp_model=args.model)
+                                  feasibility=not args.no_feasibility, armp_model=args.model, physics=args.physics)
     t0 = time.perf_counter()
     executor = "local" if args.executor == "process" else args.executor  # navbench's name for this machine
     results = navbench.run(eps, cfg, executor=executor, workers=args.workers, address=args.address,

@@ -90,11 +90,12 @@ class Audit:
 
 
 def audit(frames, mu: float = 0.6, force_tol: float = 0.1, torque_tol: float = 0.1,
-          flight_tol: float = 2.0) -> Audit:
+          flight_tol: float = 2.0, window: tuple[float, float] | None = None) -> Audit:
     """Audit a plan (planner Frames, a frame dict or a :class:`Plan`); see the module docstring.
 
     ``force_tol`` / ``torque_tol`` are fractions of the body's weight ``m g`` and of
-    ``m g x 0.1 m``; ``flight_tol`` m/s^2."""
+    ``m g x 0.1 m``; ``flight_tol`` m/s^2. ``window=(lo, hi)`` s: audit only those frames
+    (the others are reported possible, with zero residuals)."""
     p = frames if isinstance(frames, Plan) else make_plan(frames)
     r = aliengo()
     m, I_b = r.mass, r.inertia
@@ -104,7 +105,10 @@ def audit(frames, mu: float = 0.6, force_tol: float = 0.1, torque_tol: float = 0
     fres, tres, ratio = np.zeros(T), np.zeros(T), np.zeros(T)
     fl_err = np.full(T, np.nan)
     g = np.array([0.0, 0.0, GRAVITY])
+    lo, hi = (-np.inf, np.inf) if window is None else window
     for i in range(T):
+        if not lo <= p.t[i] <= hi:
+            continue
         legs = np.flatnonzero(p.contacts[i])
         if not len(legs):
             fl_err[i] = float(np.linalg.norm(p.com_acc[i] + g))
@@ -124,6 +128,7 @@ def audit(frames, mu: float = 0.6, force_tol: float = 0.1, torque_tol: float = 0
         ratio[i] = _min_max_torque(M, M @ lam, legs, p.joint_angles[i], R, G, r) / TORQUE_LIMIT
     weight = m * GRAVITY
     stance = p.contacts.any(1)
-    possible = np.where(stance, (fres <= force_tol * weight) & (tres <= torque_tol * weight * 0.1) & (ratio <= 1.0),
-                        np.nan_to_num(fl_err, nan=np.inf) <= flight_tol)
+    skipped = (p.t < lo) | (p.t > hi)
+    possible = skipped | np.where(stance, (fres <= force_tol * weight) & (tres <= torque_tol * weight * 0.1)
+                                  & (ratio <= 1.0), np.nan_to_num(fl_err, nan=np.inf) <= flight_tol)
     return Audit(p.t, p.contacts.copy(), fres, tres, ratio, fl_err, possible)

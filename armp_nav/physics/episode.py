@@ -20,7 +20,9 @@ from armp_nav.robot import leg_fk
 #: the figures :func:`episode_figures` returns (``physics_`` + name), in table order
 FIGURES = ("success", "no_fall", "feasible", "com_err_max_m", "com_err_mean_m", "foot_err_mean_m",
            "stance_foot_err_mean_m", "yaw_err_max_deg", "goal_distance_m", "start_body_penetration_m", "fall_time_s", "fall_reason",
-           "frames", "seconds", "steps_per_cpu_s", "steps_per_wall_s")
+           "frames", "seconds", "steps_per_cpu_s", "steps_per_wall_s", "plan_flight_frames",
+           "plan_flight_before_fall", "plan_torque_ratio_before_fall", "plan_force_residual_before_fall_N",
+           "plan_torque_residual_before_fall_Nm")
 
 
 def frames_from_states(states, robot: int = 0) -> dict:
@@ -84,6 +86,19 @@ def episode_figures(result, goal, success_distance: float) -> dict:
                goal_distance_m=dist, start_body_penetration_m=rep["start_body_penetration_m"], fall_time_s=float("nan") if rep["fall_time_s"] is None else rep["fall_time_s"],
                fall_reason=rep["fall_reason"], frames=rep["frames_planned"], seconds=float(result.plan.duration),
                steps_per_cpu_s=rep["steps_per_cpu_s"], steps_per_wall_s=rep["steps_per_wall_s"])
+    # the plan itself in the second before the fall (armp_nav.physics.audit): what it asks of any tracker
+    out["plan_flight_frames"] = int((~result.plan.contacts.any(1)).sum())
+    if rep["fall"]:
+        from armp_nav.physics.audit import audit
+
+        t = rep["fall_time_s"]
+        s = audit(result.plan, window=(t - 1.0, t + 0.1)).summary(t - 1.0, t + 0.1)
+        out.update(plan_flight_before_fall=s["flight_frames"], plan_torque_ratio_before_fall=s["torque_ratio_max"],
+                   plan_force_residual_before_fall_N=s["force_residual_max_N"],
+                   plan_torque_residual_before_fall_Nm=s["torque_residual_max_Nm"])
+    else:
+        out.update(plan_flight_before_fall=0, plan_torque_ratio_before_fall=float("nan"),
+                   plan_force_residual_before_fall_N=float("nan"), plan_torque_residual_before_fall_Nm=float("nan"))
     return {f"physics_{k}": out[k] for k in FIGURES}
 
 
