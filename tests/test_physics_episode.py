@@ -252,3 +252,24 @@ def test_track_episode_end_to_end(tmp_path):
                "--video", str(tmp_path / "v.mp4"), "--json", str(tmp_path / "r.json")])
     assert rc == 0
     assert (tmp_path / "p.png").stat().st_size > 0 and (tmp_path / "v.mp4").stat().st_size > 0
+
+
+def test_benchmark_nav_physics_needs_armp_motion():
+    from armp_nav.cli import main
+
+    assert main(["benchmark", "nav", "--episodes", "scenes/episodes/apartment/same_floor.json.gz", "--limit", "1",
+                 "--motion", "teleport", "--physics"]) == 2
+
+
+@pytest.mark.slow
+def test_navbench_physics_column_on_an_episode():
+    from armp_nav import navbench
+    from armp_nav.sim import episodes as ep
+
+    e = [x for x in ep.read("scenes/episodes/apartment/same_floor.json.gz") if x.episode_id == "1"]
+    cfg = navbench.NavBenchConfig(motion="armp", physics=True)
+    (r,) = navbench.run(e, cfg, progress=False)
+    assert r["success"] == 1.0 and r["physics_success"] == 1.0, r
+    assert r["physics_com_err_max_m"] <= 0.10 and r["physics_frames"] > 100
+    s = navbench.summarize([r])["all"]
+    assert s["physics_success"] == 1.0 and "physics_success" in navbench.table({"all": s})
