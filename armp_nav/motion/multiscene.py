@@ -36,8 +36,60 @@ import numpy as np
 
 from armp_nav.errors import InvalidCommandError, InvalidStartError
 from armp_nav.motion.commands import VelocityCommands, as_commands
-from armp_nav.motion.planner import ARMP, Frame, torch_forward
+from armp_nav.motion import _kernels as _k
+from armp_nav.motion.planner import ARMP, GUARD_KINDS, Frame, torch_forward
 from armp_nav.motion.validate import check_reset
+
+
+def regroup(self: ARMP, keep: np.ndarray, position: np.ndarray, yaw: np.ndarray) -> None:
+    """Planner ``self`` keeps robots ``keep (k,)`` (in that order, undisturbed) and appends
+    robots standing at ``position (m, 3)`` (on its navmesh) facing ``yaw (m,)``, as
+    ``reset(index=...)`` stands them (guards from zero, no clearance cached).  The batch
+    must stay non-empty; the frame count ``t`` goes on.  (It reaches into the planner's
+    state groups, :mod:`armp_nav.motion._kernels.groups`: every per-robot array.)"""
+    keep = np.asarray(keep, np.int64).reshape(-1)
+    m = len(position)
+    n = keep.size + m
+    if n == 0 or self._n == 0:
+        raise InvalidStartError("regroup needs robots before and after; use reset() for a new batch")
+    src = np.concatenate([keep, np.zeros(m, np.int64)])  # new rows: any row, then stood up
+
+    def take(group, axis=0):
+        return type(group)(*(np.take(a, src, axis=axis) for a in group))
+
+    self._robots, self._window, self._display = take(self._robots), take(self._window), take(self._display)
+    self._guards = _k.GuardState(np.take(self._guards.counts, src, axis=1),
+                                 *(np.take(a, src, axis=0) for a in self._guards[1:]))
+    self._guard = {k: self._guards.counts[j] for j, k in enumerate(GUARD_KINDS)}
+    self._ground.clearance = take(self._ground.clearance)
+    self._state = _k.PlannerState(self._robots, self._window, self._display, self._guards,
+                                  self._ground.clearance)
+    self._inputs = take(self._inputs)
+    self._path_cmd = [self._path_cmd[i] for i in keep.tolist()] + [None] * m
+    self._path_s, self._path_bad, self._on_path = self._path_s[src], self._path_bad[src], self._on_path[src]
+    self._jump_t0, self._jump_on = self._jump_t0[src], self._jump_on[src]
+    self._last_traj, self._last_target = self._last_traj[src], self._last_target[src]
+    self._n, self._single = n, False
+    self._no_bad = np.zeros(n, dtype=bool)
+    self._state_args, self._inputs_args = _k.args(self._state), _k.args(self._inputs)
+    if m:
+        new = np.arange(keep.size, n)
+        p = np.asarray(position, float).reshape(m, 3)
+        y = np.asarray(yaw, float).reshape(m)
+        for k in GUARD_KINDS:
+            self._guard[k][new] = 0
+        self._guards.events[new] = 0
+        self._guards.streak[new] = 0
+        self._guards.recover[new] = False
+        self._ground.clearance.clear[new] = -np.inf
+        self._ground.clearance.clear_at[new] = 0.0
+        self._jump_t0[new] = np.nan
+        self._jump_on[new] = False
+        self._inputs.probes[new] = np.nan
+        self._display.joints[new] = self._stand(new, p, y)
+        self._last_traj[new] = self._window.pred_pos[new]
+        self._last_target[new] = self._window.pred_pos[new]
+
 
 class _Group:
     """One scene's planner and its robots ``members (k,)`` (robot indices, ascending)."""
@@ -142,7 +194,7 @@ class MultiSceneARMP:
             if left.all():
                 del self.groups[key]
                 continue
-            g.planner._regroup(np.nonzero(~left)[0], np.zeros((0, 3)), np.zeros(0))
+            regroup(g.planner, np.nonzero(~left)[0], np.zeros((0, 3)), np.zeros(0))
             g.members = g.members[~left]
         for i, key in zip(robots.tolist(), keys):
             self.scene_of[i] = key
@@ -154,12 +206,12 @@ class MultiSceneARMP:
                 g.planner.reset(position=p[ks], yaw=y[ks], navmesh=g.navmesh, scene=g.surface)
                 g.members = robots[ks]
             else:
-                g.planner._regroup(np.arange(len(g.members)), p[ks], y[ks])
+                regroup(g.planner, np.arange(len(g.members)), p[ks], y[ks])
                 g.members = np.concatenate([g.members, robots[ks]])
         for g in self.groups.values():  # members ascending: the group's rows in robot order
             order = np.argsort(g.members, kind="stable")
             if not np.array_equal(order, np.arange(len(order))):
-                g.planner._regroup(order, np.zeros((0, 3)), np.zeros(0))
+                regroup(g.planner, order, np.zeros((0, 3)), np.zeros(0))
                 g.members = g.members[order]
             self._row[g.members] = np.arange(len(g.members))
 
@@ -237,4 +289,4 @@ class MultiSceneARMP:
                      jumping=rows(lambda p: p._jump_on), path_unreachable=rows(lambda p: p._path_bad & p._on_path))
 
 
-__all__ = ["MultiSceneARMP"]
+__all__ = ["MultiSceneARMP", "regroup"]

@@ -495,54 +495,6 @@ class ARMP:
         other.__dict__.pop("_surfaces", None)
         return other
 
-    def _regroup(self, keep: np.ndarray, position: np.ndarray, yaw: np.ndarray) -> None:
-        """Keep robots ``keep (k,)`` (in that order, undisturbed) and append robots standing
-        at ``position (m, 3)`` (on this planner's navmesh) facing ``yaw (m,)``, as
-        ``reset(index=...)`` stands them (guards from zero, no clearance cached).  The
-        batch must stay non-empty; the frame count ``t`` goes on."""
-        keep = np.asarray(keep, np.int64).reshape(-1)
-        m = len(position)
-        n = keep.size + m
-        if n == 0 or self._n == 0:
-            raise InvalidStartError("_regroup needs robots before and after; use reset() for a new batch")
-        src = np.concatenate([keep, np.zeros(m, np.int64)])  # new rows: any row, then stood up
-
-        def take(group, axis=0):
-            return type(group)(*(np.take(a, src, axis=axis) for a in group))
-
-        self._robots, self._window, self._display = take(self._robots), take(self._window), take(self._display)
-        self._guards = _k.GuardState(np.take(self._guards.counts, src, axis=1),
-                                     *(np.take(a, src, axis=0) for a in self._guards[1:]))
-        self._guard = {k: self._guards.counts[j] for j, k in enumerate(GUARD_KINDS)}
-        self._ground.clearance = take(self._ground.clearance)
-        self._state = _k.PlannerState(self._robots, self._window, self._display, self._guards,
-                                      self._ground.clearance)
-        self._inputs = take(self._inputs)
-        self._path_cmd = [self._path_cmd[i] for i in keep.tolist()] + [None] * m
-        self._path_s, self._path_bad, self._on_path = self._path_s[src], self._path_bad[src], self._on_path[src]
-        self._jump_t0, self._jump_on = self._jump_t0[src], self._jump_on[src]
-        self._last_traj, self._last_target = self._last_traj[src], self._last_target[src]
-        self._n, self._single = n, False
-        self._no_bad = np.zeros(n, dtype=bool)
-        self._state_args, self._inputs_args = _k.args(self._state), _k.args(self._inputs)
-        if m:
-            new = np.arange(keep.size, n)
-            p = np.asarray(position, float).reshape(m, 3)
-            y = np.asarray(yaw, float).reshape(m)
-            for k in GUARD_KINDS:
-                self._guard[k][new] = 0
-            self._guards.events[new] = 0
-            self._guards.streak[new] = 0
-            self._guards.recover[new] = False
-            self._ground.clearance.clear[new] = -np.inf
-            self._ground.clearance.clear_at[new] = 0.0
-            self._jump_t0[new] = np.nan
-            self._jump_on[new] = False
-            self._inputs.probes[new] = np.nan
-            self._display.joints[new] = self._stand(new, p, y)
-            self._last_traj[new] = self._window.pred_pos[new]
-            self._last_target[new] = self._window.pred_pos[new]
-
     def _stand(self, idx: np.ndarray, p: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Put robots ``idx`` standing still at ``p (k, 3)`` (on the ground) facing ``y (k,)``:
         world state, predicted future, history and display; returns their joints (k, 12)."""

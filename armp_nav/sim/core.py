@@ -196,8 +196,6 @@ class PointNavSim:
             from armp_nav.sim.render import SceneRenderer
 
             c = self.cfg
-            for k in [k for k in self._renderers if k not in self.world.scenes]:  # scenes no robot is on
-                self._renderers.pop(k).close()
             mesh = self.world.scene(key).mesh if self._multi else _scene_mesh(c.scene)
             r = self._renderers[key] = SceneRenderer(mesh, c.width, c.height, c.hfov, c.max_depth, c.renderer)
         return r
@@ -268,7 +266,10 @@ class PointNavSim:
         """Start ``episodes`` for agents ``index`` (k,); the other agents keep going."""
         index = np.asarray(index, np.int64)
         if self._multi:  # each robot to its episode's scene
-            self.world.assign(index, [self._key(e.scene_id) for e in episodes])
+            if self.world.assign(index, [self._key(e.scene_id) for e in episodes]):
+                for k in [k for k in self._renderers if k not in self.world.scenes]:  # scenes left behind
+                    self._renderers.pop(k).close()
+                self._topdowns = {k: v for k, v in self._topdowns.items() if k in self.world.scenes}
         pos = np.array([e.start_position for e in episodes], float)
         pos = self._snap(pos, index)
         yaw = np.array([e.start_yaw for e in episodes], float)

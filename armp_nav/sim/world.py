@@ -19,6 +19,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from armp_nav.errors import InvalidConfigError
 from armp_nav.scenes.floors import storeys
 
 
@@ -76,9 +77,9 @@ class World:
 
     def __init__(self, n: int, keys: list[str], loader: Callable[[str], SceneEntry], multi: bool = True) -> None:
         if len(keys) != n:
-            raise ValueError(f"World needs one scene key per robot: {len(keys)} keys for {n} robots")
+            raise InvalidConfigError(f"World needs one scene key per robot: {len(keys)} keys for {n} robots")
         if not multi and len(set(keys)) > 1:
-            raise ValueError("a one-scene World (multi=False) needs every robot on one scene")
+            raise InvalidConfigError("a one-scene World (multi=False) needs every robot on one scene")
         self.n = n
         self.loader = loader
         self.scenes: dict[str, SceneEntry] = {}
@@ -118,7 +119,7 @@ class World:
         if not changed:
             return []
         if not self.multi:
-            raise ValueError("a one-scene World (multi=False) cannot move robots to another scene")
+            raise InvalidConfigError("a one-scene World (multi=False) cannot move robots to another scene")
         for i, k in zip(np.asarray(index).reshape(-1).tolist(), keys):
             self.scene_of[i] = k
         used = set(self.scene_of)
