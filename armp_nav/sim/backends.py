@@ -3,12 +3,15 @@
 Each backend is four small functions, picked from :data:`BACKENDS` by name
 (:func:`get_backend`; an unknown name lists the choices)::
 
-    params = backend.init(navmesh, n, cfg)                     # what the steps need
+    params = backend.init(navmesh, n, cfg, world)              # what the steps need
     state = backend.reset(params, positions, yaws)            # (n, 3) world on the navmesh, (n,) rad
     state = backend.reset(params, positions, yaws, state, index)   # re-stand rows ``index`` only
     state, outcome = backend.step(params, state, command, record)  # one env step
     backend.close(params)
 
+``world`` is the sim's :class:`~armp_nav.sim.world.World`: a many-scene world makes the
+backend step each scene's robots on their own navmesh (``navmesh`` is then None); a
+one-scene world (or None) keeps the single-navmesh path.
 ``state`` is a :class:`~armp_nav.sim.state.RobotState` of ``n`` robots, ``command`` a
 :class:`~armp_nav.sim.actions.BodyCommand` of ``n`` rows (arrays), ``outcome`` a
 :class:`~armp_nav.sim.state.StepOutcome`.  A single env is the batch of one.
