@@ -201,7 +201,7 @@ def test_gltf_digest_covers_its_buffers(tmp_path):
 
 
 def test_atomic_concurrent_writers_and_readers(tmp_path):
-    """Three processes rewrite one entry while three others read it: every read is a whole,
+    """Two processes rewrite one entry while two others read it: every read is a whole,
     valid navmesh (or a miss before the first write lands); no warning; no temporary left."""
     from _cache_workers import read_loop, write_loop
 
@@ -214,12 +214,13 @@ def test_atomic_concurrent_writers_and_readers(tmp_path):
     d.mkdir()
     parts = NavMeshCache.key_parts("f" * 64, nm.settings, None, "test")
     key = NavMeshCache.key("f" * 64, nm.settings, None, "test")
-    seconds = 3.0
-    calls = [(write_loop, (str(d), str(source), key, parts, seconds))] * 3
-    calls += [(read_loop, (str(d), key, parts, nm.num_cells, seconds))] * 3
-    results = dict(pool_map(_call, calls, workers=6))
-    writes = [results[i] for i in range(3)]
-    reads = [results[i] for i in range(3, 6)]
+    seconds, sync = 2.0, tmp_path / "sync"
+    sync.mkdir()
+    calls = [(write_loop, (str(d), str(source), key, parts, seconds, str(sync), f"w{i}", 4)) for i in range(2)]
+    calls += [(read_loop, (str(d), key, parts, nm.num_cells, seconds, str(sync), f"r{i}", 4)) for i in range(2)]
+    results = dict(pool_map(_call, calls, workers=4))
+    writes = [results[i] for i in range(2)]
+    reads = [results[i] for i in range(2, 4)]
     assert min(writes) > 3, writes  # the writers really overlapped the readers
     assert all(problems == [] for _, _, problems in reads), [p[:3] for _, _, p in reads]
     assert sum(ok for ok, _, _ in reads) > 10, reads
@@ -229,3 +230,42 @@ def test_atomic_concurrent_writers_and_readers(tmp_path):
 
 def _call(fn, args):
     return fn(*args)
+
+
+def test_a_habitat_detour_navmesh_says_how_to_rebake(tmp_path):
+    p = tmp_path / "scene.navmesh"
+    p.write_bytes(b"TESM" + bytes(64))  # habitat-sim's tile-set magic, little-endian
+    with pytest.raises(navmesh.DetourNavMeshFileError, match=r"Recast/Detour.*load_navmesh\('<scene>.glb'\).*"
+                       r"navmesh cache.*armp-nav scenes bake DIR"):
+        scenes.load_navmesh(p)
+
+
+def test_planner_surface_is_cached_and_answers_the_same(tmp_path, monkeypatch):
+    from navmesh.raycast import SurfaceHeights
+
+    scene = _room(tmp_path)
+    d = tmp_path / "cache"
+    pts = np.array([[1.0, 1.0, 3.0], [2.0, 2.0, 3.0], [2.4, 2.3, 0.5], [9.0, 9.0, 1.0]])
+    fresh = SurfaceHeights(scenes.load(scene)).below(pts)
+    np.testing.assert_allclose(fresh[:3], [0.0, 1.0, 0.0], atol=1e-9)  # floor, pillar top, floor
+    assert np.isnan(fresh[3])
+    s1 = scenes.load_surface(scene, cache_dir=d)
+    (entry,) = d.glob("surface-*.npz")
+    monkeypatch.setattr(scenes.loading, "load", lambda *a, **k: pytest.fail("read the mesh although cached"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s2 = scenes.load_surface(scene, cache_dir=d)
+    np.testing.assert_array_equal(s1.below(pts), fresh)
+    np.testing.assert_array_equal(s2.below(pts), fresh)
+    monkeypatch.undo()
+    # damaged entries: a truncated file, and a valid archive whose triangle ids point outside
+    entry.write_bytes(entry.read_bytes()[:300])
+    with pytest.warns(NavMeshCacheWarning, match="unreadable"):
+        np.testing.assert_array_equal(scenes.load_surface(scene, cache_dir=d).below(pts), fresh)
+    with np.load(entry, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["tri_ids"] = arrays["tri_ids"] + 10**6
+    with open(entry, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.warns(NavMeshCacheWarning, match="corrupt .*triangle ids outside"):
+        np.testing.assert_array_equal(scenes.load_surface(scene, cache_dir=d).below(pts), fresh)

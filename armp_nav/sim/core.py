@@ -33,6 +33,7 @@ from armp_nav.sim import episodes as ep
 from armp_nav.sim.actions import make_action_mode
 from armp_nav.sim.backends import get_backend
 from armp_nav.sim.config import EnvConfig
+from armp_nav.sim.sensors import camera_spaces
 from armp_nav.sim.state import RobotState, StepOutcome
 from armp_nav.sim.tasks import PointNavTask, polar
 from armp_nav.sim.world import SceneEntry, World
@@ -169,10 +170,7 @@ class PointNavSim:
     def _observation_space(self) -> spaces.Dict:
         c = self.cfg
         d: dict[str, spaces.Space] = {}
-        if "rgb" in c.sensors:
-            d["rgb"] = spaces.Box(0, 255, (c.height, c.width, 3), np.uint8)
-        if "depth" in c.sensors:
-            d["depth"] = spaces.Box(0.0, c.max_depth, (c.height, c.width, 1), np.float32)
+        d.update(camera_spaces(c))  # rgb, depth (armp_nav.sim.sensors)
         if "pointgoal_with_gps_compass" in c.sensors:
             d["pointgoal_with_gps_compass"] = spaces.Box(
                 np.array([0.0, -math.pi], np.float32), np.array([MAX_GOAL_RANGE, math.pi], np.float32), dtype=np.float32
@@ -197,7 +195,8 @@ class PointNavSim:
 
             c = self.cfg
             mesh = self.world.scene(key).mesh if self._multi else _scene_mesh(c.scene)
-            r = self._renderers[key] = SceneRenderer(mesh, c.width, c.height, c.hfov, c.max_depth, c.renderer)
+            r = self._renderers[key] = SceneRenderer(mesh, c.width, c.height, c.hfov, c.max_depth, c.renderer,
+                                                      min_depth=c.min_depth, normalize_depth=c.normalize_depth)
         return r
 
     @property
@@ -326,15 +325,25 @@ class PointNavSim:
             rows = np.asarray(index).reshape(-1).tolist()
             position, yaw = st.position[rows], st.yaw[rows]
         if c.renders:
-            rgbs, depths = [], []
-            for i in rows:
-                rgb, depth = self.renderer_of(int(i)).egocentric(st, int(i), depth="depth" in c.sensors)
-                rgbs.append(rgb)
-                depths.append(depth)
+            # one batched call per scene's renderer (the rows of robots on that scene)
+            groups: dict[int, list[int]] = {}
+            for j, i in enumerate(rows):
+                groups.setdefault(self.world.scene_of[int(i)], []).append(j)
+            rgb = depth = None
+            for js in groups.values():
+                g_rgb, g_depth = self.renderer_of(int(rows[js[0]])).egocentric_many(
+                    st, [rows[j] for j in js], depth="depth" in c.sensors)
+                if rgb is None:
+                    rgb = np.empty((len(rows),) + g_rgb.shape[1:], g_rgb.dtype)
+                    if g_depth is not None:
+                        depth = np.empty((len(rows),) + g_depth.shape[1:], g_depth.dtype)
+                rgb[js] = g_rgb
+                if g_depth is not None:
+                    depth[js] = g_depth
             if "rgb" in c.sensors:
-                obs["rgb"] = np.stack(rgbs)
+                obs["rgb"] = rgb
             if "depth" in c.sensors:
-                obs["depth"] = np.stack(depths)
+                obs["depth"] = depth
         k = len(position)
         if self._pointgoal:
             goal = self.task.goal if index is None else self.task.goal[rows]
