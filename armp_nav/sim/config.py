@@ -18,9 +18,11 @@ from armp_nav.errors import InvalidConfigError
 MOTIONS: tuple[str, ...] = ("armp", "teleport")
 ACTION_MODES: tuple[str, ...] = ("velocity", "discrete", "waypoint")
 SENSORS: tuple[str, ...] = ("rgb", "depth", "pointgoal_with_gps_compass", "proprio")
-RENDERERS: tuple[str, ...] = ("tiny", "egl")
+RENDERERS: tuple[str, ...] = ("raster", "tiny", "egl")
 SPLITS: tuple[str, ...] = ("same_floor", "cross_floor")
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+#: ``scene_up_axis`` values: None (the format's convention; glTF y-up), "y", "z", "auto"
+SCENE_UP_AXES: tuple[str | None, ...] = (None, "y", "z", "auto")
 
 
 def did_you_mean(value: Any, choices: tuple[str, ...] | list[str]) -> str:
@@ -56,12 +58,13 @@ RANGES: dict[str, tuple[float, float]] = {
     "slack_reward": (-1e6, 1e6),
     "hfov": (1e-3, 180.0),  # and below 180
     "max_depth": (1e-2, 1e4),
+    "min_depth": (0.0, 1e4),  # and below max_depth
 }
 UNITS: dict[str, str] = {
     "time_step": "s", "forward_step_size": "m", "turn_angle": "rad", "min_abs_lin_speed": "m/s",
     "min_abs_ang_speed": "rad/s", "waypoint_range": "m", "min_waypoint_distance": "m", "waypoint_speed": "m/s",
     "success_distance": "m", "success_reward": "", "slack_reward": "", "hfov": "degrees (below 180)",
-    "max_depth": "m",
+    "max_depth": "m", "min_depth": "m",
 }
 
 
@@ -88,11 +91,31 @@ class EnvConfig:
         never past it; ARMP: a two-point ``PathCommand`` at that speed).
     success_distance, success_reward, slack_reward : Habitat PointNav reward/success.
     width, height, hfov : egocentric camera (pixels, degrees); ``max_depth`` metres.
+    min_depth, normalize_depth : Habitat's depth sensor: depth clipped to
+        ``[min_depth, max_depth]`` and, with ``normalize_depth``, mapped to [0, 1]
+        (:mod:`armp_nav.sim.sensors`).
     sensors : observation keys to produce (subset of :data:`SENSORS`).
-    renderer : ``"tiny"`` (pybullet TinyRenderer, CPU) or ``"egl"`` (plugin, falls back).
+    renderer : ``"raster"`` (the compiled rasteriser :mod:`armp_nav.sim.raster`, TinyRenderer's
+        frames several times faster), ``"tiny"`` (pybullet TinyRenderer, CPU) or ``"egl"``
+        (plugin, falls back to TinyRenderer).  The third-person view is pybullet's always.
     episodes : an episode file (Habitat PointNav ``.json.gz``); None uses the scene's
         shipped set for ``split`` if there is one, else generates episodes on reset.
-    split : ``"same_floor"`` or ``"cross_floor"`` (shipped sets and generated episodes).
+    split : ``"same_floor"`` or ``"cross_floor"`` (shipped sets and generated episodes); with
+        ``dataset``, the dataset's split (``"train"``, ``"val"``, ...) that fills ``{split}``.
+    dataset : a Habitat PointNav v1 dataset's top file (``.../v1/{split}/{split}.json.gz``,
+        ``{split}`` filled with ``split``), read by ``armp_nav.datasets.PointNavDataset``;
+        its episodes and scenes replace ``scene`` / ``episodes`` (give at most one of
+        ``dataset`` and ``episodes``).
+    scenes_dir : the folder the dataset's ``scene_id`` s are relative to, as habitat-lab's
+        ``SCENES_DIR`` (a leading ``data/scene_datasets/`` is dropped); None takes them as written.
+    scene_up_axis : how scene meshes are read where no habitat stage / scene dataset
+        config says: None (glTF y-up by the spec, other formats z-up), ``"y"``, ``"z"``
+        (Gibson / MP3D scans stored z-up) or ``"auto"`` (the flattest axis).
+    iterator_options : with ``dataset``, habitat-lab's ``environment.iterator_options``
+        for the episode order (a dict: ``cycle``, ``shuffle``, ``group_by_scene``,
+        ``num_episode_sample``, ``max_scene_repeat_episodes``, ``max_scene_repeat_steps``,
+        ``step_repetition_range``; habitat-lab's defaults for the rest,
+        :data:`armp_nav.sim.episode_source.ITERATOR_DEFAULTS`); stored as sorted pairs.
     armp_model : ARMP weights path (None = the shipped model).
     constraint : how ARMP holds its target trajectory on the navmesh (``"slide" | "stop"``),
         derived from ``allow_sliding`` when None.
@@ -109,6 +132,7 @@ class EnvConfig:
     ``min_waypoint_distance`` [0, 10] m; ``waypoint_speed`` [0.001, 5] m/s;
     ``success_distance`` [0.001, 100] m; ``success_reward``, ``slack_reward``
     [-1e6, 1e6]; ``hfov`` (0, 180) degrees; ``max_depth`` [0.01, 10000] m;
+    ``min_depth`` [0, max_depth) m; ``normalize_depth`` a bool;
     ``width``, ``height`` integers in [8, 4096] pixels.  See :data:`RANGES`.
     """
 
@@ -134,10 +158,16 @@ class EnvConfig:
     height: int = 128
     hfov: float = 90.0
     max_depth: float = 10.0
+    min_depth: float = 0.0
+    normalize_depth: bool = False
     sensors: tuple[str, ...] = SENSORS
-    renderer: str = "tiny"
+    renderer: str = "raster"
     episodes: str | None = None
     split: str = "same_floor"
+    dataset: str | None = None
+    scenes_dir: str | None = None
+    scene_up_axis: str | None = None
+    iterator_options: Any = None
     armp_model: str | None = None
     constraint: str | None = None
     render_mode: str | None = None
@@ -150,7 +180,34 @@ class EnvConfig:
         check_choice("motion", self.motion, MOTIONS)
         check_choice("action_mode", self.action_mode, ACTION_MODES)
         check_choice("renderer", self.renderer, RENDERERS)
-        check_choice("split", self.split, SPLITS)
+        for name in ("dataset", "scenes_dir"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, (str, Path)) or not str(v)):
+                raise InvalidConfigError(f"{name} must be a path or None, got {type(v).__name__} {v!r}")
+            if v is not None:
+                object.__setattr__(self, name, str(v))
+        if self.dataset is None:
+            check_choice("split", self.split, SPLITS)
+            if self.scenes_dir is not None:
+                raise InvalidConfigError(f"scenes_dir={self.scenes_dir!r} is given without dataset=; it says where "
+                                         "a Habitat dataset's scene_ids are, so pass dataset= too")
+        elif not isinstance(self.split, str) or not self.split or "/" in self.split or "\\" in self.split:
+            raise InvalidConfigError(f"split={self.split!r} must name the dataset's split (e.g. 'train', 'val'), "
+                                     "a non-empty string without path separators")
+        elif self.episodes is not None:
+            raise InvalidConfigError(f"give dataset= or episodes=, not both (got dataset={self.dataset!r}, "
+                                     f"episodes={self.episodes!r})")
+        if self.iterator_options is not None:
+            from armp_nav.sim.episode_source import iterator_options
+
+            opts = self.iterator_options
+            iterator_options(dict(opts) if isinstance(opts, (tuple, list)) else opts)  # unknown keys
+            if self.dataset is None:
+                raise InvalidConfigError("iterator_options order a dataset's episodes; pass dataset= too")
+            object.__setattr__(self, "iterator_options", tuple(sorted(dict(opts).items())))
+        if self.scene_up_axis not in SCENE_UP_AXES:
+            raise InvalidConfigError(f"scene_up_axis={self.scene_up_axis!r} is not valid; choose one of None, 'y', "
+                                     f"'z', 'auto'{did_you_mean(self.scene_up_axis, ('y', 'z', 'auto'))}")
         if self.render_mode is not None:
             check_choice("render_mode", self.render_mode, RENDER_MODES)
         if self.constraint is not None:
@@ -164,6 +221,11 @@ class EnvConfig:
             if not lo <= v <= hi:
                 raise InvalidConfigError(f"{name}={v!r} is out of range; expected [{lo:g}, {hi:g}] {UNITS[name]}")
             object.__setattr__(self, name, float(v))
+        if not self.min_depth < self.max_depth:
+            raise InvalidConfigError(
+                f"min_depth={self.min_depth!r} must be below max_depth={self.max_depth!r} m")
+        if not isinstance(self.normalize_depth, bool):
+            raise InvalidConfigError(f"normalize_depth must be a bool, got {self.normalize_depth!r}")
         if not self.hfov < 180:
             raise InvalidConfigError(f"hfov must be in (0, 180) degrees, got {self.hfov!r}")
         for name in ("lin_vel_range", "lat_vel_range", "ang_vel_range"):
@@ -232,4 +294,4 @@ class EnvConfig:
         return cls(**kwargs)
 
 
-__all__ = ["EnvConfig", "RANGES", "MAX_SPEED", "MAX_YAW_RATE", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "check_choice", "did_you_mean"]
+__all__ = ["EnvConfig", "RANGES", "MAX_SPEED", "MAX_YAW_RATE", "MOTIONS", "ACTION_MODES", "SENSORS", "RENDERERS", "SPLITS", "SCENE_UP_AXES", "check_choice", "did_you_mean"]
