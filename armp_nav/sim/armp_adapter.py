@@ -74,11 +74,9 @@ class ArmpParams:
 
 
 def _surface(scene):
-    from navmesh.raycast import SurfaceHeights
+    from armp_nav.sim.world import scene_surface
 
-    from armp_nav import scenes
-
-    return SurfaceHeights(scenes.load(scene))
+    return scene_surface(scene)
 
 
 def init(navmesh, n: int, cfg, world=None) -> ArmpParams:

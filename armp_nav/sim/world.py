@@ -53,9 +53,7 @@ class SceneEntry:
     @property
     def surface(self):
         if self._surface is None:
-            from navmesh.raycast import SurfaceHeights
-
-            self._surface = SurfaceHeights(self.mesh)
+            self._surface = scene_surface(self.key, self.up_axis, self._mesh)
         return self._surface
 
     def step_fn(self, sliding: bool) -> Callable:
@@ -146,4 +144,22 @@ class World:
         return out
 
 
-__all__ = ["World", "SceneEntry", "Group"]
+__all__ = ["World", "SceneEntry", "Group", "scene_surface"]
+
+
+def scene_surface(scene: str, up_axis: str | None = None, mesh=None):
+    """The ARMP planner's scene surface (``navmesh.raycast.SurfaceHeights``) of ``scene``: a
+    mesh file's through the navmesh cache (:func:`armp_nav.scenes.load_surface`, so a warm
+    scene switch neither reads the mesh nor rebuckets it), a shipped scene's (or an already
+    loaded ``mesh``'s) built from the mesh."""
+    from pathlib import Path
+
+    from navmesh.raycast import SurfaceHeights
+
+    from armp_nav import scenes
+
+    if mesh is None and scene not in scenes.SHIPPED_SCENES and Path(scene).is_file():
+        return scenes.load_surface(scene, up_axis)
+    if mesh is None:
+        mesh = scenes.load(scene, up_axis) if up_axis else scenes.load(scene)
+    return SurfaceHeights(mesh)
