@@ -83,22 +83,42 @@ def write(path: str | Path, grid: Grid, spans: Spans, island: np.ndarray, settin
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     g, s = grid, spans
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        (np.savez_compressed if compress else np.savez)(
-            fh,
-            magic=np.array(MAGIC),
-            format_version=np.array(FORMAT_VERSION),
-            settings=np.array(json.dumps(settings.to_dict(), sort_keys=True)),
-            source=np.array(source),
-            grid=np.array([g.origin[0], g.origin[1], g.cell_size, g.nx, g.ny], dtype=np.float64),
-            col=s.col.astype(np.int64),
-            z=s.z.astype(np.float64),
-            ceil=s.ceil.astype(np.float64),
-            links=s.links.astype(np.int64),
-            island=np.asarray(island).astype(np.int64),
-            **({} if meta is None else {"meta": np.array(str(meta))}),
-        )
+    arrays = dict(
+        magic=np.array(MAGIC),
+        format_version=np.array(FORMAT_VERSION),
+        settings=np.array(json.dumps(settings.to_dict(), sort_keys=True)),
+        source=np.array(source),
+        grid=np.array([g.origin[0], g.origin[1], g.cell_size, g.nx, g.ny], dtype=np.float64),
+        col=s.col.astype(np.int64),
+        z=s.z.astype(np.float64),
+        ceil=s.ceil.astype(np.float64),
+        links=s.links.astype(np.int64),
+        island=np.asarray(island).astype(np.int64),
+        **({} if meta is None else {"meta": np.array(str(meta))}),
+    )
+    with atomic_path(path) as tmp:
+        _write_npz(tmp, arrays, compress)
     return path
+
+
+#: the date every member of a navmesh file carries: the same navmesh gives the same bytes
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def _write_npz(path: Path, arrays: dict, compress: bool) -> None:
+    """``np.savez[_compressed]``'s layout (one ``NAME.npy`` member per array, no pickles) with
+    fixed member dates and order, so that writing the same arrays twice gives the same bytes."""
+    import io
+
+    mode = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(path, "w", mode, allowZip64=True) as zf:
+        for name, arr in arrays.items():
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.asanyarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=ZIP_DATE)
+            info.compress_type = mode
+            info.external_attr = 0o600 << 16
+            zf.writestr(info, buf.getvalue())
 
 
 def read_meta(path: str | Path) -> str | None:

@@ -727,3 +727,23 @@ def test_point_inputs_of_any_layout_give_the_same_answers(gap_room):
         gap_room.height_at([[1.0, 1.0, 0.0], [np.inf, 0.0, 0.0]])
     with pytest.raises(navmesh.InvalidPointError, match="end holds NaN"):
         gap_room.try_step(p, np.full_like(p, np.nan))
+
+
+def test_saving_the_same_navmesh_twice_gives_the_same_bytes_that_numpy_reads_without_pickles(tmp_path):
+    import time
+    import zipfile
+
+    box = trimesh.creation.box((4.0, 3.0, 0.2))
+    box.apply_translation((0.0, 0.0, -0.1))
+    nm = navmesh.bake(box, NavMeshSettings())
+    a = nm.save(tmp_path / "a.navmesh")
+    time.sleep(2.1)  # zip dates have a 2 s resolution: a clock-dated member would differ
+    b = nm.save(tmp_path / "b.navmesh")
+    assert Path(a).read_bytes() == Path(b).read_bytes()
+    with zipfile.ZipFile(a) as zf:
+        assert {i.date_time for i in zf.infolist()} == {(1980, 1, 1, 0, 0, 0)}
+    with np.load(a, allow_pickle=False) as z:  # numpy's own reader, no pickles
+        assert int(z["col"].shape[0]) == int(navmesh.NavMesh.load(a).num_cells) > 0
+    again = navmesh.NavMesh.load(b)
+    assert again.num_cells == nm.num_cells
+    assert math.isclose(float(again.height_at(np.array([[0.5, 0.5, 0.0]]))[0]), 0.0, abs_tol=0.02)
