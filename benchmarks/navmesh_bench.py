@@ -2,7 +2,13 @@
 and the per-call cost of the point queries, old (pure numpy / Python, kept in
 ``tests/oracles/navmesh_reference``) against new (numba kernels), in one process.
 
-    python benchmarks/navmesh_bench.py [--out benchmarks/results] [--repeats 3] [--only bake|queries] [--no-images]
+    python benchmarks/navmesh_bench.py [--out benchmarks/results] [--repeats 3] [--only bake|queries|paths]
+        [--no-images] [--recast /tmp/recast/build/bake]
+
+``--only paths`` runs the real-mesh rows (``benchmarks/_navmesh_paths.py``: Recast's
+test mesh, its three-pathfinding copy and a 470k-triangle two-floor scan; bake
+against Recast's C++, find_path against the old code, one distance field against N
+path queries) and replaces that section of ``navmesh.md``.
 
 Writes ``navmesh.md`` (the tables) and one top-down PNG per scene (``navmesh_<scene>.png``)
 to the output folder.  Targets on the 2-core machine: bake two_story_house at 5 cm
@@ -294,14 +300,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--only", choices=("bake", "queries"), default=None,
-                    help="run one part; the other part of navmesh.md is kept as it was")
+    ap.add_argument("--only", choices=("bake", "queries", "paths"), default=None,
+                    help="run one part; the other parts of navmesh.md are kept as they were")
+    ap.add_argument("--recast", default=None, help="Recast bake driver (benchmarks/recast_bake.cpp, built)")
+    ap.add_argument("--pairs", type=int, default=300, help="find_path pairs per real mesh (--only paths)")
+    ap.add_argument("--field", type=int, default=2000, help="distance-field points per real mesh (--only paths)")
     ap.add_argument("--no-images", action="store_true", help="keep the top-down PNGs as they are")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     md = out / "navmesh.md"
     previous = md.read_text() if md.exists() else ""
+    if args.only == "paths":
+        write_text(md, _with_section(previous, _paths_section(args)))
+        return
+    paths_part = _section(previous, _PATHS_TITLE)
     split = "## Per-call cost of the point queries"
     old_bake, _, old_queries = previous.partition(split)
     if args.only != "bake":
@@ -344,9 +357,50 @@ def main() -> None:
     lines += ["", "try_step moves 0.25 m per query (scaled by cell size for the peer meshes) in random directions.",
               "Islands beyond the first are furniture tops and pockets (shipped scenes) or separate buildings (peer).", ""]
     lines += [f"![{r['scene']}]({r['png']})" for r in rows]
-    lines += [""] + query_lines
+    lines += [""] + ([paths_part, ""] if paths_part else []) + query_lines
     write_text(md, "\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+_PATHS_TITLE = "## Real meshes: find_path, bake against Recast, distance field"
+
+
+def _section(text: str, title: str) -> str:
+    """The ``## title`` section of ``text`` (to the next ``## ``), '' when absent."""
+    if title not in text:
+        return ""
+    rest = text.split(title, 1)[1]
+    end = rest.find("\n## ")
+    return (title + (rest if end < 0 else rest[:end])).rstrip()
+
+
+def _with_section(text: str, lines: list[str]) -> str:
+    """``text`` with its real-mesh section replaced by ``lines`` (inserted before the
+    point-query section when it has none)."""
+    new = "\n".join(lines).rstrip()
+    old = _section(text, _PATHS_TITLE)
+    if old:
+        return text.replace(old, new)
+    split = "## Per-call cost of the point queries"
+    if split in text:
+        head, _, tail = text.partition(split)
+        return head.rstrip() + "\n\n" + new + "\n\n" + split + tail
+    return text.rstrip() + "\n\n" + new + "\n"
+
+
+def _paths_section(args) -> list[str]:
+    import _navmesh_paths as P  # noqa: PLC0415
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for name, (path, up, s) in PEER_SCENES.items():
+        rows.append(P.bench_mesh(name, str(path), up, s, args.recast, args.repeats, args.pairs, args.field, rng))
+        print(rows[-1], flush=True)
+    scan = P.stand_in_scan()
+    rows.append(P.bench_mesh("two-floor scan (stand-in, 24 x 20 m)", scan, None, P.SCAN_SETTINGS, args.recast, 1,
+                             args.pairs, args.field, rng))
+    print(rows[-1], flush=True)
+    return P.table(rows, args.recast, machine())
 
 
 if __name__ == "__main__":
