@@ -117,7 +117,7 @@ def bench_mesh(name: str, scene, up_axis, s: navmesh.NavMeshSettings, recast: st
     return row
 
 
-def table(rows: list[dict], recast: str | None, machine: str) -> list[str]:
+def table(rows: list[dict], recast: str | None, machine: str, recast_commit: str = "") -> list[str]:
     lines = [
         "## Real meshes: find_path, bake against Recast, distance field",
         "",
@@ -135,7 +135,8 @@ def table(rows: list[dict], recast: str | None, machine: str) -> list[str]:
         "two differ by more than 1e-6 relative: find_path took Detour's corridor because the corner search's best "
         "came out above its bound, see docs/benchmarks.md).  Wall seconds; the "
         "1-minute load average beside each row (this 2-core machine is shared, so compare within a row).",
-        f"Machine: {machine}.",
+        f"Machine: {machine}." + (f"  Recast: recastnavigation commit {recast_commit}, CMake Release." if recast_commit
+                                  else ""),
         "",
         "| mesh | triangles | cells | bake s | Recast s | bake / Recast | find_path median ms (old) | p95 ms (old) "
         "| first query s (old) | same length | field: N points | field s | N find_path s | x | field != find_path "

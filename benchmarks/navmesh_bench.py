@@ -303,6 +303,7 @@ def main() -> None:
     ap.add_argument("--only", choices=("bake", "queries", "paths"), default=None,
                     help="run one part; the other parts of navmesh.md are kept as they were")
     ap.add_argument("--recast", default=None, help="Recast bake driver (benchmarks/recast_bake.cpp, built)")
+    ap.add_argument("--recast-commit", default="", help="the Recast commit the driver was built from (for the table)")
     ap.add_argument("--pairs", type=int, default=300, help="find_path pairs per real mesh (--only paths)")
     ap.add_argument("--field", type=int, default=2000, help="distance-field points per real mesh (--only paths)")
     ap.add_argument("--no-images", action="store_true", help="keep the top-down PNGs as they are")
@@ -400,7 +401,7 @@ def _paths_section(args) -> list[str]:
     rows.append(P.bench_mesh("two-floor scan (stand-in, 24 x 20 m)", scan, None, P.SCAN_SETTINGS, args.recast, 1,
                              args.pairs, args.field, rng))
     print(rows[-1], flush=True)
-    return P.table(rows, args.recast, machine())
+    return P.table(rows, args.recast, machine(), args.recast_commit)
 
 
 if __name__ == "__main__":

@@ -183,7 +183,8 @@ def _ray(ax, ay, az, bx, by, bz, eps, grid, col_start, zs, rect, box, key, group
     sx, sy, ex, ey = _nudge(ax, ay, bx, by, eps)
     r1 = _locate_rect(sx, sy, az, ox, oy, cs, nx, ny, col_start, zs, rect)
     r2 = _locate_rect(ex, ey, bz, ox, oy, cs, nx, ny, col_start, zs, rect)
-    vis, L, n = walk_one(sx, sy, az, ex, ey, bz, r1, r2, box, key, group, gstart, lo, hi, nb, z0, dz, stride, ox, oy, rec,
+    vis, L, n = walk_one(sx, sy, az, ex, ey, bz, r1, r2, box, key, group, gstart, lo, hi, nb, z0, dz, stride, ox, oy,
+                         rec,
                          nrec)
     return vis and r1 >= 0 and r2 >= 0, L, n
 
@@ -395,12 +396,13 @@ def shortest(a, b, ra, rb, xyz, quad, cisl, dist, rstart, rcorner, eps, grid, co
 
 
 @numba.njit(**_JIT)
-def walk_points(ax, ay, az, bx, by, bz, eps, grid, col_start, zs, rect, box, key, group, gstart, lo, hi, nb, z0, dz, stride):
+def walk_points(ax, ay, az, bx, by, bz, eps, grid, col_start, zs, rect, box, key, group, gstart, lo, hi, nb, z0, dz,
+                stride):
     """The portal crossings (k, 3) of the ray a -> b, as :func:`shortest` walked it."""
     rec = np.empty((64, 3))
     while True:
-        _, _, n = _ray(ax, ay, az, bx, by, bz, eps, grid, col_start, zs, rect, box, key, group, gstart, lo, hi, nb, z0, dz,
-                       stride, rec, 0)
+        _, _, n = _ray(ax, ay, az, bx, by, bz, eps, grid, col_start, zs, rect, box, key, group, gstart, lo, hi, nb,
+                       z0, dz, stride, rec, 0)
         if n <= rec.shape[0]:
             return rec[:n].copy()
         rec = np.empty((2 * n, 3))

@@ -443,7 +443,9 @@ class NavMesh:
     def geodesic_distances(self, start, points) -> np.ndarray:
         """(m,) geodesic distance from ``start`` (3,) to each of ``points`` (m, 3) (or a
         float for one (3,) point), inf where unreachable: :meth:`geodesic_distance`'s
-        answers (equal within 1e-9 relative; both ends snapped as there) through one
+        answers (within 1e-6 relative on the peer and shipped meshes; on a noisy scan a
+        few points differ by up to 1e-3, see docs/benchmarks.md; both ends snapped as
+        there) through one
         distance field -- ``start``'s distances to every reflex corner, built once --
         and a compiled best-first search per point, so thousands of points cost about
         as much as a few path queries (what an episode generator sampling many

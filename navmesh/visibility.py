@@ -218,7 +218,8 @@ def build_graph(dom: Domain, max_corners: int, arrays: tuple | None = None) -> C
     u, v = np.concatenate([src, dst]), np.concatenate([dst, src])
     order = np.lexsort((v, u))
     indptr = np.searchsorted(u[order], np.arange(C + 1)).astype(np.int64)
-    dist, pred = PK.all_pairs(indptr, as_kernel_array(v[order], np.int64), as_kernel_array(np.concatenate([w, w])[order], np.float64))
+    dist, pred = PK.all_pairs(indptr, as_kernel_array(v[order], np.int64),
+                              as_kernel_array(np.concatenate([w, w])[order], np.float64))
     # the rectangles each corner bounds (it sees all of them: they are convex)
     owner_r, owner_c = [], []
     for qx, qy in ((-1, -1), (1, -1), (-1, 1)):
