@@ -189,6 +189,22 @@ def estimate(vertices: np.ndarray, faces: np.ndarray, s: NavMeshSettings) -> Bak
     return BakeSize(nx * ny, nx, ny, layers, samples)
 
 
+def _stable_order(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(``argsort(key, kind="stable")``, ``key`` sorted) of non-negative int64 keys: one
+    plain sort of ``key * n + index`` (unique values, so the order is the stable one;
+    several times faster than the stable argsort), or the stable argsort when that
+    product could overflow."""
+    n = len(key)
+    if n == 0 or int(key.max()) >= (np.iinfo(np.int64).max - n) // max(n, 1):
+        order = np.argsort(key, kind="stable")
+        return order, key[order]
+    comb = key * n
+    comb += np.arange(n, dtype=np.int64)
+    comb.sort()
+    key_sorted, order = np.divmod(comb, n)
+    return order, key_sorted
+
+
 def make_grid(vertices: np.ndarray, cell_size: float) -> Grid:
     lo = vertices[:, :2].min(axis=0)
     hi = vertices[:, :2].max(axis=0)
@@ -228,8 +244,8 @@ def voxel_spans(
     nz = int(iz.max()) + 2
     col = iy * grid.nx + ix
     key = col * nz + iz
-    order = np.argsort(key, kind="stable")
-    key, z, owner = key[order], z[order], owner[order]
+    order, key = _stable_order(key)
+    z, owner = z[order], owner[order]
     walk = walk_tri[owner]
     starts = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
     vkey = key[starts]
