@@ -118,7 +118,7 @@ def main(argv=None) -> int:
     lines += ["", "Target: warm switch of the 500k-triangle scene <= 1 s (issue 13).  Warm switch = navmesh from "
               "cache (`load_navmesh`, which hashes the file) + storeys + planner surface from cache "
               "(`scenes.load_surface`).  The column in brackets is what building the surface costs when it is not "
-              "cached (what `armp_adapter` does today: `SurfaceHeights(scenes.load(scene))`).  Cold switch = bake + "
+              "cached (what an env did before `armp_nav.sim.world.scene_surface` took the surface from the cache).  Cold switch = bake + "
               "storeys + that build.  The bake's own speed is issue 17's target.", ""]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
