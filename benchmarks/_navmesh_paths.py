@@ -40,8 +40,8 @@ def stand_in_scan(seed: int = 0) -> trimesh.Trimesh:
         from armp_nav.scenes.scan import make_scan  # noqa: PLC0415
     except ImportError:
         make_scan = None
-    if make_scan is not None:
-        return make_scan()
+    if make_scan is not None:  # the same scan as the scene-switch benchmark (stairs without noise: see its notes)
+        return make_scan(seed, stair_noise=False).mesh
     from armp_nav import scenes
 
     m = scenes.load("two_story_house").to_geometry()

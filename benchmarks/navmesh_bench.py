@@ -398,7 +398,7 @@ def _paths_section(args) -> list[str]:
         rows.append(P.bench_mesh(name, str(path), up, s, args.recast, args.repeats, args.pairs, args.field, rng))
         print(rows[-1], flush=True)
     scan = P.stand_in_scan()
-    rows.append(P.bench_mesh("two-floor scan (stand-in, 24 x 20 m)", scan, None, P.SCAN_SETTINGS, args.recast, 1,
+    rows.append(P.bench_mesh("two-floor scan (make_scan(0), 25 x 20 m)", scan, None, P.SCAN_SETTINGS, args.recast, 1,
                              args.pairs, args.field, rng))
     print(rows[-1], flush=True)
     return P.table(rows, args.recast, machine(), args.recast_commit)
