@@ -165,6 +165,22 @@ def run_physics(limit: int | None = None) -> None:
         log.close()
 
 
+def attribute(r: dict) -> str:
+    """What in the plan a failed episode's fall follows (first that applies), from the
+    plan audit of the second before the fall (``physics_plan_*``)."""
+    if r.get("physics_start_body_penetration_m", 0.0) > 0.005:
+        return "starts with the body inside the scene"
+    if "physics_plan_flight_before_fall" not in r:
+        return "not audited"
+    if r["physics_plan_flight_before_fall"] > 0:
+        return "planned flight (no foot down) in the second before"
+    if r["physics_plan_torque_ratio_before_fall"] > 1.0:
+        return "plan needs more than the joint torque limit"
+    if r["physics_plan_force_residual_before_fall_N"] > 21.0 or r["physics_plan_torque_residual_before_fall_Nm"] > 10.0:
+        return "plan's wrench not supportable by its stance feet"
+    return "no plan defect found (tracker or contact)"
+
+
 def render_physics() -> str:
     from armp_nav import navbench
 
@@ -205,6 +221,15 @@ def render_physics() -> str:
               f"tracked to the goal: {sum(r['physics_success'] for r in start):.0f}). Over the other {len(rest)}: "
               f"tracked to the goal {np.mean([r['physics_success'] for r in rest]) if rest else float('nan'):.3f}, "
               f"no fall {np.mean([r['physics_no_fall'] for r in rest]) if rest else float('nan'):.3f}.", ""]
+    why: dict = {}
+    for r in rows:
+        if not r["physics_success"]:
+            k = attribute(r) if not r["physics_no_fall"] else "no fall, but not at the goal"
+            why[k] = why.get(k, 0) + 1
+    if why:
+        lines += ["Failed episodes by what the plan asks (`nav_bench.attribute`: the plan audit, "
+                  "`armp_nav.physics.audit`, of the second before the fall; the first that applies):", "",
+                  "| cause | episodes |", "|---|---|"] + [f"| {k} | {v} |" for k, v in sorted(why.items(), key=lambda x: -x[1])] + [""]
     if reasons:
         lines += ["Falls by reason: " + "; ".join(f"{k}: {v}" for k, v in sorted(reasons.items(), key=lambda x: -x[1]))
                   + ".", ""]

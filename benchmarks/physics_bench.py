@@ -44,6 +44,9 @@ def _args():
     ap.add_argument("--compare-pd", action="store_true", help="also track with the joint-PD-only baseline")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--report-only", action="store_true", help="rewrite physics.md from physics.json")
+    ap.add_argument("--speed", action="store_true",
+                    help="only the speed check: 3 s of standing tracked on a plane and in the apartment mesh, against "
+                         "bare pybullet stepping with the same reads, in the same run (results/physics_speed.md)")
     ap.add_argument("--diagnose-only", action="store_true",
                     help="recompute only the plan diagnoses (audit, body collisions) of the scenarios in physics.json "
                          "(the planner is deterministic: the same plans) and rewrite physics.md")
@@ -125,9 +128,52 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def speed(out: Path) -> None:
+    """Physics steps per CPU / wall second of the tracker and of bare pybullet stepping
+    (zero torques, the same state and contact reads), back to back, with the load average."""
+    import os
+
+    from armp_nav import scenes
+    from armp_nav.physics.world import World
+    from armp_nav.robot import aliengo, leg_ik
+
+    r = aliengo()
+    z0 = r.standing_height + r.foot_radius
+    L = ["# Physics speed", "", f"`python benchmarks/physics_bench.py --speed` on {machine()}; 1-min load average "
+         f"{os.getloadavg()[0]:.1f} before.", "", "| scene | tracker steps / CPU s | tracker steps / wall s | "
+         "bare pybullet steps / CPU s | tracker / bare |", "|---|---|---|---|---|"]
+    for name, xy in ((None, (0.0, 0.0)), ("apartment", (15.0, 7.4))):
+        T = 91
+        base = np.tile([xy[0], xy[1], z0], (T, 1))
+        feet = np.tile(r.nominal_feet, (T, 1, 1)) + base[:, None]
+        feet[..., 2] = r.foot_radius
+        d = dict(t=np.arange(T) / 30.0, base_pos=base, base_quat=np.tile([0.0, 0, 0, 1], (T, 1)), feet_pos=feet,
+                 contacts=np.ones((T, 4), bool), joint_angles=np.array([leg_ik(f - b[None]) for f, b in zip(feet, base)]))
+        scene = None if name is None else scenes.load(name)
+        physics.track({k: v[:5] for k, v in d.items()})  # warm: the compiled controller loads from its cache
+        rep = physics.track(d, scene=scene).report
+        with World(scene) as w:
+            w.place(base[0], d["base_quat"][0], d["joint_angles"][0])
+            c0 = time.process_time()
+            for _ in range(3000):
+                w.step(np.zeros(12))
+                w.contacts()
+                w.raw_state()
+            bare = 3000 / (time.process_time() - c0)
+        L.append(f"| {name or 'plane'} | {rep['steps_per_cpu_s']:.0f} | {rep['steps_per_wall_s']:.0f} | {bare:.0f} | "
+                 f"{rep['steps_per_cpu_s'] / bare:.2f} |")
+    L += ["", f"1-min load average {os.getloadavg()[0]:.1f} after. Target: >= 1,000 physics steps per second on "
+          "one core (real time at 1 kHz): per CPU second is that; per wall second is what the shared machine gave."]
+    write_text(out / "physics_speed.md", "\n".join(L) + "\n")
+    print("\n".join(L))
+
+
 def main() -> int:
     a = _args()
     a.out.mkdir(parents=True, exist_ok=True)
+    if a.speed:
+        speed(a.out)
+        return 0
     old = a.out / "physics.json"
     results = {} if a.fresh or not old.exists() else json.loads(old.read_text())
     t0 = time.perf_counter()
