@@ -5,7 +5,10 @@
     result.report["feasible"], result.report["com_err_max_m"]
 
 See :mod:`.track` (API, falls, report), :mod:`.world` (the physics as stated),
-:mod:`.controller` (the tracking controllers), :mod:`.scenarios` (plans to track).
+:mod:`.controller` (the tracking controllers), :mod:`.scenarios` (plans to track),
+:mod:`.episode` (a navigation episode's recorded motion, tracked), :mod:`.audit` (what a
+plan asks of any tracker: wrench, least joint torque, ballistic flight), :mod:`.video`
+(an MP4 of a tracked run).
 """
 
 from armp_nav.physics.plan import Plan, make_plan
