@@ -149,7 +149,8 @@ def random_commands(minutes: float = 10.0, seed: int = 0, scene: str | None = "a
     cmds.append((still, STILL_S))
     _run(planner, fs, cmds)
     where = "a plane" if scene is None else scene
-    return Scenario("random" if minutes == 10 else f"random_{minutes:g}min", fs, mesh,
+    name = "random" if minutes == 10 else f"random_{minutes:g}min"
+    return Scenario(name + ("_plane" if scene is None else ""), fs, mesh,
                     f"{minutes:g} min of random VelocityCommands (new every 2 s, seed {seed}) in {where}",
                     dict(com_err_max_m=0.10))
 
@@ -160,7 +161,8 @@ JUMP_DISTANCES = (0.6, 1.2, 2.0)
 SCENARIOS = {"turn360": turn360, "figure8": figure8, "straight": straight,
              "stairs_up": lambda: stairs("up"), "stairs_down": lambda: stairs("down"), "jump": jump,
              **{f"jump_{d:g}": (lambda d=d: jump(d)) for d in JUMP_DISTANCES},
-             "random": random_commands, "random_short": lambda: random_commands(0.25, scene=None)}
+             "random": random_commands, "random_plane": lambda: random_commands(scene=None),
+             "random_short": lambda: random_commands(0.25, scene=None)}
 
 
 def make(name: str) -> Scenario:
