@@ -185,6 +185,12 @@ def render_physics() -> str:
     from armp_nav import navbench
 
     rows = [json.loads(x) for x in PHYSICS_JSONL.read_text().splitlines() if x.strip()]
+    audit_file = RESULTS / "navbench_physics_audit.jsonl"  # the plan audit of rows run before the runner made it
+    if audit_file.exists():
+        extra = {(a["file"], a["episode_id"]): a for a in map(json.loads, audit_file.read_text().splitlines())}
+        for r in rows:
+            for k, v in extra.get((r["file"], r["episode_id"]), {}).items():
+                r.setdefault(k, v)
     summary = navbench.summarize(rows)
     for name, grp in [("all", rows)] + [(s, [r for r in rows if r["split"] == s]) for s in ("same_floor", "cross_floor")]:
         if name in summary:
