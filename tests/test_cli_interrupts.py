@@ -43,16 +43,16 @@ def reference(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_during_a_file_write_stops_the_build_without_a_partial_file(
         signum, reference, tmp_path, monkeypatch, capsys):
-    real = np.savez_compressed
+    real = fileio._write_npz
     sent = []
 
-    def savez_then_signal(fh, **arrays):
-        real(fh, **{k: arrays[k] for k in list(arrays)[: len(arrays) // 2]})  # half the archive written ...
+    def write_then_signal(path, arrays, compress):
+        real(path, {k: arrays[k] for k in list(arrays)[: len(arrays) // 2]}, compress)  # half the archive written ...
         sent.append(signum)
         os.kill(os.getpid(), signum)  # ... and the signal arrives (its handler raises here)
-        real(fh, **arrays)
+        real(path, arrays, compress)
 
-    monkeypatch.setattr(fileio.np, "savez_compressed", savez_then_signal)
+    monkeypatch.setattr(fileio, "_write_npz", write_then_signal)
     rc = _build(tmp_path)
     monkeypatch.undo()
     assert sent == [signum]
