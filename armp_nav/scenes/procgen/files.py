@@ -14,17 +14,15 @@ A house ``house_<seed>`` is four files in the output folder::
 Every file is written atomically and the sidecar last, so a house is complete exactly when its
 sidecar is readable and the three hashes match (an interrupted run leaves no house that
 looks complete).  The same seed and parameters give the same bytes in every file (the
-navmesh archive's zip timestamps are fixed).
+navmesh writer, navmesh.fileio, fixes its archive's member dates and order).
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import sys
 import time
-import zipfile
 from pathlib import Path
 from typing import Iterable
 
@@ -32,10 +30,6 @@ from navmesh.fileio import atomic_path
 
 from armp_nav.scenes.procgen.house import House, check_seed, generate, glb_bytes, house_name
 from armp_nav.scenes.procgen.params import HouseParams, HouseRejectedError
-
-#: the fixed timestamp of every member of a written navmesh archive
-ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
-
 
 def paths(out_dir: str | Path, name: str) -> dict[str, Path]:
     out = Path(out_dir)
@@ -47,25 +41,6 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def navmesh_bytes(house: House, tmp_dir: Path) -> bytes:
-    """The navmesh file's bytes with every zip member dated :data:`ZIP_EPOCH`."""
-    tmp = tmp_dir / f".{house.name}.{id(house)}.navmesh"
-    try:
-        saved = Path(house.navmesh.save(tmp) or tmp)
-        raw = saved.read_bytes()
-    finally:
-        tmp.unlink(missing_ok=True)
-    src = zipfile.ZipFile(io.BytesIO(raw))
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as dst:
-        for item in src.infolist():
-            zi = zipfile.ZipInfo(item.filename, date_time=ZIP_EPOCH)
-            zi.compress_type = zipfile.ZIP_DEFLATED
-            zi.external_attr = item.external_attr
-            dst.writestr(zi, src.read(item.filename))
-    return buf.getvalue()
-
-
 def write_house(house: House, out_dir: str | Path) -> dict[str, Path]:
     """Write the house's four files (module docstring); returns their paths."""
     from armp_nav.sim import episodes as ep
@@ -74,9 +49,7 @@ def write_house(house: House, out_dir: str | Path) -> dict[str, Path]:
     p["episodes"].parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(p["glb"]) as tmp:
         tmp.write_bytes(house.glb or glb_bytes(house.scene))
-    data = navmesh_bytes(house, p["glb"].parent)
-    with atomic_path(p["navmesh"]) as tmp:
-        tmp.write_bytes(data)
+    house.navmesh.save(p["navmesh"])  # atomic, and the same navmesh gives the same bytes (navmesh.fileio)
     ep.save(p["episodes"], house.episodes)
     info = dict(house.info)
     info["files"] = {k: {"path": str(p[k].relative_to(Path(out_dir))), "sha256": _sha256(p[k])}
@@ -182,4 +155,4 @@ def generate_many(seeds: Iterable[int], out_dir: str | Path, params: HouseParams
             "rejected": [r for r in rows if r["status"] == "rejected"], "seconds": time.perf_counter() - t0}
 
 
-__all__ = ["paths", "write_house", "is_complete", "generate_many", "navmesh_bytes"]
+__all__ = ["paths", "write_house", "is_complete", "generate_many"]
